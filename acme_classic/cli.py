@@ -1,0 +1,120 @@
+"""Command-line entry points (SPEC §4).
+
+``acme-sim SCENE``: simulate a scene file into a folder of frame files and
+``stats.csv``.  Exit status 0 on success, 2 on bad input (``FILE:LINE:
+message``, nothing written), 3 when the run becomes unstable (the frames so
+far stay), 130 on Ctrl-C (the frames so far stay whole).
+"""
+
+import argparse
+import os
+import sys
+
+from .errors import SceneError, UnstableError
+from .frames import STATS_NAME, list_frames
+from .scene import METHODS, parse_scene
+
+EPILOG = """\
+examples:
+  acme-sim input/figure7_circles.dat            frames into frames/
+  acme-sim input/ball_drop.dat -o out/drop --classic --force
+  acme-sim input/figure7_circles.dat --frames 20 --frame-time 0.05
+
+Flags override the scene's directives.  --classic restores all four 1991
+method choices (integrator, damping, timestep, springs); a single method flag
+after it still wins for that method.
+"""
+
+
+def _positive_int(text):
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
+    return value
+
+
+def _positive_float(text):
+    value = float(text)
+    if not value > 0 or value != value or value == float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
+    return value
+
+
+def sim_parser():
+    ap = argparse.ArgumentParser(
+        prog="acme-sim", description="Simulate an ACME scene (Younkin 1991): objects as particle lattices "
+        "joined by springs, colliding, denting and breaking.  Writes one frame file per stored frame "
+        "and stats.csv.", epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("scene", help="scene file (see README, 'Scene files')")
+    ap.add_argument("-o", "--output", default="frames", metavar="DIR", help="output folder (default: frames)")
+    ap.add_argument("--engine", default="linked", choices=["linked", "numpy"],
+                    help="stepper: linked (the thesis's lists, the reference) or numpy")
+    ap.add_argument("--frames", type=_positive_int, metavar="N", help="frames to store, frame 0 included")
+    ap.add_argument("--interval", type=_positive_int, metavar="K", help="store a frame every K time intervals")
+    ap.add_argument("--frame-time", type=_positive_float, metavar="T", help="store a frame every T of simulated time")
+    ap.add_argument("--classic", action="store_true", help="every 1991 method choice (thesis integrator, damping, "
+                    "timestep rule, axial springs)")
+    for key, (choices, default, classic) in METHODS.items():
+        ap.add_argument(f"--{key}", choices=choices, help=f"default {default}; 1991: {classic}")
+    ap.add_argument("--force", action="store_true", help="replace frames already in the output folder")
+    ap.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+    return ap
+
+
+def _err(message):
+    sys.stderr.write(f"acme-sim: {message}\n")
+
+
+def sim_main(argv=None):
+    args = sim_parser().parse_args(argv)
+    from .simulation import Progress, Simulation
+    try:
+        scene = parse_scene(args.scene)
+        if args.engine == "numpy":
+            from .engines import ENGINES
+            if "numpy" not in ENGINES:
+                _err("--engine numpy is not implemented yet; use --engine linked")
+                return 2
+        sim = Simulation(scene, engine=args.engine, classic=args.classic,
+                         methods={key: getattr(args, key) for key in METHODS},
+                         frames=args.frames, interval=args.interval, frame_time=args.frame_time)
+    except SceneError as exc:
+        sys.stderr.write(f"{exc}\n")
+        return 2
+    folder = args.output
+    existing = list_frames(folder)
+    stats_path = os.path.join(folder, STATS_NAME)
+    if existing or os.path.exists(stats_path):
+        if not args.force:
+            _err(f"{folder} already holds {len(existing)} frame file(s); use --force to replace them, "
+                 f"or -o to choose another folder")
+            return 2
+        for path in existing + ([stats_path] if os.path.exists(stats_path) else []):
+            os.remove(path)
+    progress = None if args.quiet else Progress(sim.frames)
+    try:
+        stored = sim.run(folder, progress)
+    except UnstableError as exc:
+        if progress and progress.tty:
+            sys.stderr.write("\n")
+        _err(f"{exc}; frames written so far are in {folder}")
+        return 3
+    except KeyboardInterrupt:
+        sys.stderr.write("\n")
+        _err(f"interrupted at step {sim.world.step}; the frames written so far are whole, in {folder}")
+        return 130
+    except OSError as exc:
+        _err(f"cannot write frames to {folder}: {exc.strerror or exc}")
+        return 2
+    try:
+        m = sim.methods
+        print(f"{stored} frames, {sim.world.step} steps, t = {sim.world.time:.6g}, "
+              f"{sim.world.particle_count()} particles -> {folder}  "
+              f"[{m['integrator']}, {m['damping']}, {m['timestep']}, {m['springs']}]")
+    except BrokenPipeError:
+        pass
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(sim_main())

@@ -1,0 +1,13 @@
+"""The steppers: ``linked`` (the thesis's lists, literally) and, later,
+``numpy`` (the same model vectorised).  ``make_engine(name, world)``."""
+
+from .linked import LinkedEngine
+
+ENGINES = {"linked": LinkedEngine}
+
+
+def make_engine(name, world):
+    try:
+        return ENGINES[name](world)
+    except KeyError:
+        raise ValueError(f"unknown engine '{name}' (choose from {', '.join(ENGINES)})") from None

@@ -1,0 +1,216 @@
+"""The literal engine: one time interval of ACME, walking the linked lists.
+
+This is the readable reference.  One interval, in the thesis's order:
+
+1. **Timestep** (ch. 4): ``timestep.choose_timestep`` from d_min, d_max,
+   s_max, k_max and m_min of the last force evaluation.
+2. **Update** (5.5, 5.6): every movable particle, walked along its object's
+   particle list.  ``integrator thesis``: p ← p + v·t + ½·a·t², v ← v + a·t.
+   ``integrator verlet`` (velocity Verlet): the same position update, then
+   v ← v + ½·a·t now and v ← v + ½·a_new·t after step 3.
+3. **Forces at the new positions** (ch. 3 and 5): re-file peripheral
+   particles in their voxel lists, build the collision list, then bumper
+   forces on every colliding pair (5.2-5.4) and internal forces on every
+   affected particle (5.7, 5.8); every acceleration is complete before any
+   particle moves again.  Dents and fractures are checked on each spring as
+   its length is measured (``fracture.SpringCheck``); objects that lost a
+   spring are tested for separation and redefined (``fracture``).
+4. **Marking newly affected particles** (ch. 5): neighbours of every
+   affected particle are marked with the temporary classes, then the list is
+   walked again to drop the temporary marks.
+
+Deviation: the thesis integrator evaluates a(x_n) at the start of interval n;
+here the evaluation at the end of interval n−1 is the same evaluation (same
+positions), so both integrators share one loop.
+
+Deviation (``integrator verlet``, the default): the thesis's update
+(5.5)-(5.6) uses the acceleration at the start of the interval for the whole
+velocity change; its amplification matrix for a spring has determinant
+1 + (ω·t)²/2, so it gains energy every step at any t.  Velocity Verlet is the
+same position update with the velocity change split over both ends of the
+interval: symplectic, second order, energy bounded.
+"""
+
+import math
+
+from .. import forces, timestep
+from ..fracture import SpringCheck, separate_broken_objects
+from ..objects import (AFFECTED, AFFECTED_INTERIOR, AFFECTED_INTERIOR_TEMP, AFFECTED_PERIPHERAL,
+                       AFFECTED_PERIPHERAL_TEMP, INTERIOR, PERIPHERAL)
+from ..voxels import detect_collisions
+from .base import Engine, Measure
+
+
+class LinkedEngine(Engine):
+    """Steps the world by walking its object, particle and voxel lists."""
+
+    name = "linked"
+
+    def __init__(self, world):
+        super().__init__(world)
+        self.bumper_state = {}          # (id_a, id_b) -> δ_m of a bumper spring
+        self.wall_state = {}            # (id, axis, side) -> δ_m of a wall bumper
+        self.spring_check = SpringCheck(world)
+        self.collisions = None
+        self.summary = None
+        self.kinetic = 0.0
+        self.s_max = 0.0
+        self._measure_motion()
+        self.evaluate()
+
+    # -- step 3: forces ----------------------------------------------------
+    def evaluate(self):
+        """Accelerations of every particle at the current positions."""
+        w = self.world
+        g = w.gravity
+        for obj in w.objects:
+            if obj.fixed:
+                continue
+            for p in obj.particles():
+                p.acc = list(g)
+        for obj in w.objects:
+            w.voxels.update(obj)
+        self.spring_check.forget_separated(w.d_t)
+        self.collisions = detect_collisions(w.voxels, w.objects, w.d_t, self.spring_check.separated)
+        summary = forces.ForceSummary()
+        forces.bumper_forces(self.collisions, w.d_t, self.hysteretic, self.bumper_state, summary)
+        if w.boundary == "wall":
+            forces.wall_forces(w.objects, w.lo, w.hi, w.d_t, self.hysteretic, self.wall_state, summary)
+        check = self.spring_check if self.spring_check.active else None
+        for obj in w.objects:
+            forces.internal_forces(obj, self.hysteretic, summary, check)
+        self.summary = summary
+        if self.spring_check.pending:
+            separate_broken_objects(w, self.spring_check)
+
+    # -- step 1: timestep inputs -------------------------------------------
+    def timestep_inputs(self):
+        w = self.world
+        s = self.summary
+        d_min, d_max = s.d_min, s.d_max
+        k_max, m_min, omega2 = 0.0, math.inf, 2.0 * s.k_particle_max
+        for obj in w.objects:
+            if obj.n_affected < obj.n_particles:
+                d_min = min(d_min, obj.spacing)     # unaffected springs are at rest
+                d_max = max(d_max, obj.spacing)
+            k_max = max(k_max, obj.k_spring_max)
+            if not obj.fixed:
+                pm = obj.mass / obj.n_particles
+                m_min = min(m_min, pm)
+                omega2 = max(omega2, 2.0 * obj.k_sum_max / pm)
+        if not math.isfinite(m_min):
+            m_min = 1.0
+        gravity = math.sqrt(sum(x * x for x in w.gravity))
+        return timestep.TimestepInputs(d_min, d_max, self.s_max, k_max, m_min, gravity, omega2)
+
+    def advance(self, t_start, t_left=math.inf):
+        """One time interval; returns its t."""
+        w = self.world
+        dt, self.last_trials = timestep.choose_timestep(self.timestep_inputs(), t_start, w.fraction, self.stable, t_left)
+        half = 0.5 * dt * dt
+        kick = 0.5 * dt if self.verlet else dt
+        # step 2: (5.5) p <- p + v t + a t^2 / 2 ; (5.6) v <- v + a t (or half of it)
+        for obj in w.objects:
+            if obj.fixed:
+                continue
+            for p in obj.particles():
+                pos, vel, acc = p.pos, p.vel, p.acc
+                for i in range(len(pos)):
+                    pos[i] += vel[i] * dt + acc[i] * half
+                    vel[i] += acc[i] * kick
+        self.evaluate()
+        if self.verlet:
+            for obj in w.objects:
+                if obj.fixed:
+                    continue
+                for p in obj.particles():
+                    vel, acc = p.vel, p.acc
+                    for i in range(len(vel)):
+                        vel[i] += acc[i] * kick
+        self._mark_newly_affected()
+        self._measure_motion()
+        w.time += dt
+        w.step += 1
+        w.dt = dt
+        return dt
+
+    # -- step 4: marking newly affected particles --------------------------
+    def _mark_newly_affected(self):
+        for obj in self.world.objects:
+            if obj.fixed or (obj.n_affected == 0 and not obj.colliding):
+                continue
+            for p in obj.particles():
+                if p.cls in AFFECTED:
+                    for q in p.neighbours:
+                        if q is None:
+                            continue
+                        if q.cls == PERIPHERAL:
+                            q.cls = AFFECTED_PERIPHERAL_TEMP
+                        elif q.cls == INTERIOR:
+                            q.cls = AFFECTED_INTERIOR_TEMP
+            count = 0
+            for p in obj.particles():
+                if p.cls == AFFECTED_PERIPHERAL_TEMP:
+                    p.cls = AFFECTED_PERIPHERAL
+                elif p.cls == AFFECTED_INTERIOR_TEMP:
+                    p.cls = AFFECTED_INTERIOR
+                if p.cls in AFFECTED:
+                    count += 1
+            obj.n_affected = count
+
+    # -- measurements --------------------------------------------------------
+    def _measure_motion(self):
+        """Kinetic energy, and s_max from the velocities (a fixed object's are 0)."""
+        kinetic = 0.0
+        velocities = []
+        for obj in self.world.objects:
+            if obj.fixed:
+                velocities.append((0.0,) * obj.dim)
+                continue
+            m = obj.mass / obj.n_particles
+            for p in obj.particles():
+                v = p.vel
+                kinetic += 0.5 * m * sum(x * x for x in v)
+                velocities.append(v)
+        self.kinetic = kinetic
+        self.s_max = timestep.velocity_spread(velocities)
+
+    def energy(self):
+        """Total energy now (kinetic + elastic + gravitational)."""
+        return self.kinetic + self.summary.energy + self._gravitational()
+
+    def _gravitational(self):
+        w = self.world
+        if not any(w.gravity):
+            return 0.0
+        ref = w.gravity_reference()
+        total = 0.0
+        for obj in w.objects:
+            if obj.fixed:
+                continue
+            m = obj.mass / obj.n_particles
+            for p in obj.particles():
+                total += m * sum(g * (r - x) for g, r, x in zip(w.gravity, ref, p.pos))
+        return total
+
+    def measure(self):
+        w = self.world
+        momentum = [0.0, 0.0, 0.0]
+        springs = affected = particles = 0
+        for obj in w.objects:
+            particles += obj.n_particles
+            m = obj.mass / obj.n_particles
+            for p in obj.particles():
+                if p.cls in AFFECTED:
+                    affected += 1
+                for d, s in enumerate(p.springs):
+                    if s is not None and s.a is p and s.da == d:
+                        springs += 1
+                if not obj.fixed:
+                    for i, v in enumerate(p.vel):
+                        momentum[i] += m * v
+        return Measure(kinetic=self.kinetic, potential=self.summary.energy,
+                       gravitational=self._gravitational(), momentum=tuple(momentum),
+                       objects=len(w.objects), particles=particles, springs=springs,
+                       colliding_pairs=self.collisions.pair_count(), affected=affected)
+

@@ -1,0 +1,217 @@
+"""Chapter 5, second half: dents and stretches, fractures, testing an object
+for separation (the chain algorithm of Figure 6) and redefining an object.
+
+* **Dents and stretches.**  When a spring's length d leaves its rest length l
+  by more than the dent threshold, |d − l| > dent·l, the rest length becomes
+  d: a group of shortened springs looks like a dent, of lengthened ones like a
+  stretch.  (A hysteretic spring re-rested this way starts unloaded.)
+* **Fractures** (checked first).  When |d − l0| > fracture·l0, l0 the
+  spring's length when the object was created, the spring is removed: the
+  two particles drop each other as neighbours.  A particle that has lost an
+  axial neighbour is on the edge of the object now: an interior one becomes
+  peripheral, goes into its voxel list and the object's peripheral list, and
+  the peripheral count grows.  The object is flagged for a separation test.
+  Two particles whose spring just broke get no bumper force from each other
+  until they have once been farther apart than d_t (SPEC §5).
+* **Testing for separation** (Figure 6).  A queue is seeded with one
+  peripheral particle; a pointer walks the queue and appends each current
+  particle's neighbours that were never queued; a running count of the
+  peripheral particles queued is compared with the object's number of
+  peripheral particles.  Fewer: the object is in pieces.
+* **Redefining an object.**  The same walk, interior particles included:
+  every time the queue is exhausted it holds one piece; the next queue
+  starts from another particle of the old object.  The old object leaves the
+  object list and its voxel lists; each piece goes in as a whole object
+  named ``NAME.1``, ``NAME.2``, … in the order found, keeping the colour and
+  material.
+
+Deviation: the thesis reclassifies two disconnected interior particles as
+peripheral "if both ... are attached to peripheral particles"; here the rule
+is the definition of ch. 5 itself: a particle lacking a spring in one of its
+axial directions is peripheral.  Deviation: a piece's particles keep the
+order they had in the old object's particle list (the queue decides only
+which piece a particle joins), so both engines list them alike.
+"""
+
+from .objects import (AFFECTED, AFFECTED_INTERIOR, AFFECTED_PERIPHERAL, COLLIDING,
+                      INTERIOR, PERIPHERAL, PERIPHERAL_CLASSES, SimObject)
+
+
+class SpringCheck:
+    """Called with each spring and its length as forces are found.
+
+    Returns False when the spring broke (no force from it).  ``pending``
+    collects objects to test for separation, ``separated`` the particle pairs
+    whose spring broke and that have not been d_t apart since.
+    """
+
+    def __init__(self, world):
+        self.world = world
+        self.active = any(obj.dent > 0 or obj.fracture > 0 for obj in world.objects)
+        self.pending = []
+        self.separated = set()
+
+    def __call__(self, spring, d):
+        obj = spring.a.obj
+        if obj.fracture > 0 and abs(d - spring.rest0) > obj.fracture * spring.rest0:
+            self.break_spring(spring)
+            return False
+        if obj.dent > 0 and abs(d - spring.rest) > obj.dent * spring.rest:
+            spring.rest = d
+            spring.dm = 0.0
+            self.world.dented += 1
+        return True
+
+    def break_spring(self, spring):
+        """Remove ``spring``: both particles drop each other as neighbours."""
+        a, b, da = spring.a, spring.b, spring.da
+        a.neighbours[da] = a.springs[da] = None
+        b.neighbours[da ^ 1] = b.springs[da ^ 1] = None
+        a.k_sum -= spring.k_extn
+        b.k_sum -= spring.k_extn
+        self.world.broken += 1
+        self.separated.add((a.id, b.id))
+        self.separated.add((b.id, a.id))
+        for p in (a, b):
+            if p.cls not in PERIPHERAL_CLASSES and spring.axial:
+                expose(self.world, p)
+        obj = a.obj
+        if not obj.needs_separation_test:
+            obj.needs_separation_test = True
+            self.pending.append(obj)
+
+    def forget_separated(self, d_t):
+        """Drop pairs that have been farther apart than d_t."""
+        if not self.separated:
+            return
+        by_id = {}
+        for a_id, b_id in self.separated:
+            by_id.setdefault(a_id, None)
+            by_id.setdefault(b_id, None)
+        for p in self.world.particles():
+            if p.id in by_id:
+                by_id[p.id] = p
+        d_t2 = d_t * d_t
+        keep = set()
+        for a_id, b_id in self.separated:
+            a, b = by_id[a_id], by_id[b_id]
+            if sum((x - y) ** 2 for x, y in zip(a.pos, b.pos)) <= d_t2:
+                keep.add((a_id, b_id))
+        self.separated = keep
+
+
+def expose(world, p):
+    """An interior particle a fracture exposed becomes peripheral (ch. 5)."""
+    p.cls = AFFECTED_PERIPHERAL if p.cls == AFFECTED_INTERIOR else PERIPHERAL
+    obj = p.obj
+    p.next_peripheral = obj.peripheral_head
+    obj.peripheral_head = p
+    obj.n_peripheral += 1
+    world.voxels.insert(p)
+
+
+def chain_count(obj):
+    """Figure 6: the number of peripheral particles reachable from one.
+
+    Returns (count, queue) so callers and traces can see the walk.
+    """
+    seed = obj.peripheral_head
+    if seed is None:
+        return 0, []
+    queue = [seed]
+    queued = {seed.id}
+    count = 1
+    pointer = 0
+    while pointer < len(queue):
+        current = queue[pointer]
+        for q in current.neighbours:
+            if q is not None and q.id not in queued:
+                queued.add(q.id)
+                queue.append(q)
+                if q.cls in PERIPHERAL_CLASSES:
+                    count += 1
+        pointer += 1
+    return count, queue
+
+
+def is_broken(obj):
+    """The separation test: fewer peripheral particles reached than exist."""
+    count, _ = chain_count(obj)
+    return count < obj.n_peripheral
+
+
+def find_pieces(obj):
+    """Redefinition walk: a list of pieces, each a list of particles (in the
+    order of the old particle list), in the order the queues found them."""
+    piece_of = {}
+    pieces = []
+    for start in obj.particles():
+        if start.id in piece_of:
+            continue
+        number = len(pieces)
+        queue = [start]
+        piece_of[start.id] = number
+        pointer = 0
+        while pointer < len(queue):
+            for q in queue[pointer].neighbours:
+                if q is not None and q.id not in piece_of:
+                    piece_of[q.id] = number
+                    queue.append(q)
+            pointer += 1
+        pieces.append([])
+    for p in obj.particles():
+        pieces[piece_of[p.id]].append(p)
+    return pieces
+
+
+def redefine(world, obj, pieces):
+    """Replace ``obj`` in the object list by one object per piece."""
+    world.voxels.remove_object(obj)
+    after = obj.prev
+    world.objects.remove(obj)
+    pmass = obj.mass / obj.n_particles
+    made = []
+    for number, particles in enumerate(pieces, start=1):
+        piece = SimObject.__new__(SimObject)
+        piece.__dict__.update(obj.__dict__)
+        piece.name = f"{obj.name}.{number}"
+        piece.id = world.next_oid
+        world.next_oid += 1
+        piece.prev = piece.next = piece.head = piece.tail = piece.peripheral_head = None
+        piece.n_particles = piece.n_peripheral = piece.n_affected = 0
+        piece.needs_separation_test = False
+        piece.mass = pmass * len(particles)
+        last_per = None
+        for p in particles:
+            p.prev = p.next = p.next_peripheral = None
+            p.obj = piece
+            piece.append(p)
+            if p.cls in AFFECTED:
+                piece.n_affected += 1
+            if p.cls in PERIPHERAL_CLASSES:
+                if last_per is None:
+                    piece.peripheral_head = p
+                else:
+                    last_per.next_peripheral = p
+                last_per = p
+                piece.n_peripheral += 1
+                world.voxels.insert(p)
+        piece.colliding = any(p.cls == COLLIDING for p in particles)
+        piece.k_sum_max = max(p.k_sum for p in particles)
+        world.objects.insert(piece, after=after)
+        after = piece
+        made.append(piece)
+    return made
+
+
+def separate_broken_objects(world, check):
+    """Test every flagged object for separation and redefine those that broke."""
+    pending, check.pending = check.pending, []
+    for obj in pending:
+        obj.needs_separation_test = False
+        if obj.n_particles and is_broken(obj):
+            redefine(world, obj, find_pieces(obj))
+
+
+__all__ = ["SpringCheck", "separate_broken_objects", "chain_count", "is_broken", "find_pieces",
+           "redefine", "expose", "PERIPHERAL", "INTERIOR"]

@@ -1,0 +1,212 @@
+"""Chapter 6, "Animation": the frame files and ``stats.csv`` (SPEC §2-3).
+
+"Results from the simulation are stored in data files and animation is a
+post-simulation function based on the data files."  One file per stored
+frame: the scene extents (so the boundaries can be drawn), the number of
+objects, and per object its name, colour, particle count and the positions
+of its particles:
+
+    ACME-FRAME 1
+    frame 12
+    step 120
+    time 0.0123456789
+    extents 0 0 0 40 40 40
+    objects 2
+    object ball_a 255 0 0 1234
+    x y z                 (one line per particle, 10 significant digits)
+    ...
+
+Files are ``frame0000.txt``, ``frame0001.txt``, … (at least 4 digits).  Every
+file, ``stats.csv`` included, is written to a temporary name in the same
+folder and renamed, so a file on disk is always whole.
+
+``read_frame`` parses a frame back (for the animator and the tests) and
+raises ``FrameError`` naming the file and line of anything malformed.
+"""
+
+import os
+import re
+
+import numpy as np
+
+MAGIC = "ACME-FRAME 1"
+FRAME_RE = re.compile(r"^frame(\d{4,})\.txt$")
+STATS_NAME = "stats.csv"
+STATS_COLUMNS = ("frame", "step", "time", "dt", "kinetic", "potential", "momentum_x", "momentum_y",
+                 "momentum_z", "objects", "particles", "springs", "broken", "dented",
+                 "colliding_pairs", "affected")
+
+
+class FrameError(Exception):
+    """A malformed frame file: ``path:line: message``."""
+
+    def __init__(self, path, line, message):
+        self.path, self.line, self.message = path, line, message
+        where = f"{path}:{line}" if line else f"{path}"
+        super().__init__(f"{where}: {message}")
+
+
+def frame_name(number, total):
+    width = max(4, len(str(max(0, total - 1))))
+    return f"frame{number:0{width}d}.txt"
+
+
+def _atomic_write(path, text):
+    folder, name = os.path.split(path)
+    tmp = os.path.join(folder, f".{name}.tmp")
+    with open(tmp, "w", encoding="ascii") as handle:
+        handle.write(text)
+    os.replace(tmp, path)
+
+
+def _fmt(x):
+    return f"{x:.10g}"
+
+
+def format_positions(positions):
+    """Positions (n × dim, array or nested lists) as text lines."""
+    arr = np.asarray(positions, dtype=np.float64)
+    if arr.size == 0:
+        return ""
+    rows = arr.tolist()
+    return "\n".join(" ".join(_fmt(x) for x in row) for row in rows) + "\n"
+
+
+def write_frame(path, number, step, time, lo, hi, objects):
+    """``objects``: iterable of (name, (r, g, b), positions)."""
+    objects = list(objects)
+    parts = [f"{MAGIC}\nframe {number}\nstep {step}\ntime {time:.12g}\n",
+             "extents " + " ".join(f"{x:.12g}" for x in (*lo, *hi)) + "\n",
+             f"objects {len(objects)}\n"]
+    for name, color, positions in objects:
+        count = len(positions)
+        parts.append(f"object {name} {color[0]} {color[1]} {color[2]} {count}\n")
+        parts.append(format_positions(positions))
+    _atomic_write(path, "".join(parts))
+
+
+def list_frames(folder):
+    """Frame files in ``folder``, sorted by frame number."""
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return []
+    found = [(int(m.group(1)), name) for name in names if (m := FRAME_RE.match(name))]
+    return [os.path.join(folder, name) for _, name in sorted(found)]
+
+
+class StatsWriter:
+    """Accumulates ``stats.csv`` rows and rewrites the file atomically."""
+
+    def __init__(self, folder):
+        self.path = os.path.join(folder, STATS_NAME)
+        self.rows = [",".join(STATS_COLUMNS)]
+
+    def add(self, row):
+        values = []
+        for key in STATS_COLUMNS:
+            v = row[key]
+            values.append(str(v) if isinstance(v, (int, np.integer)) else f"{v:.10g}")
+        self.rows.append(",".join(values))
+        _atomic_write(self.path, "\n".join(self.rows) + "\n")
+
+
+def read_stats(folder):
+    """stats.csv as a list of dicts of floats (ints where whole)."""
+    path = os.path.join(folder, STATS_NAME)
+    with open(path, encoding="ascii") as handle:
+        header = handle.readline().strip().split(",")
+        out = []
+        for line in handle:
+            if line.strip():
+                out.append({k: float(v) for k, v in zip(header, line.strip().split(","))})
+    return out
+
+
+class Frame:
+    """A frame read back: header values and per-object (name, colour, positions)."""
+
+    def __init__(self, path, number, step, time, lo, hi, objects):
+        self.path, self.number, self.step, self.time = path, number, step, time
+        self.lo, self.hi, self.objects = lo, hi, objects
+
+    @property
+    def dim(self):
+        return len(self.lo)
+
+
+def read_frame(path):
+    """Parse one frame file; raises FrameError on anything malformed."""
+    try:
+        with open(path, encoding="ascii") as handle:
+            lines = handle.read().split("\n")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise FrameError(path, None, f"cannot read frame file: {exc}") from None
+    pos = 0
+
+    def next_line(what):
+        nonlocal pos
+        if pos >= len(lines) or (pos == len(lines) - 1 and lines[pos] == ""):
+            raise FrameError(path, pos + 1, f"file ends early: expected {what}")
+        pos += 1
+        return lines[pos - 1]
+
+    def keyed(key, count, cast):
+        line = next_line(f"'{key}' line")
+        words = line.split()
+        if not words or words[0] != key or (count is not None and len(words) != count + 1):
+            raise FrameError(path, pos, f"expected '{key}' with {count} value(s), got '{line[:60]}'")
+        try:
+            return [cast(w) for w in words[1:]]
+        except ValueError:
+            raise FrameError(path, pos, f"bad number in '{line[:60]}'") from None
+
+    if next_line("the header 'ACME-FRAME 1'").strip() != MAGIC:
+        raise FrameError(path, 1, f"not an ACME frame file (first line must be '{MAGIC}')")
+    (number,) = keyed("frame", 1, int)
+    (step,) = keyed("step", 1, int)
+    (time,) = keyed("time", 1, float)
+    ext = keyed("extents", None, float)
+    if len(ext) not in (4, 6):
+        raise FrameError(path, pos, f"extents needs 4 or 6 numbers, got {len(ext)}")
+    dim = len(ext) // 2
+    (count,) = keyed("objects", 1, int)
+    objects = []
+    for _ in range(count):
+        line = next_line("an 'object NAME R G B N' line")
+        words = line.split()
+        if len(words) != 6 or words[0] != "object":
+            raise FrameError(path, pos, f"expected 'object NAME R G B N', got '{line[:60]}'")
+        try:
+            color = tuple(int(w) for w in words[2:5])
+            n = int(words[5])
+        except ValueError:
+            raise FrameError(path, pos, f"bad number in '{line[:60]}'") from None
+        start = pos
+        block = lines[start:start + n]
+        if len(block) < n or (n and block[-1] == "" and start + n == len(lines)):
+            raise FrameError(path, len(lines), f"file ends early: object '{words[1]}' needs {n} particle lines")
+        arr = _parse_block(path, block, start, n, dim)
+        pos = start + n
+        objects.append((words[1], color, arr))
+    return Frame(path, number, step, time, tuple(ext[:dim]), tuple(ext[dim:]), objects)
+
+
+def _parse_block(path, block, start, n, dim):
+    """n particle lines of dim numbers each, fast; the slow walk only to name
+    the bad line."""
+    words = " ".join(block).split()
+    if len(words) == n * dim:
+        try:
+            return np.array(words, dtype=np.float64).reshape(n, dim)
+        except ValueError:
+            pass
+    for i, row in enumerate(block):
+        vals = row.split()
+        if len(vals) != dim:
+            raise FrameError(path, start + i + 1, f"particle line needs {dim} numbers, got '{row[:60]}'")
+        try:
+            [float(x) for x in vals]
+        except ValueError:
+            raise FrameError(path, start + i + 1, f"bad number in particle line '{row[:60]}'") from None
+    raise FrameError(path, start + 1, "bad particle lines")

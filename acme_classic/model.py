@@ -1,0 +1,133 @@
+"""The world both engines step: the object list, the voxel grid and the
+scene-wide constants, built from a validated ``Scene``.
+
+``build_world`` runs chapter 2 for every object (``creation.make_grid`` then
+``objects.define_object``), inserts the objects in the doubly linked object
+list, fixes the collision tolerance d_t (ch. 3) and files every peripheral
+particle in its voxel list.  It also makes the checks that need the objects'
+grids, as ``FILE:LINE`` errors: particle counts that would not fit in memory,
+objects outside the extents, objects that overlap at the start.
+"""
+
+import os
+
+from . import creation
+from .errors import SceneError
+from .objects import ObjectList, define_object
+from .voxels import VoxelGrid
+
+# Rough resident bytes per particle, per engine (measured on the 20-cell
+# sphere pair; see README "Memory").
+BYTES_PER_PARTICLE = {"linked": 3000, "numpy": 600}
+
+
+def _memory_bytes():
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return 8 << 30
+
+
+def _fmt_bytes(n):
+    for unit in ("B", "KB", "MB", "GB", "TB", "PB"):
+        if n < 1024 or unit == "PB":
+            return f"{n:.3g} {unit}"
+        n /= 1024.0
+
+
+class World:
+    """Everything an engine steps: objects, voxels, constants, counters."""
+
+    def __init__(self, scene, methods):
+        self.scene = scene
+        self.path = scene.path
+        self.dim = scene.dim
+        self.lo, self.hi = scene.lo, scene.hi
+        self.methods = dict(methods)
+        self.fraction = scene.fraction
+        self.gravity = tuple(scene.gravity) if scene.gravity else (0.0,) * scene.dim
+        self.boundary = scene.boundary
+        self.objects = ObjectList()
+        self.d_t = 0.0
+        self.voxels = None
+        self.next_pid = 0
+        self.next_oid = 0
+        self.time = 0.0
+        self.step = 0
+        self.dt = 0.0
+        self.broken = 0
+        self.dented = 0
+
+    @property
+    def hysteretic(self):
+        return self.methods["damping"] == "hysteretic"
+
+    @property
+    def diagonal(self):
+        return self.methods["springs"] == "diagonal"
+
+    def particles(self):
+        for obj in self.objects:
+            yield from obj.particles()
+
+    def particle_count(self):
+        return sum(obj.n_particles for obj in self.objects)
+
+    def gravity_reference(self):
+        """The box corner furthest along g: gravitational energy is 0 there."""
+        return tuple(l if g < 0 else h for g, l, h in zip(self.gravity, self.lo, self.hi))
+
+
+def build_world(scene, methods, engine="linked"):
+    """Create and define every object of ``scene`` (ch. 2) into a ``World``."""
+    world = World(scene, methods)
+    path = scene.path
+    limit = 0.8 * _memory_bytes()
+    per_particle = BYTES_PER_PARTICLE.get(engine, 3000)
+    total = 0
+    for spec in scene.objects:
+        estimate = creation.estimate_particles(spec)
+        total += estimate
+        if total * per_particle > limit:
+            raise SceneError(path, spec.lines["cells"],
+                             f"object '{spec.name}': cells {spec.cells} makes a grid of {estimate:.3g} cells; "
+                             f"the scene would need up to {total:.3g} particles, about {_fmt_bytes(total * per_particle)} "
+                             f"with the {engine} engine, more than this machine's {_fmt_bytes(limit / 0.8)} of memory")
+        lo, hi = creation.object_bounds(spec)
+        for axis in range(scene.dim):
+            if lo[axis] < scene.lo[axis] or hi[axis] > scene.hi[axis]:
+                name = "xyz"[axis]
+                raise SceneError(path, spec.line,
+                                 f"object '{spec.name}' lies outside the extents: {name} from {lo[axis]:g} to {hi[axis]:g}, "
+                                 f"the scene from {scene.lo[axis]:g} to {scene.hi[axis]:g}")
+    grids = {}
+    for spec in scene.objects:
+        grid = creation.make_grid(spec)
+        obj = define_object(spec, grid, world.next_oid, world.next_pid, world.diagonal)
+        world.next_oid += 1
+        world.next_pid += obj.n_particles
+        world.objects.append(obj)
+        grids[obj.id] = (spec, grid)
+    _check_overlaps(world, grids)
+    world.d_t = max(obj.spacing for obj in world.objects)
+    world.voxels = VoxelGrid(scene.lo, scene.hi, scene.voxels, world.d_t)
+    for obj in world.objects:
+        for p in obj.peripherals():
+            world.voxels.insert(p)
+    return world
+
+
+def _check_overlaps(world, grids):
+    """Objects that overlap at the start: a particle of one inside another's grid."""
+    objs = list(world.objects)
+    for j, b in enumerate(objs):
+        spec_b, grid_b = grids[b.id]
+        counts = grid_b.cell.shape
+        for a in objs[:j]:
+            for p in a.particles():
+                idx = tuple(int(round((x - o) / grid_b.spacing)) for x, o in zip(p.pos, grid_b.origin))
+                if all(0 <= i < n for i, n in zip(idx, counts)) and grid_b.cell[idx] != creation.UNDEFINED:
+                    where = ", ".join(f"{x:g}" for x in p.pos)
+                    raise SceneError(world.path, spec_b.line,
+                                     f"objects '{a.name}' and '{b.name}' overlap at the start "
+                                     f"(a particle of '{a.name}' at ({where}) lies inside '{b.name}')")

@@ -1,0 +1,460 @@
+"""The scene file (SPEC §1): plain text in, a validated ``Scene`` out.
+
+The thesis read "all user input ... entirely from a data file before anything
+else is done" (ch. 7).  This module is that data file's grammar:
+
+    extents 0 0 40 40            # 4 numbers: 2D scene, 6 numbers: 3D scene
+    frames 50
+    object left                  # one block per object (ch. 2 attributes)
+      type circle
+      velocity 2 0
+      color 255 0 0
+      mass 1
+      youngs 2000
+      restitution 0.8
+      cells 20
+      center 10 20
+      radius 6
+    end
+
+Every error is a ``SceneError`` naming ``FILE:LINE`` and what is wrong; the
+whole file is checked before any object is created, so a bad scene writes
+nothing.  Shape geometry that needs the object grid (overlaps, particle counts)
+is checked later by ``creation.build_world`` with the same kind of error.
+
+Required in an object block: ``type``, ``mass``, ``youngs``, ``restitution``,
+``cells`` and the shape data.  Optional: ``velocity`` (0), ``spin`` (0),
+``color`` (255 255 255), ``dent`` (0, never), ``fracture`` (0, never),
+``fixed`` (no).
+"""
+
+import math
+import re
+from dataclasses import dataclass, field
+
+from .errors import SceneError
+
+# ---------------------------------------------------------------------------
+# Table I of the thesis: object types and identification numbers.
+TYPE_NAMES = {0: "circle", 1: "sphere", 2: "polygon", 3: "mesh", 4: "curve", 5: "surface"}
+TYPE_IDS = {name: num for num, name in TYPE_NAMES.items()}
+TYPE_DIM = {0: 2, 1: 3, 2: 2, 3: 3, 4: 2, 5: 3}
+IMPLEMENTED_TYPES = {0, 1, 2}
+
+# Methods (SPEC §1 "Methods"): (default, classic) for each choice.
+METHODS = {
+    "integrator": (("thesis", "verlet"), "verlet", "thesis"),
+    "damping": (("thesis", "hysteretic"), "hysteretic", "thesis"),
+    "timestep": (("thesis", "stable"), "stable", "thesis"),
+    "springs": (("axial", "diagonal"), "diagonal", "axial"),
+}
+
+GLOBAL_KEYWORDS = {
+    "extents", "frames", "interval", "fraction", "voxels", "frame_time",
+    "gravity", "boundary", "classic", *METHODS,
+}
+OBJECT_KEYWORDS = {
+    "type", "velocity", "spin", "color", "colour", "mass", "youngs",
+    "restitution", "dent", "fracture", "cells", "fixed",
+}
+# Shape data keywords, by the object type they belong to.
+SHAPE_KEYWORDS = {
+    0: {"center", "radius"},
+    1: {"center", "radius"},
+    2: {"vertex"},
+    3: {"vertex", "edge", "face"},
+    4: {"degree", "control", "knots"},
+    5: {"degree", "size", "control", "knots_u", "knots_v"},
+}
+ALL_SHAPE_KEYWORDS = set().union(*SHAPE_KEYWORDS.values())
+# Shape keywords that may appear many times in one shape.
+REPEATABLE = {"vertex", "edge", "face", "control"}
+
+NAME_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
+
+
+@dataclass
+class Shape:
+    """One closed shape of an object: its data lines, keyword -> [(values, line)]."""
+
+    line: int
+    data: dict = field(default_factory=dict)
+
+    def one(self, key):
+        """The single (values, line) of ``key``, or None."""
+        entries = self.data.get(key)
+        return entries[0] if entries else None
+
+
+@dataclass
+class ObjectSpec:
+    """An object block as the user wrote it (ch. 2 "object attributes")."""
+
+    name: str
+    line: int
+    type: int = None
+    velocity: tuple = None
+    spin: tuple = None
+    color: tuple = (255, 255, 255)
+    mass: float = None
+    youngs: float = None
+    restitution: float = None
+    dent: float = 0.0
+    fracture: float = 0.0
+    cells: int = None
+    fixed: bool = False
+    shapes: list = field(default_factory=list)
+    lines: dict = field(default_factory=dict)   # attribute -> line number
+
+
+@dataclass
+class Scene:
+    """A validated scene: global directives and object blocks (SPEC §1)."""
+
+    path: str
+    dim: int = None
+    lo: tuple = None
+    hi: tuple = None
+    frames: int = 100
+    interval: int = 1
+    fraction: float = 0.5
+    voxels: int = 8
+    frame_time: float = None
+    gravity: tuple = None
+    boundary: str = "open"
+    classic: bool = False
+    method_directives: dict = field(default_factory=dict)   # as written
+    objects: list = field(default_factory=list)
+    lines: dict = field(default_factory=dict)
+
+    def methods(self, classic_flag=False, overrides=None):
+        """The four method choices in force.
+
+        Precedence, weakest first: defaults, ``classic yes``, the scene's own
+        ``integrator``/``damping``/``timestep``/``springs`` lines, the
+        ``--classic`` flag, then the individual flags (``overrides``).
+        """
+        chosen = {key: default for key, (_, default, _) in METHODS.items()}
+        if self.classic:
+            chosen.update({key: classic for key, (_, _, classic) in METHODS.items()})
+        chosen.update(self.method_directives)
+        if classic_flag:
+            chosen.update({key: classic for key, (_, _, classic) in METHODS.items()})
+        for key, value in (overrides or {}).items():
+            if value is not None:
+                chosen[key] = value
+        return chosen
+
+
+# ---------------------------------------------------------------------------
+# Number parsing with FILE:LINE errors.
+
+class _Reader:
+    def __init__(self, path):
+        self.path = path
+
+    def fail(self, line, message):
+        raise SceneError(self.path, line, message)
+
+    def number(self, token, line, what):
+        try:
+            value = float(token)
+        except ValueError:
+            self.fail(line, f"{what}: '{token}' is not a number")
+        if not math.isfinite(value):
+            self.fail(line, f"{what}: '{token}' is not a finite number")
+        return value
+
+    def integer(self, token, line, what):
+        value = self.number(token, line, what)
+        if value != int(value):
+            self.fail(line, f"{what} must be a whole number, got {token}")
+        return int(value)
+
+    def numbers(self, tokens, line, what, count=None):
+        if count is not None and len(tokens) not in (count if isinstance(count, tuple) else (count,)):
+            want = " or ".join(str(c) for c in (count if isinstance(count, tuple) else (count,)))
+            self.fail(line, f"{what} needs {want} numbers, got {len(tokens)}")
+        return tuple(self.number(tok, line, what) for tok in tokens)
+
+    def yes_no(self, tokens, line, what):
+        if len(tokens) != 1 or tokens[0].lower() not in ("yes", "no"):
+            self.fail(line, f"{what} must be yes or no, got '{' '.join(tokens)}'")
+        return tokens[0].lower() == "yes"
+
+
+def parse_scene(path):
+    """Read and validate the scene file at ``path``."""
+    try:
+        with open(path, encoding="utf-8") as handle:
+            text = handle.read()
+    except OSError as exc:
+        raise SceneError(path, None, f"cannot read scene file: {exc.strerror}") from None
+    except UnicodeDecodeError:
+        raise SceneError(path, None, "scene file is not UTF-8 text") from None
+    return parse_scene_text(text, path)
+
+
+def parse_scene_text(text, path="<scene>"):
+    """Parse scene text; ``path`` is used in error messages."""
+    rd = _Reader(path)
+    scene = Scene(path=path)
+    current = None          # ObjectSpec being read
+    shape = None            # its current Shape
+    names = {}
+
+    for lineno, raw in enumerate(text.splitlines(), start=1):
+        tokens = raw.split("#", 1)[0].split()
+        if not tokens:
+            continue
+        key, args = tokens[0].lower(), tokens[1:]
+
+        if key == "object":
+            if current is not None:
+                rd.fail(lineno, f"'object' inside object '{current.name}' (missing 'end' for the block at line {current.line})")
+            if len(args) != 1:
+                rd.fail(lineno, "object needs exactly one name: object NAME")
+            name = args[0]
+            if not NAME_RE.match(name):
+                rd.fail(lineno, f"object name '{name}' may hold only letters, digits, _ - .")
+            if name in names:
+                rd.fail(lineno, f"object name '{name}' is already used at line {names[name]}")
+            names[name] = lineno
+            current = ObjectSpec(name=name, line=lineno)
+            shape = Shape(line=lineno)
+            current.shapes.append(shape)
+            continue
+
+        if key == "end":
+            if current is None:
+                rd.fail(lineno, "'end' without an 'object' block")
+            if args:
+                rd.fail(lineno, "'end' takes no arguments")
+            current.lines["end"] = lineno
+            scene.objects.append(current)
+            current = shape = None
+            continue
+
+        if current is None:
+            if key in GLOBAL_KEYWORDS:
+                _global_directive(rd, scene, key, args, lineno)
+            elif key in OBJECT_KEYWORDS or key in ALL_SHAPE_KEYWORDS or key == "shape":
+                rd.fail(lineno, f"'{key}' is an object attribute; it belongs inside an 'object NAME ... end' block")
+            else:
+                rd.fail(lineno, f"unknown keyword '{tokens[0]}'")
+            continue
+
+        # Inside an object block.
+        if key == "shape":
+            if args:
+                rd.fail(lineno, "'shape' takes no arguments")
+            if not shape.data:
+                rd.fail(lineno, "'shape' starts another shape, but the one before it has no data yet")
+            shape = Shape(line=lineno)
+            current.shapes.append(shape)
+        elif key in OBJECT_KEYWORDS:
+            _object_attribute(rd, scene, current, key, args, lineno)
+        elif key in ALL_SHAPE_KEYWORDS:
+            if key not in REPEATABLE and key in shape.data:
+                rd.fail(lineno, f"'{key}' given twice in one shape (first at line {shape.data[key][0][1]}); start another with 'shape'")
+            shape.data.setdefault(key, []).append((args, lineno))
+        elif key in GLOBAL_KEYWORDS:
+            rd.fail(lineno, f"'{key}' is a global directive; it belongs before the object blocks, not inside object '{current.name}'")
+        else:
+            rd.fail(lineno, f"unknown keyword '{tokens[0]}' in object '{current.name}'")
+
+    if current is not None:
+        rd.fail(current.line, f"object '{current.name}' has no 'end'")
+    _validate(rd, scene)
+    return scene
+
+
+def _global_directive(rd, scene, key, args, line):
+    if key in scene.lines:
+        rd.fail(line, f"'{key}' given twice (first at line {scene.lines[key]})")
+    scene.lines[key] = line
+    if key == "extents":
+        vals = rd.numbers(args, line, "extents", (4, 6))
+        dim = len(vals) // 2
+        lo, hi = vals[:dim], vals[dim:]
+        for axis in range(dim):
+            if not hi[axis] > lo[axis]:
+                rd.fail(line, f"extents: upper corner must exceed lower corner on axis {'xyz'[axis]} ({lo[axis]} >= {hi[axis]})")
+        scene.dim, scene.lo, scene.hi = dim, lo, hi
+    elif key in ("frames", "interval", "voxels"):
+        if len(args) != 1:
+            rd.fail(line, f"{key} needs one whole number")
+        value = rd.integer(args[0], line, key)
+        if value < 1:
+            rd.fail(line, f"{key} must be at least 1, got {value}")
+        setattr(scene, key, value)
+    elif key == "fraction":
+        if len(args) != 1:
+            rd.fail(line, "fraction needs one number")
+        value = rd.number(args[0], line, "fraction")
+        if not 0 < value <= 1:
+            rd.fail(line, f"fraction must be in (0, 1], got {args[0]}")
+        scene.fraction = value
+    elif key == "frame_time":
+        if len(args) != 1:
+            rd.fail(line, "frame_time needs one number")
+        value = rd.number(args[0], line, "frame_time")
+        if value <= 0:
+            rd.fail(line, f"frame_time must be > 0, got {args[0]}")
+        scene.frame_time = value
+    elif key == "gravity":
+        scene.gravity = rd.numbers(args, line, "gravity", (2, 3))
+    elif key == "boundary":
+        if len(args) != 1 or args[0].lower() not in ("open", "wall"):
+            rd.fail(line, f"boundary must be open or wall, got '{' '.join(args)}'")
+        scene.boundary = args[0].lower()
+    elif key == "classic":
+        scene.classic = rd.yes_no(args, line, "classic")
+    else:  # a method
+        choices = METHODS[key][0]
+        if len(args) != 1 or args[0].lower() not in choices:
+            rd.fail(line, f"{key} must be {' or '.join(choices)}, got '{' '.join(args)}'")
+        scene.method_directives[key] = args[0].lower()
+
+
+def _object_attribute(rd, scene, obj, key, args, line):
+    if key == "colour":
+        key = "color"
+    if key in obj.lines:
+        rd.fail(line, f"'{key}' given twice in object '{obj.name}' (first at line {obj.lines[key]})")
+    obj.lines[key] = line
+    if key == "type":
+        if len(args) != 1:
+            rd.fail(line, "type needs one value: 0-5 or circle, sphere, polygon, mesh, curve, surface")
+        word = args[0].lower()
+        if word in TYPE_IDS:
+            obj.type = TYPE_IDS[word]
+        else:
+            try:
+                obj.type = int(word)
+            except ValueError:
+                rd.fail(line, f"unknown object type '{args[0]}' (0-5 or circle, sphere, polygon, mesh, curve, surface)")
+            if obj.type not in TYPE_NAMES:
+                rd.fail(line, f"object type must be 0-5, got {args[0]}")
+    elif key in ("velocity", "spin"):
+        obj.lines[key] = line
+        setattr(obj, key, rd.numbers(args, line, key))
+    elif key == "color":
+        if len(args) != 3:
+            rd.fail(line, f"color needs 3 numbers (red green blue), got {len(args)}")
+        rgb = tuple(rd.integer(tok, line, "color") for tok in args)
+        if any(not 0 <= c <= 255 for c in rgb):
+            rd.fail(line, f"color values must be in 0..255, got {' '.join(args)}")
+        obj.color = rgb
+    elif key in ("mass", "youngs", "restitution", "dent", "fracture"):
+        if len(args) != 1:
+            rd.fail(line, f"{key} needs one number")
+        value = rd.number(args[0], line, key)
+        if key in ("mass", "youngs") and value <= 0:
+            rd.fail(line, f"{key} must be > 0, got {args[0]}")
+        if key == "restitution" and not 0 < value <= 1:
+            rd.fail(line, f"restitution must be in (0, 1], got {args[0]}")
+        if key == "dent" and not 0 <= value < 1:
+            rd.fail(line, f"dent must be in [0, 1) (a fraction of the rest length), got {args[0]}")
+        if key == "fracture" and value < 0:
+            rd.fail(line, f"fracture must be >= 0 (a fraction of the creation length), got {args[0]}")
+        setattr(obj, key, value)
+    elif key == "cells":
+        if len(args) != 1:
+            rd.fail(line, "cells needs one whole number")
+        value = rd.integer(args[0], line, "cells")
+        if value < 2:
+            rd.fail(line, f"cells must be at least 2, got {value}")
+        obj.cells = value
+    elif key == "fixed":
+        obj.fixed = rd.yes_no(args, line, "fixed")
+
+
+def _validate(rd, scene):
+    """Whole-scene checks once every line is read."""
+    if scene.dim is None:
+        rd.fail(None, "missing 'extents' (x0 y0 x1 y1 for 2D, x0 y0 z0 x1 y1 z1 for 3D)")
+    dim = scene.dim
+    if scene.gravity is not None and len(scene.gravity) != dim:
+        rd.fail(scene.lines["gravity"], f"gravity needs {dim} numbers in a {dim}D scene, got {len(scene.gravity)}")
+    if not scene.objects:
+        rd.fail(None, "the scene has no objects (add an 'object NAME ... end' block)")
+    for obj in scene.objects:
+        for attr in ("type", "mass", "youngs", "restitution", "cells"):
+            if getattr(obj, attr) is None:
+                rd.fail(obj.line, f"object '{obj.name}' is missing '{attr}'")
+        tname = TYPE_NAMES[obj.type]
+        if TYPE_DIM[obj.type] != dim:
+            rd.fail(obj.lines["type"], f"object '{obj.name}': a {tname} (type {obj.type}) needs a {TYPE_DIM[obj.type]}D scene, but extents make this one {dim}D")
+        obj.velocity = _vector(rd, obj, "velocity", dim, dim)
+        obj.spin = _vector(rd, obj, "spin", 1 if dim == 2 else 3, dim)
+        allowed = SHAPE_KEYWORDS[obj.type]
+        for shape in obj.shapes:
+            for key, entries in shape.data.items():
+                if key not in allowed:
+                    rd.fail(entries[0][1], f"'{key}' is not shape data for a {tname} (type {obj.type}); a {tname} takes {', '.join(sorted(allowed))}")
+            _SHAPE_CHECKS[obj.type](rd, obj, shape, dim)
+        if obj.type not in IMPLEMENTED_TYPES:
+            rd.fail(obj.lines["type"], f"object '{obj.name}': type {obj.type} ({tname}) is not implemented yet")
+
+
+def _vector(rd, obj, key, count, dim):
+    value = getattr(obj, key)
+    if value is None:
+        return (0.0,) * count
+    if len(value) != count:
+        rd.fail(obj.lines[key], f"{key} needs {count} number{'s' if count > 1 else ''} in a {dim}D scene, got {len(value)}")
+    return value
+
+
+def _need(rd, obj, shape, key):
+    entry = shape.one(key)
+    if entry is None:
+        where = "object" if shape.line == obj.line else "shape"
+        rd.fail(shape.line, f"object '{obj.name}': {where} is missing '{key}'")
+    return entry
+
+
+def _check_round(rd, obj, shape, dim):
+    args, line = _need(rd, obj, shape, "center")
+    shape.center = rd.numbers(args, line, "center", dim)
+    args, line = _need(rd, obj, shape, "radius")
+    (radius,) = rd.numbers(args, line, "radius", 1)
+    if radius <= 0:
+        rd.fail(line, f"radius must be > 0, got {args[0]}")
+    shape.radius = radius
+
+
+def _check_polygon(rd, obj, shape, dim):
+    entries = shape.data.get("vertex", [])
+    verts = [rd.numbers(args, line, "vertex", 2) for args, line in entries]
+    if len(verts) < 3:
+        line = entries[-1][1] if entries else shape.line
+        rd.fail(line, f"object '{obj.name}': a polygon needs at least 3 vertices, got {len(verts)}")
+    area = 0.5 * sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(verts, verts[1:] + verts[:1]))
+    if abs(area) <= 1e-12 * max(1.0, max(abs(c) for v in verts for c in v)) ** 2:
+        rd.fail(entries[0][1], f"object '{obj.name}': polygon has zero area (its vertices are on one line)")
+    shape.vertices = verts
+
+
+def _check_mesh(rd, obj, shape, dim):
+    verts = [rd.numbers(args, line, "vertex", 3) for args, line in shape.data.get("vertex", [])]
+    for key, count in (("edge", 4), ("face", None)):
+        for args, line in shape.data.get(key, []):
+            if (count and len(args) != count) or (not count and len(args) < 3):
+                rd.fail(line, f"{key} needs {'4 whole numbers: V1 V2 P1 P2' if count else 'at least 3 vertex numbers'}, got {len(args)}")
+            for tok in args:
+                rd.integer(tok, line, key)
+    shape.vertices = verts
+
+
+def _check_curve(rd, obj, shape, dim):
+    for args, line in shape.data.get("control", []):
+        rd.numbers(args, line, "control", 3 if obj.type == 4 else 4)
+    for key in ("degree", "size", "knots", "knots_u", "knots_v"):
+        for args, line in shape.data.get(key, []):
+            rd.numbers(args, line, key)
+
+
+_SHAPE_CHECKS = {0: _check_round, 1: _check_round, 2: _check_polygon,
+                 3: _check_mesh, 4: _check_curve, 5: _check_curve}

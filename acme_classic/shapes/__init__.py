@@ -1,0 +1,22 @@
+"""Object types of Table I, one module per type (thesis ch. 2).
+
+Each shape module answers two questions about one closed shape, which is all
+the cookie-cutter of ``creation`` needs:
+
+``bounds(shape) -> (lo, hi)``
+    the shape's extents (the grid is placed exactly on them);
+``crossings(shape, axis, fixed) -> [coordinate, ...]``
+    where a scan-line along ``axis`` meets the boundary; ``fixed`` holds the
+    line's coordinates on the other axes in increasing axis order.  The same
+    crossings give the shell (rounded to the nearest cell) and the ray-parity
+    test for a seed (odd count beyond the cell: inside).
+
+``extra_shell(shape)`` (optional) lists boundary points that scan-lines can
+miss, such as polygon vertices.
+"""
+
+from . import round as _round
+from . import polygon as _polygon
+
+# type id -> module
+MODULES = {0: _round, 1: _round, 2: _polygon}

@@ -1,0 +1,163 @@
+"""The run: build the world, step it, store frames (thesis ch. 6 loop).
+
+    scene = parse_scene("input/figure7_circles.dat")
+    run = Simulation(scene, engine="linked")
+    run.run("frames/")              # frame files + stats.csv
+
+"A count of the number of frames that has been generated is maintained.
+After an update for a time interval has been completed, the count is checked
+with the user-supplied frame interval to see if the frame should be saved."
+
+``frames N`` stores N frames in all, frame 0 (the scene before the first
+interval) included, so a run is (N − 1)·K intervals in ``interval K`` mode,
+or lasts (N − 1)·T of simulated time in ``frame_time T`` mode.
+
+Instability (SPEC §1): after every interval the total energy (kinetic +
+elastic + gravitational) is compared with the largest value it had in the
+first interval; more than 100 times that, or anything non-finite, stops the
+run with ``UnstableError`` naming the step and the option that would help.
+The frames written so far stay.
+"""
+
+import math
+import os
+import sys
+import time as _time
+
+from .engines import make_engine
+from .errors import UnstableError
+from .frames import StatsWriter, frame_name, write_frame
+from .model import build_world
+
+RUNAWAY = 100.0
+
+
+class Simulation:
+    def __init__(self, scene, engine="linked", classic=False, methods=None,
+                 frames=None, interval=None, frame_time=None):
+        self.scene = scene
+        self.methods = scene.methods(classic, methods)
+        self.frames = frames if frames is not None else scene.frames
+        if interval is not None:
+            self.interval, self.frame_time = interval, None
+        elif frame_time is not None:
+            self.interval, self.frame_time = scene.interval, frame_time
+        else:
+            self.interval, self.frame_time = scene.interval, scene.frame_time
+        self.world = build_world(scene, self.methods, engine)
+        self.engine = make_engine(engine, self.world)
+        self.energy_ref = abs(self.engine.energy())
+        self.t_next = self.frame_time if self.frame_time else 1.0
+
+    # -- stepping ------------------------------------------------------------
+    def step(self, t_left=math.inf):
+        """One time interval, with the instability check; returns its t."""
+        dt = self.engine.advance(self.t_next, t_left)
+        self.t_next = 2.0 * dt
+        self._check()
+        return dt
+
+    def _check(self):
+        w = self.world
+        energy = self.engine.energy()
+        if w.step <= 1:
+            self.energy_ref = max(self.energy_ref, abs(energy))
+        if not math.isfinite(energy):
+            raise UnstableError(w.step, w.time, "a position or velocity is no longer finite; " + self._remedy())
+        if w.step > 1 and energy > RUNAWAY * self.energy_ref and energy > 1e-300:
+            raise UnstableError(w.step, w.time,
+                                f"total energy {energy:.4g} is more than {RUNAWAY:g}x its first-interval value "
+                                f"{self.energy_ref:.4g}; " + self._remedy())
+
+    def _remedy(self):
+        m = self.methods
+        tips = []
+        if m["timestep"] == "thesis":
+            tips.append("the thesis timestep rule ignores stiffness: use --timestep stable")
+        if m["integrator"] == "thesis":
+            tips.append("the thesis integrator gains energy every step: use --integrator verlet")
+        if not tips:
+            tips.append(f"lower 'fraction' (now {self.world.fraction:g}) or give the objects more cells")
+        return "; ".join(tips)
+
+    def advance_frame(self, number):
+        """Step until frame ``number`` is due."""
+        if self.frame_time:
+            target = number * self.frame_time
+            w = self.world
+            while target - w.time > 1e-12 * self.frame_time:
+                t_left = target - w.time
+                dt = self.step(t_left)
+                if dt == t_left:
+                    w.time = target
+        else:
+            for _ in range(self.interval):
+                self.step()
+
+    # -- frames and stats ------------------------------------------------------
+    def frame_objects(self):
+        self.engine.sync()
+        return [(obj.name, obj.color, [p.pos for p in obj.particles()]) for obj in self.world.objects]
+
+    def stats_row(self, number):
+        m = self.engine.measure()
+        w = self.world
+        mom = tuple(m.momentum) + (0.0,) * (3 - len(m.momentum))
+        return {"frame": number, "step": w.step, "time": w.time, "dt": w.dt,
+                "kinetic": m.kinetic, "potential": m.potential,
+                "momentum_x": mom[0], "momentum_y": mom[1], "momentum_z": mom[2],
+                "objects": m.objects, "particles": m.particles, "springs": m.springs,
+                "broken": w.broken, "dented": w.dented, "colliding_pairs": m.colliding_pairs,
+                "affected": m.affected}
+
+    def write(self, folder, number, stats):
+        w = self.world
+        write_frame(os.path.join(folder, frame_name(number, self.frames)), number, w.step, w.time,
+                    w.lo, w.hi, self.frame_objects())
+        stats.add(self.stats_row(number))
+
+    def run(self, folder, progress=None):
+        """Store all frames in ``folder``; returns the number stored."""
+        os.makedirs(folder, exist_ok=True)
+        stats = StatsWriter(folder)
+        self.write(folder, 0, stats)
+        if progress:
+            progress.update(1, self)
+        for number in range(1, self.frames):
+            self.advance_frame(number)
+            self.write(folder, number, stats)
+            if progress:
+                progress.update(number + 1, self)
+        return self.frames
+
+
+class Progress:
+    """A progress line on stderr: frames done, simulated time, particles,
+    rate, time left.  Rewritten in place on a terminal, one line every few
+    seconds otherwise."""
+
+    def __init__(self, total, stream=None):
+        self.total = total
+        self.stream = stream or sys.stderr
+        self.start = _time.monotonic()
+        self.last = 0.0
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+
+    def update(self, done, sim):
+        now = _time.monotonic()
+        final = done >= self.total
+        if not final and now - self.last < (0.2 if self.tty else 5.0):
+            return
+        self.last = now
+        elapsed = now - self.start
+        rate = (done - 1) / elapsed if elapsed > 0 and done > 1 else 0.0
+        left = (self.total - done) / rate if rate > 0 else float("nan")
+        w = sim.world
+        text = (f"frame {done}/{self.total}  t={w.time:.6g}  step {w.step}  "
+                f"particles {w.particle_count()}  {rate:.3g} frames/s  "
+                + (f"{left:.0f} s left" if math.isfinite(left) else "-- s left"))
+        if self.tty:
+            self.stream.write("\r" + text.ljust(100) + ("\n" if final else ""))
+        else:
+            self.stream.write(text + "\n")
+        self.stream.flush()
