@@ -29,11 +29,11 @@ Forces.
   position or velocity changes (the engines' update comes after).
 
 Only affected particles (colliding, affected peripheral, affected interior)
-get internal forces.  A spring between an affected and an unaffected particle
-is always at rest (the unaffected one and the affected one's side of it have
-moved rigidly so far), so leaving the reaction off the unaffected end loses
-no momentum.  Each spring is computed once and its force applied to both
-affected ends (f_ba = −f_ab), so momentum is conserved to rounding error.
+get internal forces: the springs with at least one affected end are found,
+each once, from one end.  A spring between an affected and an unaffected
+particle is at rest (both ends have moved rigidly so far), up to rounding;
+its force, that rounding, still goes to both ends (f_ba = −f_ab), so
+momentum is conserved to summation rounding, not to stiffness × rounding.
 
 Deviation: ``boundary wall`` (an extension) gives every peripheral particle a
 bumper spring against each wall of the box: rest length d_t/2 (one bumper
@@ -78,9 +78,10 @@ def series(k_a, k_b):
 class ForceSummary:
     """What one force evaluation saw, for the timestep (ch. 4) and the stats."""
 
-    __slots__ = ("d_min", "d_max", "energy", "k_particle_max", "bumpers")
+    __slots__ = ("d_min", "d_max", "energy", "k_particle_max", "bumpers", "contact_gap")
 
     def __init__(self):
+        self.contact_gap = math.inf  # how far the nearest new contact is from starting
         self.d_min = math.inf       # over axial springs evaluated and collision pairs
         self.d_max = 0.0            # over axial springs evaluated
         self.energy = 0.0           # elastic energy, springs and bumpers
@@ -151,6 +152,8 @@ def wall_forces(objects, lo, hi, d_t, hysteretic, state, summary):
             for axis in range(len(pos)):
                 for side, gap in ((0, pos[axis] - lo[axis]), (1, hi[axis] - pos[axis])):
                     if gap >= rest:
+                        if gap - rest < summary.contact_gap:
+                            summary.contact_gap = gap - rest
                         continue
                     delta = gap - rest
                     if hysteretic:
@@ -182,44 +185,42 @@ def internal_forces(obj, hysteretic, summary, spring_check=None):
     """
     if obj.fixed or obj.n_affected == 0 and not obj.colliding:
         return
+    inv_mass = obj.n_particles / obj.mass        # every particle of an object has mass m
+    energy_sum, d_min, d_max = 0.0, summary.d_min, summary.d_max
+    dims = range(obj.dim)
+    dist_of = math.dist
     for p in obj.particles():
         if p.cls not in AFFECTED:
             continue
-        pp = p.pos
+        pp, pa = p.pos, p.acc
         for d, q in enumerate(p.neighbours):
             if q is None:
                 continue
             s = p.springs[d]
-            q_affected = q.cls in AFFECTED
-            if q_affected and s.a is not p:
+            if s.a is not p and q.cls in AFFECTED:
                 continue                          # found from its other end
             qp = q.pos
-            dist2 = 0.0
-            for i in range(len(pp)):
-                dist2 += (qp[i] - pp[i]) * (qp[i] - pp[i])
-            dist = math.sqrt(dist2)
+            dist = dist_of(pp, qp)
             if spring_check is not None and not spring_check(s, dist):
                 continue
-            delta = dist - s.rest
+            delta = dist - s.rest                 # (5.7): |f_i| = k (l_i - d_i)
             if hysteretic:
                 t, s.dm, energy = tension_hysteretic(delta, s.dm, s.k_comp, s.k_extn)
             else:
                 t, energy = tension_thesis(delta, s.k_comp, s.k_extn)
-            summary.energy += energy
+            energy_sum += energy
             if s.axial:
-                if dist < summary.d_min:
-                    summary.d_min = dist
-                if dist > summary.d_max:
-                    summary.d_max = dist
+                if dist < d_min:
+                    d_min = dist
+                if dist > d_max:
+                    d_max = dist
             if t == 0.0 or dist == 0.0:
                 continue
-            scale = t / dist
-            inv = scale / p.mass
-            acc = p.acc
-            for i in range(len(pp)):
-                acc[i] += inv * (qp[i] - pp[i])
-            if q_affected:
-                inv = scale / q.mass
-                acc = q.acc
-                for i in range(len(pp)):
-                    acc[i] -= inv * (qp[i] - pp[i])
+            inv = t / dist * inv_mass             # (5.8): a = Σ f_i / m
+            qa = q.acc
+            for i in dims:
+                f = inv * (qp[i] - pp[i])
+                pa[i] += f
+                qa[i] -= f                        # f_ba = -f_ab, whatever q's class
+    summary.energy += energy_sum
+    summary.d_min, summary.d_max = d_min, d_max

@@ -13,12 +13,12 @@ import os
 
 from . import creation
 from .errors import SceneError
-from .objects import ObjectList, define_object
-from .voxels import VoxelGrid
+from .objects import COLLIDING, PERIPHERAL, ObjectList, define_object
+from .voxels import VoxelGrid, detect_collisions
 
-# Rough resident bytes per particle, per engine (measured on the 20-cell
+# Rough resident bytes per particle, per engine (measured on the 60-cell
 # sphere pair; see README "Memory").
-BYTES_PER_PARTICLE = {"linked": 3000, "numpy": 600}
+BYTES_PER_PARTICLE = {"linked": 3600, "numpy": 600}
 
 
 def _memory_bytes():
@@ -114,7 +114,23 @@ def build_world(scene, methods, engine="linked"):
     for obj in world.objects:
         for p in obj.peripherals():
             world.voxels.insert(p)
+    _check_start_contacts(world, grids)
     return world
+
+
+def _check_start_contacts(world, grids):
+    """Objects whose particles start closer than d_t would start with
+    compressed bumper springs, energy from nowhere: an overlap too."""
+    collisions = detect_collisions(world.voxels, world.objects, world.d_t)
+    for el in collisions:
+        a, b, d = min(el.pairs, key=lambda pair: pair[2])
+        later = el.obj_a if grids[el.obj_a.id][0].line > grids[el.obj_b.id][0].line else el.obj_b
+        raise SceneError(world.path, grids[later.id][0].line,
+                         f"objects '{el.obj_a.name}' and '{el.obj_b.name}' overlap at the start: particles "
+                         f"{d:.4g} apart, closer than the collision tolerance d_t = {world.d_t:.4g} "
+                         f"(the largest particle spacing); move them apart")
+    for p in world.particles():
+        p.cls = p.cls if p.cls != COLLIDING else PERIPHERAL
 
 
 def _check_overlaps(world, grids):

@@ -126,6 +126,7 @@ class Scene:
     method_directives: dict = field(default_factory=dict)   # as written
     objects: list = field(default_factory=list)
     lines: dict = field(default_factory=dict)
+    last_line: int = 1
 
     def methods(self, classic_flag=False, overrides=None):
         """The four method choices in force.
@@ -265,6 +266,7 @@ def parse_scene_text(text, path="<scene>"):
 
     if current is not None:
         rd.fail(current.line, f"object '{current.name}' has no 'end'")
+    scene.last_line = max(1, len(text.splitlines()))
     _validate(rd, scene)
     return scene
 
@@ -373,12 +375,13 @@ def _object_attribute(rd, scene, obj, key, args, line):
 def _validate(rd, scene):
     """Whole-scene checks once every line is read."""
     if scene.dim is None:
-        rd.fail(None, "missing 'extents' (x0 y0 x1 y1 for 2D, x0 y0 z0 x1 y1 z1 for 3D)")
+        where = scene.objects[0].line if scene.objects else scene.last_line
+        rd.fail(where, "missing 'extents' (x0 y0 x1 y1 for 2D, x0 y0 z0 x1 y1 z1 for 3D)")
     dim = scene.dim
     if scene.gravity is not None and len(scene.gravity) != dim:
         rd.fail(scene.lines["gravity"], f"gravity needs {dim} numbers in a {dim}D scene, got {len(scene.gravity)}")
     if not scene.objects:
-        rd.fail(None, "the scene has no objects (add an 'object NAME ... end' block)")
+        rd.fail(scene.last_line, "the scene has no objects (add an 'object NAME ... end' block)")
     for obj in scene.objects:
         for attr in ("type", "mass", "youngs", "restitution", "cells"):
             if getattr(obj, attr) is None:

@@ -23,7 +23,8 @@ Which reading of the open points is implemented, and why:
   O(n) by the diagonal of the bounding box of all velocity vectors (never
   less than the true value, at most √dim times it; exact for head-on
   motion).  Relative speeds between objects must count, or approaching
-  objects with unstrained springs would get an unbounded t.
+  objects with unstrained springs would get an unbounded t.  Fixed objects
+  and, under ``boundary wall``, the walls count as particles at rest.
 * **k_max** is the largest spring constant in use, k_extn = k_comp/e² (the
   stiffer of the two); **m_min** the smallest particle mass.
 * **a_max** also includes |g| under ``gravity`` (a falling object approaches
@@ -34,7 +35,7 @@ Which reading of the open points is implemented, and why:
   next frame time in ``frame_time`` mode.
 
 ``timestep stable`` (the default) keeps the rule and caps t at
-SAFETY·2/ω_max, the explicit integrators' stability bound, with the
+SAFETY·2/ω_max wherever a spring can act (see ``choose_timestep``), the explicit integrators' stability bound, with the
 per-particle (Gershgorin) bound ω_max² ≤ max_i 2·Σ_j k_ij / m_i over each
 particle's springs and bumper springs (k_ij = k_extn, the stiffer constant).
 The halving rule bounds displacement, not stiffness: in a stiff, slow impact
@@ -91,12 +92,16 @@ def velocity_spread(velocities):
 class TimestepInputs:
     """The quantities (4.1)-(4.5) and the cap need, gathered by an engine."""
 
-    __slots__ = ("d_min", "d_max", "s_max", "k_max", "m_min", "gravity", "omega2_max")
+    __slots__ = ("d_min", "d_max", "s_max", "k_max", "m_min", "gravity", "omega2_max",
+                 "springs_act", "contact_gap")
 
-    def __init__(self, d_min, d_max, s_max, k_max, m_min, gravity, omega2_max):
+    def __init__(self, d_min, d_max, s_max, k_max, m_min, gravity, omega2_max,
+                 springs_act=True, contact_gap=0.0):
         self.d_min, self.d_max, self.s_max = d_min, d_max, s_max
         self.k_max, self.m_min, self.gravity = k_max, m_min, gravity
         self.omega2_max = omega2_max
+        self.springs_act = springs_act      # some movable particle is affected
+        self.contact_gap = contact_gap      # distance before the nearest new contact
 
     def a_max(self):
         return self.k_max * max(0.0, self.d_max - self.d_min) / self.m_min + self.gravity
@@ -106,8 +111,22 @@ def choose_timestep(inputs, t_start, fraction, stable, t_left=math.inf):
     """One interval's t: the halving rule, the stable cap, the frame boundary.
 
     Returns (t, trials) where trials lists the halving sequence.
+
+    The cap matters only where a spring can act.  When no movable particle is
+    affected, every object moves rigidly and only a contact beginning during
+    the interval could make a spring act; so the halving goes on while such
+    a contact is possible (ℓ(t) ≥ the gap to the nearest contact) and t is
+    still above the cap.  An approach then runs at the thesis's t, and the
+    interval in which a contact can begin is stable.
     """
     t, trials = halving_rule(t_start, inputs.s_max, inputs.a_max(), inputs.d_min, fraction)
     if stable:
-        t = min(t, stability_cap(inputs.omega2_max))
+        cap = stability_cap(inputs.omega2_max)
+        if inputs.springs_act:
+            t = min(t, cap)
+        else:
+            a_max = inputs.a_max()
+            while t > cap and inputs.s_max * t + 0.5 * a_max * t * t >= inputs.contact_gap:
+                t *= 0.5
+                trials.append((t, inputs.s_max * t + 0.5 * a_max * t * t))
     return min(t, t_left), trials

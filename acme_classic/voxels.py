@@ -124,6 +124,7 @@ class CollisionList:
     def __init__(self):
         self.head = None
         self._by_objects = {}
+        self.gap = math.inf        # smallest distance of the pairs compared
 
     def element(self, obj_a, obj_b):
         key = (obj_a.id, obj_b.id)
@@ -159,6 +160,9 @@ def detect_collisions(voxels, objects, d_t, separated=None):
             if p.cls == COLLIDING:
                 p.cls = AFFECTED_PERIPHERAL
     collisions = CollisionList()
+    # Pairs in voxels farther apart than the neighbourhood are at least
+    # reach·(voxel size) apart: that bounds the gap when no pair is compared.
+    gap2 = (voxels.reach * min(voxels.size)) ** 2
     d_t2 = d_t * d_t
     lists = voxels.lists
     dim = voxels.dim
@@ -173,7 +177,8 @@ def detect_collisions(voxels, objects, d_t, separated=None):
                 for idb, head_b in there.items():
                     if ida == idb or (there is here and idb < ida):
                         continue
-                    _compare(voxels, collisions, head_a, head_b, d_t2, separated)
+                    gap2 = _compare(voxels, collisions, head_a, head_b, d_t2, separated, gap2)
+    collisions.gap = math.sqrt(gap2)
     for el in collisions:
         el.obj_a.colliding = el.obj_b.colliding = True
         for a, b, _ in el.pairs:
@@ -181,8 +186,9 @@ def detect_collisions(voxels, objects, d_t, separated=None):
     return collisions
 
 
-def _compare(voxels, collisions, head_a, head_b, d_t2, separated):
-    """Compare every particle of one voxel list with every one of another."""
+def _compare(voxels, collisions, head_a, head_b, d_t2, separated, gap2):
+    """Compare every particle of one voxel list with every one of another.
+    Returns the smallest squared distance seen (and ``gap2``)."""
     el = None
     for a in voxels.walk(head_a):
         pa = a.pos
@@ -191,6 +197,8 @@ def _compare(voxels, collisions, head_a, head_b, d_t2, separated):
             d2 = 0.0
             for x, y in zip(pa, pb):
                 d2 += (x - y) * (x - y)
+            if d2 < gap2:
+                gap2 = d2
             if d2 < d_t2:
                 if a.obj.id > b.obj.id:
                     first, second = b, a
@@ -201,3 +209,4 @@ def _compare(voxels, collisions, head_a, head_b, d_t2, separated):
                 if el is None:
                     el = collisions.element(first.obj, second.obj)
                 el.pairs.append((first, second, math.sqrt(d2)))
+    return gap2

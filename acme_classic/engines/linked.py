@@ -73,6 +73,7 @@ class LinkedEngine(Engine):
         self.spring_check.forget_separated(w.d_t)
         self.collisions = detect_collisions(w.voxels, w.objects, w.d_t, self.spring_check.separated)
         summary = forces.ForceSummary()
+        summary.contact_gap = self.collisions.gap - w.d_t
         forces.bumper_forces(self.collisions, w.d_t, self.hysteretic, self.bumper_state, summary)
         if w.boundary == "wall":
             forces.wall_forces(w.objects, w.lo, w.hi, w.d_t, self.hysteretic, self.wall_state, summary)
@@ -85,23 +86,33 @@ class LinkedEngine(Engine):
 
     # -- step 1: timestep inputs -------------------------------------------
     def timestep_inputs(self):
+        """d_min, d_max, s_max, k_max, m_min (ch. 4) and ω_max² for the cap.
+
+        ``springs_act`` says whether any movable particle is affected and
+        ``contact_gap`` how far the nearest new contact is (see
+        ``timestep.choose_timestep``).
+        """
         w = self.world
         s = self.summary
         d_min, d_max = s.d_min, s.d_max
         k_max, m_min, omega2 = 0.0, math.inf, 2.0 * s.k_particle_max
+        springs_act = False
         for obj in w.objects:
             if obj.n_affected < obj.n_particles:
                 d_min = min(d_min, obj.spacing)     # unaffected springs are at rest
                 d_max = max(d_max, obj.spacing)
             k_max = max(k_max, obj.k_spring_max)
             if not obj.fixed:
-                pm = obj.mass / obj.n_particles
-                m_min = min(m_min, pm)
-                omega2 = max(omega2, 2.0 * obj.k_sum_max / pm)
+                m_min = min(m_min, obj.mass / obj.n_particles)
+                springs_act = springs_act or obj.n_affected > 0 or obj.colliding
         if not math.isfinite(m_min):
             m_min = 1.0
+        for obj in w.objects:
+            if not obj.fixed:
+                omega2 = max(omega2, 2.0 * obj.k_sum_max * obj.n_particles / obj.mass)
         gravity = math.sqrt(sum(x * x for x in w.gravity))
-        return timestep.TimestepInputs(d_min, d_max, self.s_max, k_max, m_min, gravity, omega2)
+        return timestep.TimestepInputs(d_min, d_max, self.s_max, k_max, m_min, gravity, omega2,
+                                       springs_act, s.contact_gap)
 
     def advance(self, t_start, t_left=math.inf):
         """One time interval; returns its t."""
@@ -162,7 +173,8 @@ class LinkedEngine(Engine):
     def _measure_motion(self):
         """Kinetic energy, and s_max from the velocities (a fixed object's are 0)."""
         kinetic = 0.0
-        velocities = []
+        # The box walls (``boundary wall``) are at rest, like a fixed object.
+        velocities = [(0.0,) * self.world.dim] if self.world.boundary == "wall" else []
         for obj in self.world.objects:
             if obj.fixed:
                 velocities.append((0.0,) * obj.dim)

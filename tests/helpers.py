@@ -1,0 +1,89 @@
+"""Builders for small worlds and scenes used by several test modules."""
+
+import math
+
+from acme_classic.engines import make_engine
+from acme_classic.model import World
+from acme_classic.objects import PERIPHERAL, Particle, SimObject
+from acme_classic.scene import Scene, ObjectSpec, parse_scene_text
+from acme_classic.voxels import VoxelGrid
+
+
+def scene_text(objects, dim=2, extents=None, **globals_):
+    """Scene file text from a list of object dicts (attribute -> value)."""
+    extents = extents or ((0, 0, 40, 40) if dim == 2 else (0, 0, 0, 40, 40, 40))
+    lines = ["extents " + " ".join(str(x) for x in extents)]
+    for key, value in globals_.items():
+        lines.append(f"{key} {value}")
+    for obj in objects:
+        obj = dict(obj)
+        lines.append(f"object {obj.pop('name')}")
+        for key, value in obj.items():
+            if isinstance(value, list):
+                for item in value:
+                    lines.append(f"  {key} {item}")
+            else:
+                lines.append(f"  {key} {value}")
+        lines.append("end")
+    return "\n".join(lines) + "\n"
+
+
+def circle(name, center, radius, velocity=(0, 0), cells=10, **kw):
+    obj = {"name": name, "type": "circle", "velocity": f"{velocity[0]} {velocity[1]}",
+           "color": "200 50 50", "mass": 1, "youngs": 300, "restitution": 0.8, "cells": cells,
+           "center": f"{center[0]} {center[1]}", "radius": radius}
+    obj.update(kw)
+    return obj
+
+
+def point_pair_world(speed, restitution, k=1000.0, mass=1.0, damping="hysteretic",
+                     integrator="verlet", gap=0.2, dim=2):
+    """Two one-particle objects approaching head on along x, one bumper
+    spring between them when closer than d_t = 1."""
+    scene = Scene(path="<pair>", dim=dim, lo=(0.0,) * dim, hi=(10.0,) * dim, fraction=0.5, voxels=4)
+    methods = {"integrator": integrator, "damping": damping, "timestep": "stable", "springs": "axial"}
+    world = World(scene, methods)
+    start = 5.0 - 0.5 - gap / 2
+    for i, (x, v) in enumerate(((start, speed / 2), (10.0 - start, -speed / 2))):
+        spec = ObjectSpec(name=f"p{i}", line=0, type=0, velocity=(v,) + (0.0,) * (dim - 1),
+                          spin=(0.0,), mass=mass, youngs=k, restitution=restitution, cells=2)
+        obj = SimObject(spec, i, 1.0, dim, [])
+        p = Particle(i, obj, (x,) + (5.0,) * (dim - 1), spec.velocity, mass, (0,) * dim, PERIPHERAL, 0)
+        obj.append(p)
+        obj.peripheral_head = p
+        obj.n_peripheral = 1
+        obj.k_spring_max = k / restitution ** 2
+        world.objects.append(obj)
+    world.d_t = 1.0
+    world.voxels = VoxelGrid(scene.lo, scene.hi, scene.voxels, world.d_t)
+    for obj in world.objects:
+        world.voxels.insert(obj.head)
+    world.next_pid = world.next_oid = 2
+    return world
+
+
+def relative_velocity(world):
+    a, b = (obj.head for obj in world.objects)
+    return b.vel[0] - a.vel[0]
+
+
+def distance(world):
+    a, b = (obj.head for obj in world.objects)
+    return math.dist(a.pos, b.pos)
+
+
+def bounce(engine_name, speed, restitution, dt, **kw):
+    """Run a pair through one bounce at fixed dt; (v_in, v_out, engine)."""
+    world = point_pair_world(speed, restitution, **kw)
+    eng = make_engine(engine_name, world)
+    v_in = relative_velocity(world)
+    for _ in range(10_000_000):
+        eng.advance(dt)
+        eng.sync()
+        if distance(world) > 1.05 and relative_velocity(world) > 0:
+            break
+    return v_in, relative_velocity(world), eng
+
+
+def parse(text):
+    return parse_scene_text(text, "scene.dat")
