@@ -1,0 +1,298 @@
+"""The animator (thesis ch. 6), with Pillow: frame files in, an animated GIF
+(and optionally one PNG per frame) out.
+
+"After the simulation is done and all frames have been generated ... frames
+are read from file and displayed on the screen consecutively."  Here the
+screen is an image: the scene box, and every particle as a dot in its
+object's colour, sized to the object's lattice spacing.  3D scenes are
+projected for a view (``xy``, ``xz``, ``yz`` or ``iso``); nearer particles are
+drawn over farther ones (a per-pixel depth test) and shaded by depth, so a
+sphere reads as a sphere.
+
+Frames are streamed: one frame file is read, drawn into a numpy image buffer
+(vectorised, no per-particle Python loop), reduced to a palette image and
+handed on; only the small palette images are kept for the GIF.
+
+This is the only module that imports Pillow; the simulator core never does.
+"""
+
+import argparse
+import math
+import os
+import sys
+import time
+
+import numpy as np
+
+from .frames import FrameError, list_frames, read_frame
+
+try:
+    from PIL import Image, ImageDraw
+except ImportError:  # pragma: no cover - pillow is a dependency
+    Image = ImageDraw = None
+
+BACKGROUND = (16, 16, 20)
+BOX = (110, 110, 120)
+CAPTION = (230, 230, 230)
+
+# View: (right axis, up axis, toward-viewer axis) as unit vectors.
+VIEWS = {
+    "xy": ((1, 0, 0), (0, 1, 0), (0, 0, 1)),
+    "xz": ((1, 0, 0), (0, 0, 1), (0, -1, 0)),
+    "yz": ((0, 1, 0), (0, 0, 1), (1, 0, 0)),
+}
+
+
+def _iso_axes():
+    right = np.array([1.0, -1.0, 0.0]) / math.sqrt(2)
+    toward = np.array([1.0, 1.0, 1.0]) / math.sqrt(3)
+    up = np.cross(toward, right)
+    return right, up, toward
+
+
+class Projector:
+    """Scene coordinates -> pixel coordinates and depth for one view."""
+
+    def __init__(self, lo, hi, size, view, margin=12, caption=18):
+        self.dim = len(lo)
+        if self.dim == 2:
+            self.right, self.up, self.toward = np.array([1.0, 0.0]), np.array([0.0, 1.0]), None
+        elif view == "iso":
+            self.right, self.up, self.toward = _iso_axes()
+        else:
+            self.right, self.up, self.toward = (np.asarray(v, float) for v in VIEWS[view])
+        grids = np.meshgrid(*[(a, b) for a, b in zip(lo, hi)], indexing="ij")
+        self.corners = np.array(grids, dtype=float).reshape(self.dim, -1).T
+        u, v = self.corners @ self.right, self.corners @ self.up
+        self.u0, self.v1 = u.min(), v.max()
+        width, height = size
+        span_u, span_v = max(u.max() - self.u0, 1e-12), max(self.v1 - v.min(), 1e-12)
+        self.scale = min((width - 2 * margin) / span_u, (height - 2 * margin - caption) / span_v)
+        self.off_x = (width - self.scale * span_u) / 2
+        self.off_y = caption + (height - caption - self.scale * span_v) / 2
+        if self.toward is not None:
+            w = self.corners @ self.toward
+            self.w0, self.w1 = w.min(), w.max()
+
+    def pixels(self, pts):
+        """(n, dim) points -> float pixel x, y arrays (y grows downwards)."""
+        x = self.off_x + (pts @ self.right - self.u0) * self.scale
+        y = self.off_y + (self.v1 - pts @ self.up) * self.scale
+        return x, y
+
+    def depth(self, pts):
+        """0 at the far side of the box, 1 at the near side (3D); ones in 2D."""
+        if self.toward is None:
+            return np.ones(len(pts))
+        return (pts @ self.toward - self.w0) / max(self.w1 - self.w0, 1e-12)
+
+
+def _disk_offsets(radius):
+    r = max(0, int(math.ceil(radius - 0.5)))
+    dy, dx = np.mgrid[-r:r + 1, -r:r + 1]
+    keep = dx * dx + dy * dy <= max(radius, 0.5) ** 2 + 0.25
+    return dx[keep], dy[keep]
+
+
+def _spacing(points, dim):
+    """Typical lattice spacing of an object: median nearest-neighbour distance
+    of a sample of its particles."""
+    n = len(points)
+    if n < 2:
+        return 1.0
+    rng = np.random.default_rng(0)
+    sample = points[rng.choice(n, size=min(n, 64), replace=False)]
+    best = np.full(len(sample), np.inf)
+    for start in range(0, n, 20000):
+        chunk = points[start:start + 20000]
+        d2 = ((sample[:, None, :] - chunk[None, :, :]) ** 2).sum(axis=2)
+        d2[d2 == 0] = np.inf
+        best = np.minimum(best, d2.min(axis=1))
+    finite = best[np.isfinite(best)]
+    return float(np.sqrt(np.median(finite))) if len(finite) else 1.0
+
+
+class Renderer:
+    """Draws frames of one run with a fixed view, size and dot sizes."""
+
+    def __init__(self, first, size, view):
+        self.size = size
+        self.view = view if first.dim == 3 else "xy"
+        self.proj = Projector(first.lo, first.hi, size, self.view)
+        self.spacing = {}
+        for name, _, pts in first.objects:
+            self.spacing[name] = _spacing(pts, first.dim)
+
+    def spacing_of(self, name, pts, dim):
+        """Dot size of an object; a piece (``a.1``) takes its parent's."""
+        key = name
+        while key not in self.spacing and "." in key:
+            key = key.rsplit(".", 1)[0]
+        if key not in self.spacing:
+            self.spacing[key] = _spacing(pts, dim)
+        return self.spacing[key]
+
+    def draw(self, frame):
+        width, height = self.size
+        proj = self.proj
+        keys, depths, colors = [], [], []
+        # Depth shading over this frame's depth range: the near side of a
+        # sphere bright, its rim darker, so it reads as a sphere.
+        everything = [pts for _, _, pts in frame.objects if len(pts)]
+        if everything and frame.dim == 3:
+            all_depth = np.concatenate([proj.depth(pts) for pts in everything])
+            d_lo, d_span = all_depth.min(), max(np.ptp(all_depth), 1e-12)
+        else:
+            d_lo, d_span = 0.0, 1.0
+        for name, color, pts in frame.objects:
+            if len(pts) == 0:
+                continue
+            x, y = proj.pixels(pts)
+            depth = proj.depth(pts)
+            radius = 0.5 * self.spacing_of(name, pts, frame.dim) * proj.scale
+            dx, dy = _disk_offsets(max(radius, 0.5))
+            px = (np.rint(x)[:, None] + dx[None, :]).astype(np.int64)
+            py = (np.rint(y)[:, None] + dy[None, :]).astype(np.int64)
+            inside = (px >= 0) & (px < width) & (py >= 0) & (py < height)
+            key = (py * width + px)[inside]
+            dep = np.broadcast_to(depth[:, None], px.shape)[inside]
+            shade = 0.3 + 0.7 * (dep - d_lo) / d_span if frame.dim == 3 else np.ones_like(dep)
+            rgb = np.clip(np.asarray(color, float)[None, :] * shade[:, None], 0, 255)
+            keys.append(key)
+            depths.append(dep)
+            colors.append(rgb)
+        backdrop = Image.new("RGB", (width, height), BACKGROUND)
+        self._draw_box(ImageDraw.Draw(backdrop))                  # behind the particles
+        buf = np.asarray(backdrop, dtype=np.uint8).reshape(height * width, 3).copy()
+        if keys:
+            key = np.concatenate(keys)
+            dep = np.concatenate(depths)
+            rgb = np.concatenate(colors)
+            # Depth test: per pixel keep the nearest (largest depth) sample.
+            order = np.lexsort((-dep, key))
+            key, rgb = key[order], rgb[order]
+            first = np.ones(len(key), dtype=bool)
+            first[1:] = key[1:] != key[:-1]
+            buf[key[first]] = rgb[first].astype(np.uint8)
+        image = Image.fromarray(buf.reshape(height, width, 3), "RGB")
+        draw = ImageDraw.Draw(image)
+        draw.text((6, 3), f"frame {frame.number}   t = {frame.time:.5g}", fill=CAPTION)
+        return image
+
+    def _draw_box(self, draw):
+        proj = self.proj
+        corners = proj.corners
+        x, y = proj.pixels(corners)
+        n = len(corners)
+        for i in range(n):
+            for j in range(i + 1, n):
+                if np.count_nonzero(corners[i] != corners[j]) == 1:      # an edge of the box
+                    draw.line([(x[i], y[i]), (x[j], y[j])], fill=BOX, width=1)
+
+
+def _parse_size(text):
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"size must be WxH, like 640x480, got '{text}'") from None
+    if not (16 <= w <= 8192 and 16 <= h <= 8192):
+        raise argparse.ArgumentTypeError(f"size must be between 16x16 and 8192x8192, got '{text}'")
+    return w, h
+
+
+def _positive(text):
+    value = float(text)
+    if not value > 0:
+        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    return value
+
+
+def parser():
+    ap = argparse.ArgumentParser(
+        prog="acme-animate", description="Animate the frame files of an acme-sim run with Pillow: an animated "
+        "GIF (and with --png one PNG per frame) showing the scene box and every particle in its object's colour.",
+        epilog="examples:\n  acme-animate frames/\n  acme-animate out/spheres --view iso --size 800x600 --png\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("folder", metavar="DIR", help="folder of frameNNNN.txt files")
+    ap.add_argument("-o", "--output", metavar="FILE", help="GIF to write (default DIR/animation.gif)")
+    ap.add_argument("--size", type=_parse_size, default=(512, 512), metavar="WxH", help="image size (default 512x512)")
+    ap.add_argument("--fps", type=_positive, metavar="N",
+                    help="frames per second (default: real time from the frames' simulated times, 2-50 fps)")
+    ap.add_argument("--view", choices=["xy", "xz", "yz", "iso"], default="xy", help="projection of a 3D scene")
+    ap.add_argument("--png", action="store_true", help="also write DIR/frameNNNN.png for every frame")
+    ap.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    return ap
+
+
+def _durations(times, fps):
+    """Per-frame GIF durations in ms."""
+    if fps:
+        return [max(20, int(round(1000 / fps)))] * len(times)
+    steps = np.diff(times) if len(times) > 1 else np.array([0.05])
+    period = float(np.median(steps)) if len(steps) and np.median(steps) > 0 else 0.05
+    ms = min(500, max(20, int(round(period * 1000))))
+    return [ms] * len(times)
+
+
+def animate(folder, output=None, size=(512, 512), fps=None, view="xy", png=False, progress=None):
+    """Animate ``folder``; returns (output path, frame count)."""
+    paths = list_frames(folder)
+    if not paths:
+        raise FrameError(folder, None, "no frame files (frameNNNN.txt) in this folder" if os.path.isdir(folder)
+                         else "no such folder")
+    output = output or os.path.join(folder, "animation.gif")
+    renderer = None
+    images, times = [], []
+    start = time.monotonic()
+    for count, path in enumerate(paths, start=1):
+        frame = read_frame(path)
+        if renderer is None:
+            renderer = Renderer(frame, size, view)
+        image = renderer.draw(frame)
+        if png:
+            image.save(os.path.splitext(path)[0] + ".png")
+        images.append(image.quantize(colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE))
+        times.append(frame.time)
+        if progress:
+            progress(count, len(paths), time.monotonic() - start)
+    durations = _durations(times, fps)
+    tmp = os.path.join(os.path.dirname(os.path.abspath(output)), f".{os.path.basename(output)}.tmp")
+    images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=durations,
+                   loop=0, disposal=1, optimize=False)
+    os.replace(tmp, output)
+    return output, len(images)
+
+
+def main(argv=None):
+    args = parser().parse_args(argv)
+
+    last = [-math.inf]
+
+    def progress(done, total, elapsed):
+        if args.quiet or (done < total and elapsed - last[0] < 2.0):
+            return
+        last[0] = elapsed
+        rate = done / elapsed if elapsed > 0 else 0.0
+        left = (total - done) / rate if rate > 0 else 0.0
+        sys.stderr.write(f"acme-animate: {done}/{total} frames  {rate:.3g} frames/s  {left:.0f} s left\n")
+
+    try:
+        out, n = animate(args.folder, args.output, args.size, args.fps, args.view, args.png, progress)
+    except FrameError as exc:
+        sys.stderr.write(f"acme-animate: {exc}\n")
+        return 2
+    except OSError as exc:
+        sys.stderr.write(f"acme-animate: cannot write {args.output or 'the animation'}: {exc.strerror or exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("acme-animate: interrupted\n")
+        return 130
+    try:
+        print(f"{n} frames -> {out}")
+    except BrokenPipeError:
+        pass
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

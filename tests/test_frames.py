@@ -1,0 +1,117 @@
+"""frames.py and acme-sim end to end (SPEC §2-4): files, headers, stats,
+overwrite protection, exit codes."""
+
+import math
+import os
+
+import pytest
+
+from acme_classic.cli import sim_main
+from acme_classic.frames import STATS_COLUMNS, FrameError, list_frames, read_frame, read_stats
+
+from helpers import circle, scene_text
+
+TWO = scene_text([circle("left", (14, 20), 4, (2, 0), cells=6), circle("right", (26, 20), 4, (-2, 0), cells=6)],
+                 frames=6, frame_time=0.2)
+
+
+def run(tmp_path, text=TWO, *flags):
+    scene = tmp_path / "scene.dat"
+    scene.write_text(text)
+    out = tmp_path / "out"
+    rc = sim_main([str(scene), "-o", str(out), "--quiet", *flags])
+    return rc, out
+
+
+def test_frames_and_stats_layout(tmp_path):
+    rc, out = run(tmp_path)
+    assert rc == 0
+    names = sorted(os.listdir(out))
+    assert names == [f"frame{i:04d}.txt" for i in range(6)] + ["stats.csv"]   # no temporary files left
+    lines = (out / "frame0000.txt").read_text().splitlines()
+    assert lines[:6] == ["ACME-FRAME 1", "frame 0", "step 0", "time 0", "extents 0 0 40 40", "objects 2"]
+    assert lines[6].startswith("object left 200 50 50 ")
+    frame = read_frame(str(out / "frame0005.txt"))
+    assert frame.number == 5 and frame.time == pytest.approx(1.0) and frame.dim == 2
+    assert [name for name, _, _ in frame.objects] == ["left", "right"]
+    stats = read_stats(str(out))
+    assert (out / "stats.csv").read_text().splitlines()[0] == ",".join(STATS_COLUMNS)
+    assert [row["frame"] for row in stats] == list(range(6))
+    assert [row["time"] for row in stats] == pytest.approx([0, 0.2, 0.4, 0.6, 0.8, 1.0])
+    assert all(row["momentum_z"] == 0 for row in stats)
+    # the objects collided: pairs seen, and particle counts match the frames
+    assert max(row["colliding_pairs"] for row in stats) > 0
+    assert stats[0]["particles"] == sum(len(pos) for _, _, pos in frame.objects)
+
+
+def test_frame_positions_keep_nine_digits(tmp_path):
+    from acme_classic.simulation import Simulation
+    from helpers import parse
+    sim = Simulation(parse(TWO), frames=3)
+    sim.run(str(tmp_path / "o"))
+    frame = read_frame(str(tmp_path / "o" / "frame0002.txt"))
+    for obj, (name, color, pos) in zip(sim.world.objects, frame.objects):
+        assert name == obj.name and color == obj.color
+        for p, q in zip(obj.particles(), pos):
+            assert q == pytest.approx(p.pos, rel=1e-9, abs=0)
+
+
+def test_interval_mode_counts_intervals(tmp_path):
+    text = TWO.replace("frame_time 0.2", "interval 3")
+    rc, out = run(tmp_path, text)
+    assert rc == 0
+    assert [row["step"] for row in read_stats(str(out))] == [0, 3, 6, 9, 12, 15]
+
+
+def test_flags_override_directives(tmp_path):
+    rc, out = run(tmp_path, TWO, "--frames", "3", "--interval", "2", "--classic")
+    assert rc == 0
+    assert [row["step"] for row in read_stats(str(out))] == [0, 2, 4]
+
+
+def test_refuses_to_overwrite_without_force(tmp_path, capsys):
+    rc, out = run(tmp_path)
+    assert rc == 0
+    before = (out / "frame0003.txt").read_text()
+    rc, _ = run(tmp_path, TWO.replace("frames 6", "frames 2"))
+    assert rc == 2 and "--force" in capsys.readouterr().err
+    assert (out / "frame0003.txt").read_text() == before
+    rc, _ = run(tmp_path, TWO.replace("frames 6", "frames 2"), "--force")
+    assert rc == 0
+    assert len(list_frames(str(out))) == 2          # old frames replaced, not mixed
+
+
+def test_unstable_run_exits_3_and_keeps_frames(tmp_path, capsys):
+    """A stiff slow impact with the 1991 timestep rule explodes at contact."""
+    stiff = scene_text([circle("left", (15.2, 20), 4, (0.01, 0), cells=6, youngs=1e6),
+                        circle("right", (24.8, 20), 4, (-0.01, 0), cells=6, youngs=1e6)],
+                       frames=30, frame_time=2)
+    rc, out = run(tmp_path, stiff, "--classic")
+    err = capsys.readouterr().err
+    assert rc == 3
+    assert "unstable at step" in err and "--timestep stable" in err
+    frames = list_frames(str(out))
+    assert frames and all(read_frame(f) for f in frames)    # whole and readable
+    assert len(read_stats(str(out))) == len(frames)
+
+
+def test_read_frame_reports_file_and_line(tmp_path):
+    rc, out = run(tmp_path)
+    path = out / "frame0001.txt"
+    lines = path.read_text().splitlines()
+    lines[9] = "1.0 abc"
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(FrameError) as info:
+        read_frame(str(path))
+    assert f"{path}:10:" in str(info.value)
+    path.write_text("\n".join(lines[:8]) + "\n")
+    with pytest.raises(FrameError, match="ends early"):
+        read_frame(str(path))
+
+
+def test_frame_digits_grow_with_frame_count(tmp_path):
+    text = TWO.replace("frames 6", "frames 12000").replace("frame_time 0.2", "frame_time 1e-9")
+    rc, out = run(tmp_path, text, "--frames", "3")
+    assert rc == 0
+    from acme_classic.frames import frame_name
+    assert frame_name(5, 12000) == "frame00005.txt" and frame_name(5, 10) == "frame0005.txt"
