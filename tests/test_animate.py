@@ -1,0 +1,90 @@
+"""animate.py (ch. 6): GIFs with one image per frame, colours where the
+objects are, nearer particles drawn over farther ones, clear errors."""
+
+import os
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from acme_classic.animate import Projector, main
+from acme_classic.frames import write_frame
+
+
+def disc(center, radius, spacing):
+    r = np.arange(-radius, radius + 1e-9, spacing)
+    g = np.array(np.meshgrid(*(r,) * len(center), indexing="ij")).reshape(len(center), -1).T
+    return g[(g ** 2).sum(axis=1) <= radius ** 2] + np.asarray(center, float)
+
+
+def write_run(folder, frames, dim=2):
+    os.makedirs(folder, exist_ok=True)
+    lo, hi = (0,) * dim, (40,) * dim
+    for i, objects in enumerate(frames):
+        write_frame(os.path.join(folder, f"frame{i:04d}.txt"), i, i * 10, i * 0.05, lo, hi, objects)
+
+
+def test_gif_has_one_image_per_frame_and_object_colours(tmp_path, capsys):
+    frames = []
+    for i in range(5):
+        frames.append([("red", (255, 0, 0), disc((10 + i, 20), 4, 0.5)),
+                       ("blue", (0, 0, 255), disc((30 - i, 20), 4, 0.5))])
+    write_run(tmp_path, frames)
+    assert main([str(tmp_path), "--size", "200x160", "--quiet"]) == 0
+    gif = Image.open(tmp_path / "animation.gif")
+    assert gif.size == (200, 160)
+    assert gif.n_frames == 5
+    proj = Projector((0, 0), (40, 40), (200, 160), "xy")
+    for i in range(5):
+        gif.seek(i)
+        rgb = gif.convert("RGB")
+        for center, colour in (((10 + i, 20), (255, 0, 0)), ((30 - i, 20), (0, 0, 255))):
+            x, y = proj.pixels(np.array([center], float))
+            px = rgb.getpixel((int(round(x[0])), int(round(y[0]))))
+            assert all(abs(a - b) < 40 for a, b in zip(px, colour)), (i, px, colour)
+
+
+def test_png_per_frame(tmp_path):
+    write_run(tmp_path, [[("a", (0, 255, 0), disc((20, 20), 5, 1.0))]] * 3)
+    assert main([str(tmp_path), "--png", "--quiet", "-o", str(tmp_path / "x.gif")]) == 0
+    assert sorted(p for p in os.listdir(tmp_path) if p.endswith(".png")) == [f"frame{i:04d}.png" for i in range(3)]
+    assert Image.open(tmp_path / "x.gif").n_frames == 3
+
+
+def test_nearer_sphere_is_drawn_over_the_farther_one(tmp_path):
+    """xy view looks down the z axis from +z: the sphere at larger z is in front."""
+    back = ("back", (255, 0, 0), disc((20, 20, 10), 5, 1.0))
+    front = ("front", (0, 0, 255), disc((21, 20, 30), 5, 1.0))
+    for order in ([back, front], [front, back]):          # file order must not matter
+        folder = tmp_path / order[0][0]
+        write_run(folder, [order], dim=3)
+        assert main([str(folder), "--size", "200x200", "--quiet"]) == 0
+        rgb = Image.open(folder / "animation.gif").convert("RGB")
+        proj = Projector((0, 0, 0), (40, 40, 40), (200, 200), "xy")
+        x, y = proj.pixels(np.array([[20.5, 20, 0]]))
+        r, g, b = rgb.getpixel((int(x[0]), int(y[0])))
+        assert b > 100 and r < 60, (r, g, b)
+
+
+@pytest.mark.parametrize("case", ["missing", "empty", "truncated", "garbage"])
+def test_malformed_input_is_one_clear_line(tmp_path, capsys, case):
+    folder = tmp_path / "run"
+    if case != "missing":
+        folder.mkdir()
+    if case in ("truncated", "garbage"):
+        write_run(folder, [[("a", (0, 255, 0), disc((20, 20), 5, 1.0))]] * 2)
+        path = folder / "frame0001.txt"
+        lines = path.read_text().splitlines()
+        if case == "truncated":
+            path.write_text("\n".join(lines[:20]) + "\n")
+        else:
+            lines[3] = "time soon"
+            path.write_text("\n".join(lines) + "\n")
+    rc = main([str(folder), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+    if case in ("truncated", "garbage"):
+        assert "frame0001.txt:" in err
+    if case == "garbage":
+        assert "frame0001.txt:4:" in err
