@@ -205,6 +205,10 @@ class LinkedEngine(Engine):
                 total += m * sum(g * (r - x) for g, r, x in zip(w.gravity, ref, p.pos))
         return total
 
+    def collision_list(self):
+        """The collision list of the last force evaluation (ch. 3)."""
+        return self.collisions
+
     def measure(self):
         w = self.world
         momentum = [0.0, 0.0, 0.0]
