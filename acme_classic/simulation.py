@@ -52,7 +52,11 @@ class Simulation:
     # -- stepping ------------------------------------------------------------
     def step(self, t_left=math.inf):
         """One time interval, with the instability check; returns its t."""
-        dt = self.engine.advance(self.t_next, t_left)
+        try:
+            dt = self.engine.advance(self.t_next, t_left)
+        except ArithmeticError as exc:      # the halving rule found no t: particles met
+            w = self.world
+            raise UnstableError(w.step + 1, w.time, f"{exc}; two particles have met; " + self._remedy()) from None
         self.t_next = 2.0 * dt
         self._check()
         return dt

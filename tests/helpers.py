@@ -87,3 +87,38 @@ def bounce(engine_name, speed, restitution, dt, **kw):
 
 def parse(text):
     return parse_scene_text(text, "scene.dat")
+
+
+def rods_scene(cells, speed=1.0, length=20.0, width=2.0, youngs=100.0, restitution=1.0, mass=1.0, **globals_):
+    """Two identical rods, end on, approaching at ``speed`` each."""
+    l = length / cells
+    gap = 1.5 * l
+    x0 = 5.0
+    rods = []
+    for name, start, v in (("a", x0, speed), ("b", x0 + length + gap, -speed)):
+        rods.append({"name": name, "type": "polygon", "velocity": f"{v} 0", "color": "200 200 200",
+                     "mass": mass, "youngs": youngs, "restitution": restitution, "cells": cells,
+                     "vertex": [f"{start} 10", f"{start + length} 10", f"{start + length} {10 + width}",
+                                f"{start} {10 + width}"]})
+    return scene_text(rods, extents=(0, 0, 2 * length + 10 + gap, 2 * width + 20), **globals_)
+
+
+def contact_time(sim, limit=200000):
+    """Simulated time from the first interval with colliding pairs to the
+    first without after it."""
+    start = None
+    for _ in range(limit):
+        sim.step()
+        pairs = sim.engine.measure().colliding_pairs
+        if pairs and start is None:
+            start = sim.world.time - sim.world.dt
+        elif start is not None and not pairs:
+            return sim.world.time - 0.5 * sim.world.dt - start
+    raise AssertionError("contact did not end")
+
+
+def rod_wave_speed(sim):
+    """c = l·sqrt(k/m) for the axial springs of the first rod (k = Y·l)."""
+    obj = sim.world.objects.head
+    m = obj.mass / obj.n_particles
+    return obj.spacing * math.sqrt(obj.youngs * obj.spacing / m)
