@@ -136,14 +136,6 @@ class Renderer:
         width, height = self.size
         proj = self.proj
         keys, depths, colors = [], [], []
-        # Depth shading over this frame's depth range: the near side of a
-        # sphere bright, its rim darker, so it reads as a sphere.
-        everything = [pts for _, _, pts in frame.objects if len(pts)]
-        if everything and frame.dim == 3:
-            all_depth = np.concatenate([proj.depth(pts) for pts in everything])
-            d_lo, d_span = all_depth.min(), max(np.ptp(all_depth), 1e-12)
-        else:
-            d_lo, d_span = 0.0, 1.0
         for name, color, pts in frame.objects:
             if len(pts) == 0:
                 continue
@@ -156,7 +148,13 @@ class Renderer:
             inside = (px >= 0) & (px < width) & (py >= 0) & (py < height)
             key = (py * width + px)[inside]
             dep = np.broadcast_to(depth[:, None], px.shape)[inside]
-            shade = 0.3 + 0.7 * (dep - d_lo) / d_span if frame.dim == 3 else np.ones_like(dep)
+            if frame.dim == 3:
+                # Depth shading over the object's own depth range: the near
+                # side of a sphere bright, its rim dark, so it reads as a sphere.
+                d_lo, d_span = depth.min(), max(np.ptp(depth), 1e-12)
+                shade = 0.25 + 0.75 * (dep - d_lo) / d_span
+            else:
+                shade = np.ones_like(dep)
             rgb = np.clip(np.asarray(color, float)[None, :] * shade[:, None], 0, 255)
             keys.append(key)
             depths.append(dep)

@@ -66,6 +66,15 @@ def _err(message):
 
 
 def sim_main(argv=None):
+    try:
+        return _sim_main(argv)
+    except KeyboardInterrupt:
+        sys.stderr.write("\n")
+        _err("interrupted")
+        return 130
+
+
+def _sim_main(argv):
     args = sim_parser().parse_args(argv)
     from .simulation import Progress, Simulation
     try:

@@ -104,9 +104,7 @@ def expose(world, p):
     """An interior particle a fracture exposed becomes peripheral (ch. 5)."""
     p.cls = AFFECTED_PERIPHERAL if p.cls == AFFECTED_INTERIOR else PERIPHERAL
     obj = p.obj
-    p.next_peripheral = obj.peripheral_head
-    obj.peripheral_head = p
-    obj.n_peripheral += 1
+    obj.append_peripheral(p)
     world.voxels.insert(p)
 
 
@@ -177,11 +175,11 @@ def redefine(world, obj, pieces):
         piece.name = f"{obj.name}.{number}"
         piece.id = world.next_oid
         world.next_oid += 1
-        piece.prev = piece.next = piece.head = piece.tail = piece.peripheral_head = None
+        piece.prev = piece.next = piece.head = piece.tail = None
+        piece.peripheral_head = piece.peripheral_tail = None
         piece.n_particles = piece.n_peripheral = piece.n_affected = 0
         piece.needs_separation_test = False
         piece.mass = pmass * len(particles)
-        last_per = None
         for p in particles:
             p.prev = p.next = p.next_peripheral = None
             p.obj = piece
@@ -189,12 +187,7 @@ def redefine(world, obj, pieces):
             if p.cls in AFFECTED:
                 piece.n_affected += 1
             if p.cls in PERIPHERAL_CLASSES:
-                if last_per is None:
-                    piece.peripheral_head = p
-                else:
-                    last_per.next_peripheral = p
-                last_per = p
-                piece.n_peripheral += 1
+                piece.append_peripheral(p)
                 world.voxels.insert(p)
         piece.colliding = any(p.cls == COLLIDING for p in particles)
         piece.k_sum_max = max(p.k_sum for p in particles)

@@ -186,6 +186,7 @@ class SimObject:
         self.prev = self.next = None             # object list
         self.head = self.tail = None             # particle list
         self.peripheral_head = None              # peripheral list
+        self.peripheral_tail = None
         self.n_particles = 0
         self.n_peripheral = 0
         self.n_affected = 0
@@ -202,6 +203,16 @@ class SimObject:
             self.tail.next = particle
         self.tail = particle
         self.n_particles += 1
+
+    def append_peripheral(self, particle):
+        """Thread ``particle`` on the end of the peripheral list."""
+        particle.next_peripheral = None
+        if self.peripheral_tail is None:
+            self.peripheral_head = particle
+        else:
+            self.peripheral_tail.next_peripheral = particle
+        self.peripheral_tail = particle
+        self.n_peripheral += 1
 
     def particles(self):
         p = self.head
@@ -292,7 +303,6 @@ def define_object(spec, grid, oid, first_pid, diagonal):
     centroid = [sum(p[a] for p in positions) / n for a in range(dim)]
 
     by_index = {}
-    last_peripheral = None
     for pid, (idx, pos) in enumerate(zip(indices, positions), start=first_pid):
         vel = list(spec.velocity)
         if any(spec.spin):
@@ -311,12 +321,7 @@ def define_object(spec, grid, oid, first_pid, diagonal):
         obj.append(p)
         by_index[idx] = p
         if cls == PERIPHERAL:
-            if last_peripheral is None:
-                obj.peripheral_head = p
-            else:
-                last_peripheral.next_peripheral = p
-            last_peripheral = p
-            obj.n_peripheral += 1
+            obj.append_peripheral(p)
 
     # Neighbour pointers and springs.
     for p in obj.particles():

@@ -50,8 +50,7 @@ def point_pair_world(speed, restitution, k=1000.0, mass=1.0, damping="hysteretic
         obj = SimObject(spec, i, 1.0, dim, [])
         p = Particle(i, obj, (x,) + (5.0,) * (dim - 1), spec.velocity, mass, (0,) * dim, PERIPHERAL, 0)
         obj.append(p)
-        obj.peripheral_head = p
-        obj.n_peripheral = 1
+        obj.append_peripheral(p)
         obj.k_spring_max = k / restitution ** 2
         world.objects.append(obj)
     world.d_t = 1.0

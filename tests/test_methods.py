@@ -32,8 +32,8 @@ def spring_pair(k=1.0, mass=2.0, stretch=0.1, restitution=1.0, damping="thesis",
     b = Particle(1, obj, (11.0 + stretch, 10.0), (0.0, 0.0), mass, (1, 0), AFFECTED_PERIPHERAL, 4)
     for p in (a, b):
         obj.append(p)
-    a.next_peripheral = b
-    obj.peripheral_head, obj.n_peripheral, obj.n_affected = a, 2, 2
+        obj.append_peripheral(p)
+    obj.n_affected = 2
     s = Spring(a, b, 0, 1.0, k, k / restitution ** 2, True)
     a.neighbours[0], a.springs[0], b.neighbours[1], b.springs[1] = b, s, a, s
     a.k_sum = b.k_sum = obj.k_sum_max = s.k_extn
