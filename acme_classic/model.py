@@ -110,7 +110,7 @@ def build_world(scene, methods, engine="linked"):
         grids[obj.id] = (spec, grid)
     _check_overlaps(world, grids)
     world.d_t = max(obj.spacing for obj in world.objects)
-    world.voxels = VoxelGrid(scene.lo, scene.hi, scene.voxels, world.d_t)
+    world.voxels = VoxelGrid(scene.lo, scene.hi, scene.voxels, world.d_t, (1.0 + scene.fraction) * world.d_t)
     for obj in world.objects:
         for p in obj.peripherals():
             world.voxels.insert(p)

@@ -17,9 +17,11 @@ peripheral lists, and the collision list with its collision pair lists.
   element for its two objects, and both particles become ``COLLIDING``.
 
 Deviation: when a voxel is narrower than d_t the thesis's 26 neighbours would
-miss pairs, so the neighbourhood is widened to r = ceil(d_t / voxel size)
-voxels each way (r = 1, the thesis's case, whenever voxels are at least d_t
-wide).  Each unordered pair of voxels is visited once.
+miss pairs, so the neighbourhood is widened to r = ceil((1 + p)·d_t / voxel
+size) voxels each way (r = 1, the thesis's case, whenever voxels are at least
+(1 + p)·d_t wide).  Every pair nearer than (1 + p)·d_t is then compared, which
+also gives the distance to the nearest contact that the stable timestep uses.
+Each unordered pair of voxels is visited once.
 
 Deviation (``boundary open``): particles outside the scene box are put in the
 edge voxel (indices clamp), so nothing is ever lost from the lists.
@@ -35,11 +37,14 @@ class VoxelGrid:
     """``n`` voxels per axis over the scene box; ``lists[voxel][object id]`` is
     the head of that voxel's list of the object's peripheral particles."""
 
-    def __init__(self, lo, hi, n, d_t):
+    def __init__(self, lo, hi, n, d_t, clip=None):
         self.lo, self.hi, self.n = lo, hi, n
         self.dim = len(lo)
         self.size = tuple((h - l) / n for l, h in zip(lo, hi))
-        self.reach = max(1, math.ceil(d_t / min(self.size) - 1e-12))
+        # Pairs closer than ``clip`` (≥ d_t) are always compared, so the
+        # distance to the nearest contact is known up to it.
+        self.clip = d_t if clip is None else max(clip, d_t)
+        self.reach = max(1, math.ceil(self.clip / min(self.size) - 1e-12))
         self.lists = {}
         offsets = itertools.product(range(-self.reach, self.reach + 1), repeat=self.dim)
         # Half of the neighbourhood (and the voxel itself): each unordered
@@ -160,9 +165,9 @@ def detect_collisions(voxels, objects, d_t, separated=None):
             if p.cls == COLLIDING:
                 p.cls = AFFECTED_PERIPHERAL
     collisions = CollisionList()
-    # Pairs in voxels farther apart than the neighbourhood are at least
-    # reach·(voxel size) apart: that bounds the gap when no pair is compared.
-    gap2 = (voxels.reach * min(voxels.size)) ** 2
+    # The gap (smallest distance of the pairs compared) is clipped at
+    # ``voxels.clip``: every pair nearer than that is compared.
+    gap2 = voxels.clip ** 2
     d_t2 = d_t * d_t
     lists = voxels.lists
     dim = voxels.dim

@@ -54,34 +54,33 @@ def point_pair_world(speed, restitution, k=1000.0, mass=1.0, damping="hysteretic
         obj.k_spring_max = k / restitution ** 2
         world.objects.append(obj)
     world.d_t = 1.0
-    world.voxels = VoxelGrid(scene.lo, scene.hi, scene.voxels, world.d_t)
+    world.voxels = VoxelGrid(scene.lo, scene.hi, scene.voxels, world.d_t, (1.0 + scene.fraction) * world.d_t)
     for obj in world.objects:
         world.voxels.insert(obj.head)
     world.next_pid = world.next_oid = 2
     return world
 
 
-def relative_velocity(world):
-    a, b = (obj.head for obj in world.objects)
-    return b.vel[0] - a.vel[0]
+def relative_velocity(eng):
+    (_, va), (_, vb) = eng.state(0), eng.state(1)
+    return vb[0] - va[0]
 
 
-def distance(world):
-    a, b = (obj.head for obj in world.objects)
-    return math.dist(a.pos, b.pos)
+def distance(eng):
+    (pa, _), (pb, _) = eng.state(0), eng.state(1)
+    return math.dist(pa, pb)
 
 
 def bounce(engine_name, speed, restitution, dt, **kw):
     """Run a pair through one bounce at fixed dt; (v_in, v_out, engine)."""
     world = point_pair_world(speed, restitution, **kw)
     eng = make_engine(engine_name, world)
-    v_in = relative_velocity(world)
+    v_in = relative_velocity(eng)
     for _ in range(10_000_000):
         eng.advance(dt)
-        eng.sync()
-        if distance(world) > 1.05 and relative_velocity(world) > 0:
+        if distance(eng) > 1.05 and relative_velocity(eng) > 0:
             break
-    return v_in, relative_velocity(world), eng
+    return v_in, relative_velocity(eng), eng
 
 
 def parse(text):

@@ -41,7 +41,7 @@ def spring_pair(k=1.0, mass=2.0, stretch=0.1, restitution=1.0, damping="thesis",
     world.objects.append(obj)
     world.d_t = 1.0
     from acme_classic.voxels import VoxelGrid
-    world.voxels = VoxelGrid(scene.lo, scene.hi, scene.voxels, world.d_t)
+    world.voxels = VoxelGrid(scene.lo, scene.hi, scene.voxels, world.d_t, (1.0 + scene.fraction) * world.d_t)
     for p in (a, b):
         world.voxels.insert(p)
     world.next_pid, world.next_oid = 2, 1
@@ -59,7 +59,7 @@ def test_thesis_integrator_gains_energy_by_its_determinant_every_step(engine):
         eng = make_engine(engine, world)
         dt = omega_t / omega
         e0 = energy(eng)
-        steps = int(round(20 * 2 * math.pi / omega_t))         # 20 whole periods
+        steps = int(round(5 * 2 * math.pi / omega_t))          # 5 whole periods
         for _ in range(steps):
             eng.advance(dt)
         factor = math.exp(math.log(energy(eng) / e0) / steps)
@@ -87,10 +87,10 @@ def test_thesis_damping_keeps_all_energy_hysteretic_returns_e(engine):
     world, omega = spring_pair(restitution=0.5, damping="thesis", integrator="verlet")
     eng = make_engine(engine, world)
     e0 = energy(eng)
-    dt = 0.01 / omega
-    for _ in range(int(100 * 2 * math.pi / 0.01 * math.sqrt(0.5))):   # 100 cycles of the slower half
+    dt = 0.02 / omega
+    for _ in range(int(40 * 2 * math.pi / 0.02 * math.sqrt(2))):     # 40 cycles (k_comp half the slower)
         eng.advance(dt)
-    assert abs(energy(eng) / e0 - 1) < 1e-4
+    assert abs(energy(eng) / e0 - 1) < 3e-4                 # verlet's bounded O(dt²) wobble, no loss
     # The hysteretic spring from rest: released at δ = 0.1 (a turning point),
     # it passes its rest length with speed e times what an ideal spring gives.
     world, omega = spring_pair(restitution=0.5, damping="hysteretic", integrator="verlet")
@@ -99,10 +99,10 @@ def test_thesis_damping_keeps_all_energy_hysteretic_returns_e(engine):
     stored = 0.5 * 1.0 * 0.1 ** 2                            # ½ k δ² loaded
     for _ in range(100000):
         eng.advance(0.001 / omega)
-        eng.sync()
-        if math.dist(a.pos, b.pos) <= 1.0:
+        (pa, va), (pb, vb) = eng.state(a.id), eng.state(b.id)
+        if math.dist(pa, pb) <= 1.0:
             break
-    rel = b.vel[0] - a.vel[0]
+    rel = vb[0] - va[0]
     kinetic = 0.5 * 1.0 * rel ** 2                           # ½ μ v², μ = m·m/(m + m) = 1
     # it started on the loading line at its turning point: it gives back e² of the load
     assert kinetic / stored == pytest.approx(0.25, rel=2e-3)

@@ -2,8 +2,9 @@
 ``numpy`` (the same model vectorised).  ``make_engine(name, world)``."""
 
 from .linked import LinkedEngine
+from .vectorised import VectorEngine
 
-ENGINES = {"linked": LinkedEngine}
+ENGINES = {"linked": LinkedEngine, "numpy": VectorEngine}
 
 
 def make_engine(name, world):

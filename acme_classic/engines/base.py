@@ -53,3 +53,7 @@ class Engine:
 
     def sync(self):
         """Bring the world's particle nodes up to date (nothing to do here)."""
+
+    def state(self, pid):
+        """(position, velocity) of particle ``pid`` now, without a full sync."""
+        raise NotImplementedError

@@ -205,6 +205,13 @@ class LinkedEngine(Engine):
                 total += m * sum(g * (r - x) for g, r, x in zip(w.gravity, ref, p.pos))
         return total
 
+    def state(self, pid):
+        if not hasattr(self, "_by_id") or self._by_id_count != self.world.particle_count():
+            self._by_id = {p.id: p for p in self.world.particles()}
+            self._by_id_count = len(self._by_id)
+        p = self._by_id[pid]
+        return p.pos, p.vel
+
     def collision_list(self):
         """The collision list of the last force evaluation (ch. 3)."""
         return self.collisions
