@@ -30,6 +30,7 @@ from .frames import StatsWriter, frame_name, write_frame
 from .model import build_world
 
 RUNAWAY = 100.0
+SHRUNK = 1e-10     # an interval this much shorter than the first: particles are meeting
 
 
 class Simulation:
@@ -58,6 +59,15 @@ class Simulation:
             w = self.world
             raise UnstableError(w.step + 1, w.time, f"{exc}; two particles have met; " + self._remedy()) from None
         self.t_next = 2.0 * dt
+        if self.world.step == 1:
+            self.dt_first = dt
+        elif dt < SHRUNK * self.dt_first and (not self.frame_time or dt < t_left):
+            w = self.world
+            raise UnstableError(w.step, w.time,
+                                f"the time interval has shrunk to {dt:.3g}, {dt / self.dt_first:.1e} of the first "
+                                f"one: two particles are about to meet (d_min = "
+                                f"{self.engine.timestep_inputs().d_min:.3g}), e.g. a spring crushed by repeated "
+                                f"dents; raise 'dent', lower the impact speed, or give the objects more cells")
         self._check()
         return dt
 
