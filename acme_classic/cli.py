@@ -48,7 +48,8 @@ def sim_parser():
     ap.add_argument("scene", help="scene file (see README, 'Scene files')")
     ap.add_argument("-o", "--output", default="frames", metavar="DIR", help="output folder (default: frames)")
     ap.add_argument("--engine", default="linked", choices=["linked", "numpy"],
-                    help="stepper: linked (the thesis's lists, the reference) or numpy")
+                    help="stepper: linked (the thesis's lists, the reference; default) or numpy (the same "
+                    "frames, vectorised)")
     ap.add_argument("--frames", type=_positive_int, metavar="N", help="frames to store, frame 0 included")
     ap.add_argument("--interval", type=_positive_int, metavar="K", help="store a frame every K time intervals")
     ap.add_argument("--frame-time", type=_positive_float, metavar="T", help="store a frame every T of simulated time")
@@ -79,11 +80,6 @@ def _sim_main(argv):
     from .simulation import Progress, Simulation
     try:
         scene = parse_scene(args.scene)
-        if args.engine == "numpy":
-            from .engines import ENGINES
-            if "numpy" not in ENGINES:
-                _err("--engine numpy is not implemented yet; use --engine linked")
-                return 2
         sim = Simulation(scene, engine=args.engine, classic=args.classic,
                          methods={key: getattr(args, key) for key in METHODS},
                          frames=args.frames, interval=args.interval, frame_time=args.frame_time)
