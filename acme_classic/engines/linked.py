@@ -84,36 +84,6 @@ class LinkedEngine(Engine):
         if self.spring_check.pending:
             separate_broken_objects(w, self.spring_check)
 
-    # -- step 1: timestep inputs -------------------------------------------
-    def timestep_inputs(self):
-        """d_min, d_max, s_max, k_max, m_min (ch. 4) and ω_max² for the cap.
-
-        ``springs_act`` says whether any movable particle is affected and
-        ``contact_gap`` how far the nearest new contact is (see
-        ``timestep.choose_timestep``).
-        """
-        w = self.world
-        s = self.summary
-        d_min, d_max = s.d_min, s.d_max
-        k_max, m_min, omega2 = 0.0, math.inf, 2.0 * s.k_particle_max
-        springs_act = False
-        for obj in w.objects:
-            if obj.n_affected < obj.n_particles:
-                d_min = min(d_min, obj.spacing)     # unaffected springs are at rest
-                d_max = max(d_max, obj.spacing)
-            k_max = max(k_max, obj.k_spring_max)
-            if not obj.fixed:
-                m_min = min(m_min, obj.mass / obj.n_particles)
-                springs_act = springs_act or obj.n_affected > 0 or obj.colliding
-        if not math.isfinite(m_min):
-            m_min = 1.0
-        for obj in w.objects:
-            if not obj.fixed:
-                omega2 = max(omega2, 2.0 * obj.k_sum_max * obj.n_particles / obj.mass)
-        gravity = math.sqrt(sum(x * x for x in w.gravity))
-        return timestep.TimestepInputs(d_min, d_max, self.s_max, k_max, m_min, gravity, omega2,
-                                       springs_act, s.contact_gap)
-
     def advance(self, t_start, t_left=math.inf):
         """One time interval; returns its t."""
         w = self.world

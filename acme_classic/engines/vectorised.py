@@ -140,7 +140,6 @@ class VectorEngine(Engine):
         self.obj_invm = np.array([o.n_particles / o.mass for o in self.objs], dtype=np.float64)
         self.movable = ~self.obj_fixed[self.obj_slot]
         self.pobj_id = self.obj_id[self.obj_slot]
-        self.n_affected = np.array([o.n_affected for o in self.objs], dtype=np.int64)
 
     # -- forces --------------------------------------------------------------------
     def _detect(self):
@@ -367,29 +366,6 @@ class VectorEngine(Engine):
         self.colliding_objs = np.array([o.colliding for o in self.objs], dtype=bool)
 
     # -- the interval ------------------------------------------------------------
-    def timestep_inputs(self):
-        w = self.world
-        s = self.summary
-        d_min, d_max = s.d_min, s.d_max
-        k_max, m_min, omega2 = 0.0, math.inf, 2.0 * s.k_particle_max
-        springs_act = False
-        for obj, n_aff, colliding in zip(self.objs, self.n_affected, self.colliding_objs):
-            if n_aff < obj.n_particles:
-                d_min = min(d_min, obj.spacing)
-                d_max = max(d_max, obj.spacing)
-            k_max = max(k_max, obj.k_spring_max)
-            if not obj.fixed:
-                m_min = min(m_min, obj.mass / obj.n_particles)
-                springs_act = springs_act or n_aff > 0 or bool(colliding)
-        if not math.isfinite(m_min):
-            m_min = 1.0
-        for obj in self.objs:
-            if not obj.fixed:
-                omega2 = max(omega2, 2.0 * obj.k_sum_max * obj.n_particles / obj.mass)
-        gravity = math.sqrt(sum(x * x for x in w.gravity))
-        return timestep.TimestepInputs(d_min, d_max, self.s_max, k_max, m_min, gravity, omega2,
-                                       springs_act, s.contact_gap)
-
     def advance(self, t_start, t_left=math.inf):
         w = self.world
         dt, self.last_trials = timestep.choose_timestep(self.timestep_inputs(), t_start, w.fraction, self.stable, t_left)
@@ -422,7 +398,6 @@ class VectorEngine(Engine):
         for obj, c, fixed in zip(self.objs, counts, self.obj_fixed):
             if not fixed:
                 obj.n_affected = int(c)
-        self.n_affected = np.array([o.n_affected for o in self.objs], dtype=np.int64)
 
     def _measure_motion(self):
         m = self.movable
