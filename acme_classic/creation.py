@@ -151,9 +151,10 @@ def fill_shape(module, shape, shell, origin, spacing):
     counts = shell.shape
     filled = np.zeros(counts, dtype=bool)
     seeds = []
+    parity = getattr(module, "parity_crossings", module.crossings)
     for line in _lines(counts, 0):
         fixed = [origin[a] + j * spacing for a, j in zip(range(1, len(counts)), line)]
-        ray = sorted(module.crossings(shape, 0, fixed))
+        ray = sorted(parity(shape, 0, fixed))
         if not ray:
             continue
         for i in range(counts[0]):

@@ -39,7 +39,7 @@ from .errors import SceneError
 TYPE_NAMES = {0: "circle", 1: "sphere", 2: "polygon", 3: "mesh", 4: "curve", 5: "surface"}
 TYPE_IDS = {name: num for num, name in TYPE_NAMES.items()}
 TYPE_DIM = {0: 2, 1: 3, 2: 2, 3: 3, 4: 2, 5: 3}
-IMPLEMENTED_TYPES = {0, 1, 2}
+IMPLEMENTED_TYPES = {0, 1, 2, 3}
 
 # Methods (SPEC §1 "Methods"): (default, classic) for each choice.
 METHODS = {
@@ -441,14 +441,12 @@ def _check_polygon(rd, obj, shape, dim):
 
 
 def _check_mesh(rd, obj, shape, dim):
-    verts = [rd.numbers(args, line, "vertex", 3) for args, line in shape.data.get("vertex", [])]
     for key, count in (("edge", 4), ("face", None)):
         for args, line in shape.data.get(key, []):
             if (count and len(args) != count) or (not count and len(args) < 3):
                 rd.fail(line, f"{key} needs {'4 whole numbers: V1 V2 P1 P2' if count else 'at least 3 vertex numbers'}, got {len(args)}")
-            for tok in args:
-                rd.integer(tok, line, key)
-    shape.vertices = verts
+    from .shapes import mesh
+    mesh.assemble(rd, obj, shape)
 
 
 def _check_curve(rd, obj, shape, dim):

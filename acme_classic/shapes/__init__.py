@@ -12,11 +12,13 @@ the cookie-cutter of ``creation`` needs:
     test for a seed (odd count beyond the cell: inside).
 
 ``extra_shell(shape)`` (optional) lists boundary points that scan-lines can
-miss, such as polygon vertices.
+miss, such as polygon vertices; ``parity_crossings`` (optional) is the
+version of ``crossings`` the seed's ray-parity test uses.
 """
 
-from . import round as _round
+from . import mesh as _mesh
 from . import polygon as _polygon
+from . import round as _round
 
 # type id -> module
-MODULES = {0: _round, 1: _round, 2: _polygon}
+MODULES = {0: _round, 1: _round, 2: _polygon, 3: _mesh}

@@ -1,0 +1,187 @@
+"""Polygonal meshes (type 3), thesis ch. 2 "Polygons and Polygonal Meshes".
+
+"A mesh is input by first specifying all vertices in the mesh.  Following the
+vertex list is a list of edges.  An entry in the edge list consists of
+pointers to both the vertices comprising the edge and the polygons containing
+the edge.  The data is stored as three linked lists: a vertex list, an edge
+list, and a polygon list."  Here the three lists are Python lists of records
+(``Vertex``, ``Edge``, ``MeshPolygon``); each polygon is assembled from its
+edges by walking them vertex to vertex into a loop.  ``face V1 V2 V3 ...``
+lines are accepted instead of edges: the edge list is then derived.
+
+A mesh must be closed: every edge is shared by exactly two polygons and every
+polygon's edges form one loop; otherwise a ``FILE:LINE`` error.
+
+The shell comes from horizontal, vertical and depth scan-lines intersected
+with the polygons (each polygon fanned into triangles, vectorised with numpy
+over all triangles per scan-line); the parity test for seeds uses the same
+intersections with the line nudged off every edge and vertex by a tiny
+irrational offset, so a ray through a shared edge is not counted twice.
+"""
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+
+@dataclass
+class Vertex:
+    number: int
+    point: tuple
+
+
+@dataclass
+class Edge:
+    v1: int
+    v2: int
+    p1: int
+    p2: int
+    line: int
+
+
+@dataclass
+class MeshPolygon:
+    number: int
+    edges: list = field(default_factory=list)
+    loop: list = field(default_factory=list)     # vertex numbers in order
+
+
+def assemble(rd, obj, shape):
+    """Build the vertex, edge and polygon lists of ``shape`` and check that
+    the mesh is closed; sets ``shape.triangles`` (T, 3, 3)."""
+    vertices = [Vertex(i + 1, rd.numbers(args, line, "vertex", 3))
+                for i, (args, line) in enumerate(shape.data.get("vertex", []))]
+    if len(vertices) < 4:
+        rd.fail(shape.line, f"object '{obj.name}': a mesh needs at least 4 vertices, got {len(vertices)}")
+    nv = len(vertices)
+    edges_in = shape.data.get("edge", [])
+    faces_in = shape.data.get("face", [])
+    if edges_in and faces_in:
+        rd.fail(faces_in[0][1], "give the mesh as 'edge' lines or as 'face' lines, not both")
+    if not edges_in and not faces_in:
+        rd.fail(shape.line, f"object '{obj.name}': a mesh needs 'edge V1 V2 P1 P2' or 'face V1 V2 V3 ...' lines")
+
+    def vertex_number(tok, line):
+        v = rd.integer(tok, line, "vertex number")
+        if not 1 <= v <= nv:
+            rd.fail(line, f"vertex {v} does not exist (the mesh has vertices 1..{nv})")
+        return v
+
+    edges = []
+    if edges_in:
+        for args, line in edges_in:
+            v1, v2 = (vertex_number(t, line) for t in args[:2])
+            p1, p2 = (rd.integer(t, line, "polygon number") for t in args[2:])
+            if v1 == v2:
+                rd.fail(line, f"edge joins vertex {v1} to itself")
+            if p1 < 1 or p2 < 1:
+                rd.fail(line, "polygon numbers start at 1")
+            if p1 == p2:
+                rd.fail(line, f"edge {v1}-{v2} is used by polygon {p1} only: the mesh is not closed")
+            edges.append(Edge(v1, v2, p1, p2, line))
+    else:
+        owners = {}
+        for number, (args, line) in enumerate(faces_in, start=1):
+            loop = [vertex_number(t, line) for t in args]
+            if len(set(loop)) != len(loop):
+                rd.fail(line, "face repeats a vertex")
+            for a, b in zip(loop, loop[1:] + loop[:1]):
+                owners.setdefault(frozenset((a, b)), []).append((number, line, a, b))
+        for key, users in owners.items():
+            if len(users) != 2:
+                number, line, a, b = users[0]
+                rd.fail(line, f"edge {a}-{b} is used by {len(users)} face(s), not 2: the mesh is not closed")
+            (p1, line, a, b), (p2, _, _, _) = users
+            edges.append(Edge(a, b, p1, p2, line))
+    polygons = {}
+    for e in edges:
+        for p in (e.p1, e.p2):
+            polygons.setdefault(p, MeshPolygon(p)).edges.append(e)
+    uses = {}
+    for e in edges:
+        key = frozenset((e.v1, e.v2))
+        if key in uses:
+            rd.fail(e.line, f"edge {e.v1}-{e.v2} is listed twice (first at line {uses[key]})")
+        uses[key] = e.line
+    for poly in polygons.values():
+        poly.loop = _loop(rd, poly)
+    points = {v.number: v.point for v in vertices}
+    tris = []
+    for poly in sorted(polygons.values(), key=lambda p: p.number):
+        loop = [points[v] for v in poly.loop]
+        for i in range(1, len(loop) - 1):
+            tris.append((loop[0], loop[i], loop[i + 1]))
+    shape.vertices_3d = vertices
+    shape.edges = edges
+    shape.polygons = polygons
+    shape.triangles = np.array(tris, dtype=np.float64).reshape(-1, 3, 3)
+
+
+def _loop(rd, poly):
+    """Walk a polygon's edges vertex to vertex; error unless one closed loop."""
+    if len(poly.edges) < 3:
+        rd.fail(poly.edges[0].line, f"polygon {poly.number} has {len(poly.edges)} edge(s); its edges do not form a loop")
+    adjacent = {}
+    for e in poly.edges:
+        adjacent.setdefault(e.v1, []).append(e.v2)
+        adjacent.setdefault(e.v2, []).append(e.v1)
+    for v, nbs in adjacent.items():
+        if len(nbs) != 2:
+            line = next(e.line for e in poly.edges if v in (e.v1, e.v2))
+            rd.fail(line, f"polygon {poly.number}'s edges do not form a loop (vertex {v} is on {len(nbs)} of them)")
+    start = poly.edges[0].v1
+    loop, prev, cur = [start], None, start
+    while True:
+        a, b = adjacent[cur]
+        nxt = a if a != prev else b
+        if nxt == start:
+            break
+        loop.append(nxt)
+        prev, cur = cur, nxt
+    if len(loop) != len(adjacent):
+        rd.fail(poly.edges[0].line, f"polygon {poly.number}'s edges form more than one loop")
+    return loop
+
+
+def bounds(shape):
+    pts = shape.triangles.reshape(-1, 3)
+    return tuple(pts.min(axis=0)), tuple(pts.max(axis=0))
+
+
+def triangle_crossings(triangles, axis, fixed, nudge=False):
+    """Where the line along ``axis`` through ``fixed`` (the other two
+    coordinates) meets the triangles; vectorised over triangles."""
+    if len(triangles) == 0:
+        return []
+    b, c = [a for a in range(3) if a != axis]
+    fb, fc = fixed
+    if nudge:
+        scale = max(1e-12, float(np.ptp(triangles[:, :, b])) + float(np.ptp(triangles[:, :, c])))
+        fb, fc = fb + 1.234567e-7 * scale * 2 ** 0.5, fc + 1.234567e-7 * scale * 3 ** 0.5
+    p0, p1, p2 = triangles[:, 0], triangles[:, 1], triangles[:, 2]
+
+    def edge(pa, pb):
+        return (pb[:, b] - pa[:, b]) * (fc - pa[:, c]) - (pb[:, c] - pa[:, c]) * (fb - pa[:, b])
+
+    e0, e1, e2 = edge(p0, p1), edge(p1, p2), edge(p2, p0)
+    inside = ((e0 >= 0) & (e1 >= 0) & (e2 >= 0)) | ((e0 <= 0) & (e1 <= 0) & (e2 <= 0))
+    normal = np.cross(p1 - p0, p2 - p0)
+    inside &= np.abs(normal[:, axis]) > 1e-300
+    if not inside.any():
+        return []
+    n, q = normal[inside], p0[inside]
+    t = q[:, axis] - (n[:, b] * (fb - q[:, b]) + n[:, c] * (fc - q[:, c])) / n[:, axis]
+    return sorted(t.tolist())
+
+
+def crossings(shape, axis, fixed):
+    return triangle_crossings(shape.triangles, axis, fixed)
+
+
+def parity_crossings(shape, axis, fixed):
+    return triangle_crossings(shape.triangles, axis, fixed, nudge=True)
+
+
+def extra_shell(shape):
+    return [v.point for v in shape.vertices_3d]
+
