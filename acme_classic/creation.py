@@ -45,6 +45,10 @@ from .shapes import MODULES
 UNDEFINED, PERIPHERAL, INTERIOR = 0, 1, 2
 
 
+class ShellLeak(Exception):
+    """The shell has a gap: the flood fill reached the grid's border."""
+
+
 @dataclass
 class Grid:
     """The cookie-cutter grid of one object.
@@ -166,7 +170,7 @@ def fill_shape(module, shape, shell, origin, spacing):
             if beyond % 2 == 1:                               # odd: inside, a seed
                 seeds.append(idx)
                 if not flood_fill(shell, idx, filled):
-                    raise RuntimeError(f"shell not closed: flood fill from seed {idx} leaked out of the grid")
+                    raise ShellLeak(f"the shape is not closed: the flood fill from cell {idx} leaked out of the grid")
     return filled, seeds
 
 
@@ -178,6 +182,7 @@ def make_grid(obj):
     parity = np.zeros(counts, dtype=np.int32)
     shells, all_seeds = [], []
     for shape in obj.shapes:
+        shape.grid_spacing = spacing            # spline shapes sample points at this spacing
         shell = make_shell(module, shape, counts, origin, spacing)
         interior, seeds = fill_shape(module, shape, shell, origin, spacing)
         any_shell |= shell

@@ -102,7 +102,10 @@ def build_world(scene, methods, engine="linked"):
                                  f"the scene from {scene.lo[axis]:g} to {scene.hi[axis]:g}")
     grids = {}
     for spec in scene.objects:
-        grid = creation.make_grid(spec)
+        try:
+            grid = creation.make_grid(spec)
+        except creation.ShellLeak as exc:
+            raise SceneError(path, spec.line, f"object '{spec.name}': {exc}") from None
         obj = define_object(spec, grid, world.next_oid, world.next_pid, world.diagonal)
         world.next_oid += 1
         world.next_pid += obj.n_particles

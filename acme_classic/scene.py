@@ -39,7 +39,7 @@ from .errors import SceneError
 TYPE_NAMES = {0: "circle", 1: "sphere", 2: "polygon", 3: "mesh", 4: "curve", 5: "surface"}
 TYPE_IDS = {name: num for num, name in TYPE_NAMES.items()}
 TYPE_DIM = {0: 2, 1: 3, 2: 2, 3: 3, 4: 2, 5: 3}
-IMPLEMENTED_TYPES = {0, 1, 2, 3}
+IMPLEMENTED_TYPES = {0, 1, 2, 3, 4, 5}
 
 # Methods (SPEC §1 "Methods"): (default, classic) for each choice.
 METHODS = {
@@ -450,11 +450,11 @@ def _check_mesh(rd, obj, shape, dim):
 
 
 def _check_curve(rd, obj, shape, dim):
-    for args, line in shape.data.get("control", []):
-        rd.numbers(args, line, "control", 3 if obj.type == 4 else 4)
-    for key in ("degree", "size", "knots", "knots_u", "knots_v"):
-        for args, line in shape.data.get(key, []):
-            rd.numbers(args, line, key)
+    from .shapes import nurbs
+    if obj.type == 4:
+        nurbs.prepare_curve(rd, obj, shape)
+    else:
+        nurbs.prepare_surface(rd, obj, shape)
 
 
 _SHAPE_CHECKS = {0: _check_round, 1: _check_round, 2: _check_polygon,

@@ -82,8 +82,8 @@ BAD = [
     ("polygon with two vertices",
      GOOD.replace("  type circle\n", "  type polygon\n").replace("  center 10 20\n  radius 4\n", "  vertex 1 1\n  vertex 5 1\n"),
      12, "at least 3 vertices"),
-    ("mesh not implemented", with_line(GOOD, 4, "  type 4").replace("  center 10 20\n  radius 4\n",
-                                                                     "  degree 2\n  control 1 1 1\n"), 4, "not implemented yet"),
+    ("curve with too few control points", with_line(GOOD, 4, "  type 4").replace(
+        "  center 10 20\n  radius 4\n", "  degree 2\n  control 1 1 1\n"), 12, "needs at least 3 control points"),
     ("object outside the extents", with_line(GOOD, 11, "  center 38 20"), 3, "outside the extents"),
     ("objects overlap", with_line(GOOD, 21, "  center 14 20"), 14, "overlap at the start"),
     ("too many particles", with_line(GOOD, 10, "  cells 2000000"), 10, "would need up to"),

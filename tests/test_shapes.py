@@ -1,5 +1,7 @@
 """shapes/ (ch. 2, Table I types 3-5): meshes from edge lists and face lists."""
 
+import math
+
 import pytest
 
 from acme_classic.cli import sim_main
@@ -70,3 +72,99 @@ def test_malformed_mesh_is_a_file_line_error(tmp_path, capsys, name, text, line,
     err = capsys.readouterr().err.strip()
     assert rc == 2 and err.startswith(f"{path}:{line}: ") and words in err, err
     assert len(err.splitlines()) == 1
+
+
+# -- NURBS ---------------------------------------------------------------------------
+
+H = 0.5 ** 0.5
+CIRCLE_CTRL = [(1, 0, 1), (1, 1, H), (0, 1, 1), (-1, 1, H), (-1, 0, 1), (-1, -1, H), (0, -1, 1), (1, -1, H), (1, 0, 1)]
+SEMI_CTRL = [(0, -1, 1), (1, -1, H), (1, 0, 1), (1, 1, H), (0, 1, 1)]
+KNOTS_9 = "0 0 0 0.25 0.25 0.5 0.5 0.75 0.75 1 1 1"
+
+
+def base(kind, cells, dim=2):
+    ext = "0 0 40 40" if dim == 2 else "0 0 0 40 40 40"
+    return f"extents {ext}\nobject a\n type {kind}\n mass 1\n youngs 1\n restitution 1\n cells {cells}\n"
+
+
+def nurbs_circle(cells, r=8.0):
+    ctrl = "".join(f" control {20 + r * x} {20 + r * y} {w}\n" for x, y, w in CIRCLE_CTRL)
+    return base("curve", cells) + f" degree 2\n{ctrl} knots {KNOTS_9}\nend\n"
+
+
+def sphere_shape(r):
+    lines = [" degree 2 2", " size 9 5"]
+    for x, y, wu in CIRCLE_CTRL:
+        for rho, z, wv in SEMI_CTRL:
+            lines.append(f" control {20 + r * x * rho} {20 + r * y * rho} {20 + r * z} {wu * wv}")
+    lines += [f" knots_u {KNOTS_9}", " knots_v 0 0 0 0.5 0.5 1 1 1"]
+    return "\n".join(lines) + "\n"
+
+
+def count(text):
+    grid = make_grid(parse(text).objects[0])
+    return int((grid.cell != UNDEFINED).sum()), grid
+
+
+@pytest.mark.parametrize("cells", [10, 20, 40])
+def test_exact_nurbs_circle_matches_a_circle(cells):
+    n, _ = count(nurbs_circle(cells))
+    m, _ = count(base("circle", cells) + " center 20 20\n radius 8\nend\n")
+    assert n == pytest.approx(m, rel=0.05)
+
+
+def test_exact_nurbs_sphere_converges_to_a_sphere():
+    """The point-sampled shell is thicker than the scan-line shell (points
+    round to their nearest cell in 3D), so the NURBS sphere has more
+    particles than the sphere object; the excess shrinks with cells
+    (measured: +35% at 8, +15% at 16, +6.6% at 24, +6.0% at 32 cells)."""
+    excess = []
+    for cells in (8, 16):
+        n, _ = count(base("surface", cells, 3) + sphere_shape(8.0) + "end\n")
+        m, _ = count(base("sphere", cells, 3) + " center 20 20 20\n radius 8\nend\n")
+        excess.append(n / m - 1)
+    assert 0 < excess[1] < 0.6 * excess[0] and excess[1] < 0.2, excess
+
+
+def test_periodic_default_knots_close_the_curve():
+    ctrl = "".join(f" control {20 + 6 * math.cos(a)} {20 + 6 * math.sin(a)} 1\n"
+                   for a in [2 * math.pi * k / 8 for k in range(8)])
+    n, grid = count(base("curve", 20) + f" degree 3\n{ctrl}end\n")
+    assert n > 100 and grid.cell[tuple(s // 2 for s in grid.cell.shape)] != UNDEFINED
+
+
+def test_egg_shell_is_hollow_and_its_volume_converges():
+    exact = 4 / 3 * math.pi * (8 ** 3 - 6 ** 3)
+    errors = []
+    for cells in (12, 24):
+        n, grid = count(base("surface", cells, 3) + sphere_shape(8.0) + " shape\n" + sphere_shape(6.0) + "end\n")
+        centre = tuple(int(round((20 - o) / grid.spacing)) for o in grid.origin)
+        assert grid.cell[centre] == UNDEFINED                   # hollow
+        errors.append(abs(n * grid.spacing ** 3 / exact - 1))
+    assert errors[1] < 0.7 * errors[0], errors                # converges (a thick point shell: see above)
+
+
+BAD_NURBS = [
+    ("knots wrong length", nurbs_circle(10).replace(f" knots {KNOTS_9}", " knots 0 0 0 1 1 1"), 18, "needs 12 values"),
+    ("knots decreasing", nurbs_circle(10).replace(f" knots {KNOTS_9}", " knots 0 0 0 0.5 0.25 0.5 0.5 0.75 0.75 1 1 1"),
+     18, "non-decreasing"),
+    ("weight not positive", nurbs_circle(10).replace(f" control 28.0 20.0 1\n", " control 28.0 20.0 0\n", 1), 9,
+     "weight must be > 0"),
+    ("too few control points", base("curve", 10) + " degree 3\n control 1 1 1\n control 2 2 1\n control 3 1 1\nend\n",
+     11, "at least 4 control points"),
+    ("open curve", nurbs_circle(10).replace(" control 28.0 20.0 1\n", " control 28.0 21.0 1\n", 1).replace(
+        " control 28.0 20.0 1\n knots", " control 27.0 20.0 1\n knots"), 18, "not closed"),
+    ("surface control count", base("surface", 8, 3) + sphere_shape(8.0).replace(" size 9 5", " size 9 6") + "end\n",
+     54, "needs 54 control points"),
+    ("surface knots wrong length", base("surface", 8, 3) + sphere_shape(8.0).replace(
+        " knots_v 0 0 0 0.5 0.5 1 1 1", " knots_v 0 0 0 1 1 1") + "end\n", 56, "knots_v needs 8 values"),
+]
+
+
+@pytest.mark.parametrize("name,text,line,words", BAD_NURBS, ids=[b[0] for b in BAD_NURBS])
+def test_malformed_nurbs_is_a_file_line_error(tmp_path, capsys, name, text, line, words):
+    path = tmp_path / "scene.dat"
+    path.write_text(text)
+    rc = sim_main([str(path), "-o", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.startswith(f"{path}:{line}: ") and words in err, err

@@ -17,8 +17,9 @@ version of ``crossings`` the seed's ray-parity test uses.
 """
 
 from . import mesh as _mesh
+from . import nurbs as _nurbs
 from . import polygon as _polygon
 from . import round as _round
 
 # type id -> module
-MODULES = {0: _round, 1: _round, 2: _polygon, 3: _mesh}
+MODULES = {0: _round, 1: _round, 2: _polygon, 3: _mesh, 4: _nurbs, 5: _nurbs}
