@@ -183,8 +183,15 @@ def make_grid(obj):
     shells, all_seeds = [], []
     for shape in obj.shapes:
         shape.grid_spacing = spacing            # spline shapes sample points at this spacing
-        shell = make_shell(module, shape, counts, origin, spacing)
-        interior, seeds = fill_shape(module, shape, shell, origin, spacing)
+        band = getattr(module, "band_shell", lambda *a: None)(shape, counts, origin, spacing)
+        try:
+            if band is None:
+                raise ShellLeak("no band shell")
+            shell = band
+            interior, seeds = fill_shape(module, shape, shell, origin, spacing)
+        except ShellLeak:
+            shell = make_shell(module, shape, counts, origin, spacing)
+            interior, seeds = fill_shape(module, shape, shell, origin, spacing)
         any_shell |= shell
         parity += interior
         shells.append(shell)

@@ -31,10 +31,17 @@ def volume(text):
     return (grid.cell != UNDEFINED).sum() * grid.spacing ** 3
 
 
+CUBE_EDGES = ["1 2 1 3", "2 3 1 4", "3 4 1 5", "4 1 1 6", "5 6 2 3", "6 7 2 4", "7 8 2 5", "8 5 2 6",
+              "1 5 3 6", "2 6 3 4", "3 7 4 5", "4 8 5 6"]
+OCTA_FACES = ["1 3 5", "3 2 5", "2 4 5", "4 1 5", "1 3 6", "3 2 6", "2 4 6", "4 1 6"]
+
+
 @pytest.mark.parametrize("verts,key,items,exact", [
+    (CUBE_VERTS, "edge", CUBE_EDGES, 1000.0),
+    (OCTA_VERTS, "face", OCTA_FACES, 4 / 3 * A ** 3),
     (CUBE_VERTS, "face", CUBE_FACES, 1000.0),
     (OCTA_VERTS, "edge", OCTA_EDGES, 4 / 3 * A ** 3),
-], ids=["face-list cube", "edge-list octahedron"])
+], ids=["edge-list cube", "face-list octahedron", "face-list cube", "edge-list octahedron"])
 def test_mesh_volume_converges(verts, key, items, exact):
     errors = [abs(volume(mesh_text(verts, key, items, cells)) / exact - 1) for cells in (8, 16, 32)]
     assert errors[0] > errors[1] > errors[2], errors
@@ -113,17 +120,16 @@ def test_exact_nurbs_circle_matches_a_circle(cells):
     assert n == pytest.approx(m, rel=0.05)
 
 
-def test_exact_nurbs_sphere_converges_to_a_sphere():
-    """The point-sampled shell is thicker than the scan-line shell (points
-    round to their nearest cell in 3D), so the NURBS sphere has more
-    particles than the sphere object; the excess shrinks with cells
-    (measured: +35% at 8, +15% at 16, +6.6% at 24, +6.0% at 32 cells)."""
+def test_exact_nurbs_sphere_matches_a_sphere():
+    """Within a few percent from 16 cells on (measured: +14% at 8, +4.4% at
+    16, +3.2% at 24 cells; the shell of sampled points is a band of nodes
+    within 0.56 l of the samples, a little thicker than a scan-line shell)."""
     excess = []
     for cells in (8, 16):
         n, _ = count(base("surface", cells, 3) + sphere_shape(8.0) + "end\n")
         m, _ = count(base("sphere", cells, 3) + " center 20 20 20\n radius 8\nend\n")
         excess.append(n / m - 1)
-    assert 0 < excess[1] < 0.6 * excess[0] and excess[1] < 0.2, excess
+    assert abs(excess[1]) < 0.05 and abs(excess[1]) < abs(excess[0]), excess
 
 
 def test_periodic_default_knots_close_the_curve():

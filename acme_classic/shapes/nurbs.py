@@ -16,8 +16,10 @@ the curve will be closed".  The step: the control polygon's length L bounds
 the curve's (the convex-hull property, exact for polynomial B-splines), so
 N = ceil(2.5·L/l) samples put consecutive points at most about l/2.5 apart; the samples
 are then checked, and N doubled until no two consecutive points are l/2 or
-more apart.  Rounded to their nearest cells, such points leave no gap in the
-shell (two cells at most one apart on each axis).  Surfaces sample both
+more apart.  Rounded to their nearest cells, such points leave no gap in a
+curve's shell (two cells at most one apart on each axis); a surface's shell
+is the band of nodes within 0.56·l of a sample (``band_shell``), falling back
+to rounding if the band should ever leak.  Surfaces sample both
 parameters the same way.  The ray-parity seed test uses the sampled points
 joined into a polygon (curve) or a triangle mesh (surface).
 """
@@ -165,6 +167,27 @@ def crossings(shape, axis, fixed):
 
 def extra_shell(shape):
     return _sampled(shape).points
+
+
+def band_shell(shape, counts, origin, spacing):
+    """Surfaces: the nodes within 0.56·l of a sample point.  Samples are under
+    l/2 apart, so every node within l/2 of the surface is marked (a band of
+    half-width l/2 cannot be crossed by a 6-connected path), and the band is
+    thinner than rounding each sample to its nearest node (up to 0.87·l
+    away).  Returns None for curves (rounding is exact enough in 2D)."""
+    if shape.kind != "surface":
+        return None
+    pts = np.asarray(_sampled(shape).points)
+    rel = (pts - np.asarray(origin)) / spacing
+    base = np.floor(rel).astype(np.int64)
+    mask = np.zeros(counts, dtype=bool)
+    for off in np.array(np.meshgrid((0, 1), (0, 1), (0, 1), indexing="ij")).reshape(3, -1).T:
+        node = base + off
+        near = ((node - rel) ** 2).sum(axis=1) <= 0.56 ** 2
+        inside = np.all((node >= 0) & (node < np.asarray(counts)), axis=1)
+        node = node[near & inside]
+        mask[node[:, 0], node[:, 1], node[:, 2]] = True
+    return mask
 
 
 def parity_crossings(shape, axis, fixed):
