@@ -81,7 +81,34 @@ class Engine:
         return timestep.TimestepInputs(d_min, d_max, self.s_max, k_max, m_min, gravity, omega2,
                                        springs_act, s.contact_gap)
 
-    def advance(self, t_start, t_left):
+    def advance(self, t_start, t_left=math.inf):
+        """One time interval, in the thesis's order; returns its t.
+
+        (ch. 4) t from the halving rule; (5.5)-(5.6) the update; the forces at
+        the new positions (ch. 3, ch. 5); the second half kick of velocity
+        Verlet; marking newly affected particles (ch. 5).
+        """
+        w = self.world
+        dt, self.last_trials = timestep.choose_timestep(self.timestep_inputs(), t_start, w.fraction,
+                                                        self.stable, t_left)
+        kick = 0.5 * dt if self.verlet else dt
+        self._update(dt, kick)
+        self.evaluate()
+        if self.verlet:
+            self._kick(kick)
+        self._mark_newly_affected()
+        self._measure_motion()
+        w.time += dt
+        w.step += 1
+        w.dt = dt
+        return dt
+
+    def _update(self, dt, kick):
+        """(5.5) p <- p + v t + a t^2 / 2 ; (5.6) v <- v + a * kick, movable particles."""
+        raise NotImplementedError
+
+    def _kick(self, kick):
+        """v <- v + a * kick (velocity Verlet's second half)."""
         raise NotImplementedError
 
     def measure(self):

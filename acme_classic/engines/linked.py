@@ -31,7 +31,6 @@ same position update with the velocity change split over both ends of the
 interval: symplectic, second order, energy bounded.
 """
 
-import math
 
 from .. import forces, timestep
 from ..fracture import SpringCheck, separate_broken_objects
@@ -84,14 +83,10 @@ class LinkedEngine(Engine):
         if self.spring_check.pending:
             separate_broken_objects(w, self.spring_check)
 
-    def advance(self, t_start, t_left=math.inf):
-        """One time interval; returns its t."""
-        w = self.world
-        dt, self.last_trials = timestep.choose_timestep(self.timestep_inputs(), t_start, w.fraction, self.stable, t_left)
+    # -- step 2: the update (5.5)-(5.6) ------------------------------------
+    def _update(self, dt, kick):
         half = 0.5 * dt * dt
-        kick = 0.5 * dt if self.verlet else dt
-        # step 2: (5.5) p <- p + v t + a t^2 / 2 ; (5.6) v <- v + a t (or half of it)
-        for obj in w.objects:
+        for obj in self.world.objects:
             if obj.fixed:
                 continue
             for p in obj.particles():
@@ -99,21 +94,15 @@ class LinkedEngine(Engine):
                 for i in range(len(pos)):
                     pos[i] += vel[i] * dt + acc[i] * half
                     vel[i] += acc[i] * kick
-        self.evaluate()
-        if self.verlet:
-            for obj in w.objects:
-                if obj.fixed:
-                    continue
-                for p in obj.particles():
-                    vel, acc = p.vel, p.acc
-                    for i in range(len(vel)):
-                        vel[i] += acc[i] * kick
-        self._mark_newly_affected()
-        self._measure_motion()
-        w.time += dt
-        w.step += 1
-        w.dt = dt
-        return dt
+
+    def _kick(self, kick):
+        for obj in self.world.objects:
+            if obj.fixed:
+                continue
+            for p in obj.particles():
+                vel, acc = p.vel, p.acc
+                for i in range(len(vel)):
+                    vel[i] += acc[i] * kick
 
     # -- step 4: marking newly affected particles --------------------------
     def _mark_newly_affected(self):

@@ -1,7 +1,7 @@
 """The numpy engine: the same model and the same algorithm steps as the
 linked engine (``linked.py`` is the reference), computed on arrays.
 
-Per interval, exactly as ``LinkedEngine.advance``: the chapter 4 timestep
+Per interval, exactly as ``Engine.advance`` (base.py): the chapter 4 timestep
 (the same ``timestep.choose_timestep``), the update (5.5)-(5.6), forces at
 the new positions (collision detection among peripheral particles, bumper
 springs (5.2)-(5.4), internal springs (5.7)-(5.8) on the springs with an
@@ -36,7 +36,7 @@ import math
 
 import numpy as np
 
-from .. import timestep
+
 from ..fracture import separate_broken_objects, SpringCheck
 from ..objects import (AFFECTED_INTERIOR, AFFECTED_PERIPHERAL, COLLIDING, INTERIOR, PERIPHERAL)
 from ..voxels import CollisionElement
@@ -366,24 +366,14 @@ class VectorEngine(Engine):
         self.colliding_objs = np.array([o.colliding for o in self.objs], dtype=bool)
 
     # -- the interval ------------------------------------------------------------
-    def advance(self, t_start, t_left=math.inf):
-        w = self.world
-        dt, self.last_trials = timestep.choose_timestep(self.timestep_inputs(), t_start, w.fraction, self.stable, t_left)
-        half = 0.5 * dt * dt
-        kick = 0.5 * dt if self.verlet else dt
+    def _update(self, dt, kick):
         m = self.movable
-        self.q[m] += self.qd[m] * dt + self.a[m] * half
+        self.q[m] += self.qd[m] * dt + self.a[m] * (0.5 * dt * dt)
         self.qd[m] += self.a[m] * kick
-        self.evaluate()
-        if self.verlet:
-            m = self.movable
-            self.qd[m] += self.a[m] * kick
-        self._mark_newly_affected()
-        self._measure_motion()
-        w.time += dt
-        w.step += 1
-        w.dt = dt
-        return dt
+
+    def _kick(self, kick):
+        m = self.movable
+        self.qd[m] += self.a[m] * kick
 
     def _mark_newly_affected(self):
         affected = self.cls >= C_COL
