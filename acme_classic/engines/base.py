@@ -111,6 +111,11 @@ class Engine:
         """v <- v + a * kick (velocity Verlet's second half)."""
         raise NotImplementedError
 
+    def energy(self):
+        """Total energy now (kinetic + elastic + gravitational): the
+        instability check's measure (SPEC §1)."""
+        return self.kinetic + self.summary.energy + self._gravitational()
+
     def measure(self):
         raise NotImplementedError
 

@@ -146,10 +146,6 @@ class LinkedEngine(Engine):
         self.kinetic = kinetic
         self.s_max = timestep.velocity_spread(velocities)
 
-    def energy(self):
-        """Total energy now (kinetic + elastic + gravitational)."""
-        return self.kinetic + self.summary.energy + self._gravitational()
-
     def _gravitational(self):
         w = self.world
         if not any(w.gravity):

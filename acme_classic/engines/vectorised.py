@@ -404,9 +404,6 @@ class VectorEngine(Engine):
             self.s_max = 0.0
 
     # -- measurements --------------------------------------------------------------
-    def energy(self):
-        return self.kinetic + self.summary.energy + self._gravitational()
-
     def _gravitational(self):
         w = self.world
         if not any(w.gravity):
