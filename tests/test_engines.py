@@ -74,7 +74,6 @@ def test_engines_give_the_same_frames(tmp_path, name):
 def test_fracture_scene_really_breaks():
     """The equivalence above covers pieces: the shatter scene makes them."""
     sim = Simulation(parse(SCENES["fracture and pieces"]), engine="numpy")
-    sim.run_quietly = True
     while sim.world.time < 0.18:
         sim.step()
     assert sim.world.broken > 0 and len(sim.world.objects) > 2

@@ -71,15 +71,6 @@ BAD_MESHES = [
 ]
 
 
-@pytest.mark.parametrize("name,text,line,words", BAD_MESHES, ids=[b[0] for b in BAD_MESHES])
-def test_malformed_mesh_is_a_file_line_error(tmp_path, capsys, name, text, line, words):
-    path = tmp_path / "scene.dat"
-    path.write_text(text)
-    rc = sim_main([str(path), "-o", str(tmp_path / "o"), "--quiet"])
-    err = capsys.readouterr().err.strip()
-    assert rc == 2 and err.startswith(f"{path}:{line}: ") and words in err, err
-    assert len(err.splitlines()) == 1
-
 
 # -- NURBS ---------------------------------------------------------------------------
 
@@ -167,10 +158,12 @@ BAD_NURBS = [
 ]
 
 
-@pytest.mark.parametrize("name,text,line,words", BAD_NURBS, ids=[b[0] for b in BAD_NURBS])
-def test_malformed_nurbs_is_a_file_line_error(tmp_path, capsys, name, text, line, words):
+@pytest.mark.parametrize("name,text,line,words", BAD_MESHES + BAD_NURBS,
+                         ids=[b[0] for b in BAD_MESHES + BAD_NURBS])
+def test_malformed_mesh_or_nurbs_is_a_file_line_error(tmp_path, capsys, name, text, line, words):
     path = tmp_path / "scene.dat"
     path.write_text(text)
     rc = sim_main([str(path), "-o", str(tmp_path / "o"), "--quiet"])
     err = capsys.readouterr().err.strip()
     assert rc == 2 and err.startswith(f"{path}:{line}: ") and words in err, err
+    assert len(err.splitlines()) == 1

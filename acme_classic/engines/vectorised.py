@@ -89,7 +89,6 @@ class VectorEngine(Engine):
     def __init__(self, world):
         super().__init__(world)
         self.check = SpringCheck(world)
-        self.spring_check = self.check
         self.nodes = sorted(world.particles(), key=lambda p: p.id)      # array index = particle id
         n = len(self.nodes)
         if any(p.id != i for i, p in enumerate(self.nodes)):
@@ -129,7 +128,6 @@ class VectorEngine(Engine):
         self.obj_slot = np.zeros(n, dtype=np.int64)
         for slot, obj in enumerate(self.objs):
             members = np.fromiter((p.id for p in obj.particles()), dtype=np.int64, count=obj.n_particles)
-            obj._members = members
             self.obj_slot[members] = slot
         self.obj_id = np.array([o.id for o in self.objs], dtype=np.int64)
         self.obj_fixed = np.array([o.fixed for o in self.objs], dtype=bool)
@@ -218,7 +216,6 @@ class VectorEngine(Engine):
         self._bumpers(pa, pb, pd, summary)
         if w.boundary == "wall":
             self._walls(summary, colliding_objs)
-        self.colliding_objs = colliding_objs
         for obj, c in zip(self.objs, colliding_objs):
             obj.colliding = bool(c)
         self._internal(summary)
@@ -363,7 +360,6 @@ class VectorEngine(Engine):
         self.sync()
         separate_broken_objects(self.world, self.check)
         self._objects_changed()
-        self.colliding_objs = np.array([o.colliding for o in self.objs], dtype=bool)
 
     # -- the interval ------------------------------------------------------------
     def _update(self, dt, kick):
@@ -444,6 +440,3 @@ class VectorEngine(Engine):
 
     def state(self, pid):
         return self.q[pid].tolist(), self.qd[pid].tolist()
-
-    def positions(self, obj):
-        return self.q[obj._members]
