@@ -14,6 +14,8 @@ from .errors import SceneError, UnstableError
 from .frames import STATS_NAME, list_frames
 from .scene import METHODS, parse_scene
 
+DEFAULT_ENGINE = "linked"
+
 EPILOG = """\
 examples:
   acme-sim input/figure7_circles.dat            frames into frames/
@@ -40,6 +42,22 @@ def _positive_float(text):
     return value
 
 
+def _trace_kinds(text):
+    from .trace import parse_kinds
+    try:
+        return parse_kinds(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def _trace_steps(text):
+    from .trace import parse_steps
+    try:
+        return parse_steps(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def sim_parser():
     ap = argparse.ArgumentParser(
         prog="acme-sim", description="Simulate an ACME scene (Younkin 1991): objects as particle lattices "
@@ -47,9 +65,9 @@ def sim_parser():
         "and stats.csv.", epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("scene", help="scene file (see README, 'Scene files')")
     ap.add_argument("-o", "--output", default="frames", metavar="DIR", help="output folder (default: frames)")
-    ap.add_argument("--engine", default="linked", choices=["linked", "numpy"],
-                    help="stepper: linked (the thesis's lists, the reference; default) or numpy (the same "
-                    "frames, vectorised)")
+    ap.add_argument("--engine", choices=["linked", "numpy"],
+                    help=f"stepper: linked (the thesis's lists, the readable reference) or numpy (the same "
+                    f"frames, vectorised); default {DEFAULT_ENGINE}")
     ap.add_argument("--frames", type=_positive_int, metavar="N", help="frames to store, frame 0 included")
     ap.add_argument("--interval", type=_positive_int, metavar="K", help="store a frame every K time intervals")
     ap.add_argument("--frame-time", type=_positive_float, metavar="T", help="store a frame every T of simulated time")
@@ -57,6 +75,13 @@ def sim_parser():
                     "timestep rule, axial springs)")
     for key, (choices, default, classic) in METHODS.items():
         ap.add_argument(f"--{key}", choices=choices, help=f"default {default}; 1991: {classic}")
+    ap.add_argument("--trace", metavar="WHAT", type=_trace_kinds,
+                    help="print what the 1991 algorithms do, on stdout: grid, voxels, collisions, timestep, "
+                    "forces, chain, or all (several: grid,timestep); follows the linked engine")
+    ap.add_argument("--trace-steps", metavar="FIRST[:LAST]", type=_trace_steps, default=(0, float("inf")),
+                    help="trace the evaluations of these steps only (0 = before the first interval)")
+    ap.add_argument("--particle", metavar="ID", type=int,
+                    help="the particle whose forces --trace forces prints (default: the first colliding one)")
     ap.add_argument("--force", action="store_true", help="replace frames already in the output folder")
     ap.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     return ap
@@ -76,13 +101,25 @@ def sim_main(argv=None):
 
 
 def _sim_main(argv):
-    args = sim_parser().parse_args(argv)
+    ap = sim_parser()
+    args = ap.parse_args(argv)
     from .simulation import Progress, Simulation
+    tracer = None
+    if args.trace:
+        from .trace import Tracer
+        if args.engine == "numpy":
+            ap.error("--trace follows the linked engine's lists: leave out --engine numpy")
+        args.engine = "linked"
+        tracer = Tracer(args.trace, particle=args.particle, steps=args.trace_steps)
+    elif args.particle is not None:
+        ap.error("--particle chooses the particle --trace forces prints: give --trace forces too")
+    args.engine = args.engine or DEFAULT_ENGINE
     try:
         scene = parse_scene(args.scene)
         sim = Simulation(scene, engine=args.engine, classic=args.classic,
                          methods={key: getattr(args, key) for key in METHODS},
-                         frames=args.frames, interval=args.interval, frame_time=args.frame_time)
+                         frames=args.frames, interval=args.interval, frame_time=args.frame_time,
+                         trace=tracer)
     except SceneError as exc:
         sys.stderr.write(f"{exc}\n")
         return 2
@@ -114,8 +151,8 @@ def _sim_main(argv):
     try:
         m = sim.methods
         print(f"{stored} frames, {sim.world.step} steps, t = {sim.world.time:.6g}, "
-              f"{sim.world.particle_count()} particles -> {folder}  "
-              f"[{m['integrator']}, {m['damping']}, {m['timestep']}, {m['springs']}]")
+              f"{sim.world.particle_count()} particles, energy {sim.energy_start:.6g} -> {sim.engine.energy():.6g} "
+              f"-> {folder}  [{m['integrator']}, {m['damping']}, {m['timestep']}, {m['springs']}]")
     except BrokenPipeError:
         pass
     return 0

@@ -108,10 +108,12 @@ def expose(world, p):
     world.voxels.insert(p)
 
 
-def chain_count(obj):
+def chain_count(obj, log=None):
     """Figure 6: the number of peripheral particles reachable from one.
 
-    Returns (count, queue) so callers and traces can see the walk.
+    Returns (count, queue) so callers and traces can see the walk;
+    ``log(pointer, current, appended, count)`` (a trace) is told every move
+    of the pointer, and ``log(None, seed, [], 1)`` the seed.
     """
     seed = obj.peripheral_head
     if seed is None:
@@ -120,14 +122,20 @@ def chain_count(obj):
     queued = {seed.id}
     count = 1
     pointer = 0
+    if log:
+        log(None, seed, [], count)
     while pointer < len(queue):
         current = queue[pointer]
+        appended = []
         for q in current.neighbours:
             if q is not None and q.id not in queued:
                 queued.add(q.id)
                 queue.append(q)
+                appended.append(q)
                 if q.cls in PERIPHERAL_CLASSES:
                     count += 1
+        if log:
+            log(pointer, current, appended, count)
         pointer += 1
     return count, queue
 
@@ -200,10 +208,17 @@ def redefine(world, obj, pieces):
 def separate_broken_objects(world, check):
     """Test every flagged object for separation and redefine those that broke."""
     pending, check.pending = check.pending, []
+    trace = getattr(world, "trace", None)
     for obj in pending:
         obj.needs_separation_test = False
-        if obj.n_particles and is_broken(obj):
-            redefine(world, obj, find_pieces(obj))
+        if not obj.n_particles:
+            continue
+        count, _ = chain_count(obj, trace.chain_start(obj) if trace else None)
+        pieces = None
+        if count < obj.n_peripheral:          # fewer reached than exist: broken
+            pieces = redefine(world, obj, find_pieces(obj))
+        if trace:
+            trace.chain_end(obj, count, pieces)
 
 
 __all__ = ["SpringCheck", "separate_broken_objects", "chain_count", "is_broken", "find_pieces",

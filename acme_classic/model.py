@@ -57,6 +57,8 @@ class World:
         self.dt = 0.0
         self.broken = 0
         self.dented = 0
+        self.grids = {}          # object id -> (ObjectSpec, creation.Grid), for traces
+        self.trace = None        # a trace.Tracer (acme-sim --trace), or None
 
     @property
     def hysteretic(self):
@@ -112,6 +114,7 @@ def build_world(scene, methods, engine="linked"):
         world.objects.append(obj)
         grids[obj.id] = (spec, grid)
     _check_overlaps(world, grids)
+    world.grids = grids
     world.d_t = max(obj.spacing for obj in world.objects)
     world.voxels = VoxelGrid(scene.lo, scene.hi, scene.voxels, world.d_t, (1.0 + scene.fraction) * world.d_t)
     for obj in world.objects:

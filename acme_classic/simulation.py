@@ -35,7 +35,7 @@ SHRUNK = 1e-10     # an interval this much shorter than the first: particles are
 
 class Simulation:
     def __init__(self, scene, engine="linked", classic=False, methods=None,
-                 frames=None, interval=None, frame_time=None):
+                 frames=None, interval=None, frame_time=None, trace=None):
         self.scene = scene
         self.methods = scene.methods(classic, methods)
         self.frames = frames if frames is not None else scene.frames
@@ -46,8 +46,12 @@ class Simulation:
         else:
             self.interval, self.frame_time = scene.interval, scene.frame_time
         self.world = build_world(scene, self.methods, engine)
+        if trace:
+            self.world.trace = trace
+            trace.grid(self.world)
         self.engine = make_engine(engine, self.world)
-        self.energy_ref = abs(self.engine.energy())
+        self.energy_start = self.engine.energy()
+        self.energy_ref = abs(self.energy_start)
         self.t_next = self.frame_time if self.frame_time else 1.0
 
     # -- stepping ------------------------------------------------------------

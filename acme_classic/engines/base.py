@@ -89,8 +89,11 @@ class Engine:
         Verlet; marking newly affected particles (ch. 5).
         """
         w = self.world
-        dt, self.last_trials = timestep.choose_timestep(self.timestep_inputs(), t_start, w.fraction,
-                                                        self.stable, t_left)
+        inputs = self.timestep_inputs()
+        dt, self.last_trials = timestep.choose_timestep(inputs, t_start, w.fraction, self.stable, t_left)
+        if w.trace:
+            w.trace.step = w.step + 1
+            w.trace.timestep(w, inputs, t_start, dt, self.last_trials, self.stable, t_left)
         kick = 0.5 * dt if self.verlet else dt
         self._update(dt, kick)
         self.evaluate()

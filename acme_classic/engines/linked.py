@@ -71,6 +71,9 @@ class LinkedEngine(Engine):
             w.voxels.update(obj)
         self.spring_check.forget_separated(w.d_t)
         self.collisions = detect_collisions(w.voxels, w.objects, w.d_t, self.spring_check.separated)
+        if w.trace:
+            w.trace.voxels(w)
+            w.trace.collisions(w, self.collisions)
         summary = forces.ForceSummary()
         summary.contact_gap = self.collisions.gap - w.d_t
         forces.bumper_forces(self.collisions, w.d_t, self.hysteretic, self.bumper_state, summary)
@@ -80,6 +83,8 @@ class LinkedEngine(Engine):
         for obj in w.objects:
             forces.internal_forces(obj, self.hysteretic, summary, check)
         self.summary = summary
+        if w.trace:
+            w.trace.forces(w, self)
         if self.spring_check.pending:
             separate_broken_objects(w, self.spring_check)
 

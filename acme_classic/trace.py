@@ -1,0 +1,329 @@
+"""``acme-sim --trace WHAT``: the 1991 algorithms, printed as they run.
+
+What each kind prints (on stdout), in the words of the thesis:
+
+* ``grid`` (ch. 2, Figures 1-2): every object's cookie-cutter grid as a
+  character map (``.`` undefined, ``o`` peripheral, ``#`` interior, ``S``
+  the seed of a flood fill), the scan-line crossings of its middle row, and
+  the particle counts.  A 3D object shows its middle depth slice.
+* ``voxels`` (ch. 3): the per-voxel per-object peripheral lists.
+* ``collisions`` (ch. 3): the collision list, one element per pair of
+  objects in contact, and its collision pair list (particle, particle, d).
+* ``timestep`` (ch. 4): d_min, d_max, s_max, k_max, m_min and a_max, then the
+  halving sequence of t with ℓ (4.5) against p·d_min, and what chose t.
+* ``forces`` (ch. 5, Figure 5): the force on one particle from each of its
+  neighbours' springs and from its bumper springs, their sum, and the
+  acceleration the engine found.
+* ``chain`` (ch. 5, Figure 6): the separation test's queue, pointer and
+  running count of peripheral particles, and the pieces of a redefinition.
+
+The trace follows the linked engine, whose lists these are.  Per-interval
+kinds print for the evaluations of steps ``first``..``last`` (``--trace-steps``);
+step 0 is the evaluation before the first interval.
+"""
+
+import math
+import sys
+
+from . import creation, timestep
+from .forces import series, tension_hysteretic, tension_thesis
+from .objects import AFFECTED, PERIPHERAL_CLASSES
+from .scene import TYPE_NAMES
+from .shapes import MODULES
+
+KINDS = ("grid", "voxels", "collisions", "timestep", "forces", "chain")
+MAX_PAIRS = 12          # collision pairs listed per element; the rest are counted
+
+
+def parse_kinds(text):
+    """``grid,timestep`` or ``all`` -> a set of kinds; ValueError names a bad one."""
+    kinds = set()
+    for word in text.split(","):
+        word = word.strip().lower()
+        if word == "all":
+            kinds.update(KINDS)
+        elif word in KINDS:
+            kinds.add(word)
+        else:
+            raise ValueError(f"unknown trace '{word}' (choose from {', '.join(KINDS)}, all)")
+    return kinds
+
+
+def parse_steps(text):
+    """``5`` (from step 5 on) or ``5:8`` -> (first, last)."""
+    first, _, last = text.partition(":")
+    first = int(first) if first else 0
+    last = int(last) if last else math.inf
+    if first < 0 or last < first:
+        raise ValueError(f"bad step range '{text}' (FIRST or FIRST:LAST, 0 <= FIRST <= LAST)")
+    return first, last
+
+
+TINY = 1e-12      # rounding noise (a spring at rest measured as 1e-16 off) prints as 0
+
+
+def _g(x):
+    return f"{x:.6g}" if abs(x) > TINY else "0"
+
+
+def _g4(x):
+    return f"{x:.4g}" if abs(x) > TINY else "0"
+
+
+def _count(n, word):
+    return f"{n} {word}" + ("" if n == 1 else "s")
+
+
+def _vec(v):
+    return "(" + ", ".join(_g(x) for x in v) + ")"
+
+
+def _direction(off):
+    return "".join(("+" if o > 0 else "-") + "xyz"[a] for a, o in enumerate(off) if o)
+
+
+class Tracer:
+    def __init__(self, kinds, out=None, particle=None, steps=(0, math.inf)):
+        self.kinds = set(kinds)
+        self.out = out or sys.stdout
+        self.particle = particle
+        self.first, self.last = steps
+        self.step = 0
+
+    def on(self, kind):
+        return kind in self.kinds and (kind == "grid" or self.first <= self.step <= self.last)
+
+    def say(self, text=""):
+        self.out.write(text + "\n")
+
+    # -- ch. 2 ----------------------------------------------------------------
+    def grid(self, world):
+        if "grid" not in self.kinds:
+            return
+        for obj in world.objects:
+            spec, grid = world.grids[obj.id]
+            cell = grid.cell
+            counts = cell.shape
+            self.say(f"grid of '{obj.name}' ({TYPE_NAMES[spec.type]}, cells {spec.cells}): "
+                     + " x ".join(str(n) for n in counts) + f" nodes, l = {_g(grid.spacing)}, "
+                     f"node (0{', 0' * (grid.dim - 1)}) at {_vec(grid.origin)}")
+            self._scanline(spec, grid)
+            plane = cell if grid.dim == 2 else cell[:, :, counts[2] // 2]
+            seeds = {s for shape_seeds in grid.seeds for s in shape_seeds}
+            if grid.dim == 3:
+                k = counts[2] // 2
+                self.say(f"  middle depth slice, z = {_g(grid.origin[2] + k * grid.spacing)} (node k = {k}):")
+                seeds = {s[:2] for s in seeds if s[2] == k}
+            for j in range(plane.shape[1] - 1, -1, -1):
+                row = []
+                for i in range(plane.shape[0]):
+                    c = plane[i, j]
+                    row.append("S" if (i, j) in seeds else ".o#"[c])
+                self.say("  " + " ".join(row))
+            n_per = int((cell == creation.PERIPHERAL).sum())
+            n_int = int((cell == creation.INTERIOR).sum())
+            self.say(f"  {n_per} peripheral + {n_int} interior = {n_per + n_int} particles; "
+                     f"flood-fill seeds {sorted(s for shape_seeds in grid.seeds for s in shape_seeds)}")
+            self.say(f"  defined: {obj.n_particles} particles (ids {obj.head.id}..{obj.tail.id}), "
+                     f"{sum(1 for _ in obj.springs())} springs, k = Y*l = {_g(obj.k)}, "
+                     f"m = {_g(obj.mass / obj.n_particles)} each")
+
+    def _scanline(self, spec, grid):
+        module = MODULES[spec.type]
+        counts = grid.cell.shape
+        j = counts[1] // 2
+        fixed = [grid.origin[1] + j * grid.spacing]
+        if grid.dim == 3:
+            fixed.append(grid.origin[2] + (counts[2] // 2) * grid.spacing)
+        hits = []
+        for shape in spec.shapes:
+            hits += sorted(module.crossings(shape, 0, fixed))
+        nodes = [int(round((x - grid.origin[0]) / grid.spacing)) for x in hits]
+        where = f"y = {_g(fixed[0])}" + (f", z = {_g(fixed[1])}" if grid.dim == 3 else "")
+        self.say(f"  horizontal scan-line j = {j} ({where}) meets the boundary at x = "
+                 + ", ".join(_g(x) for x in hits) + " -> peripheral nodes i = "
+                 + ", ".join(str(n) for n in nodes))
+
+    # -- ch. 3 ----------------------------------------------------------------
+    def voxels(self, world):
+        if not self.on("voxels"):
+            return
+        vox = world.voxels
+        names = {obj.id: obj.name for obj in world.objects}
+        size = " x ".join(_g(s) for s in vox.size)
+        self.say(f"voxels at step {self.step}: {vox.n} per axis, each {size}; neighbourhood "
+                 f"{2 * vox.reach + 1}^{vox.dim} voxels")
+        for v in sorted(vox.lists):
+            parts = []
+            for oid, head in sorted(vox.lists[v].items()):
+                ids = [p.id for p in vox.walk(head)]
+                if ids:
+                    parts.append(f"{names.get(oid, oid)}: " + " ".join(str(i) for i in ids))
+            if parts:
+                self.say(f"  voxel {v}  " + " | ".join(parts))
+
+    def collisions(self, world, collisions):
+        if not self.on("collisions"):
+            return
+        elements = list(collisions)
+        if elements:
+            near = ""
+        elif collisions.gap < world.voxels.clip:
+            near = f"; the nearest peripheral pair of two objects is {_g(collisions.gap)} apart"
+        else:
+            near = f"; no peripheral pair of two objects within (1+p)*d_t = {_g(world.voxels.clip)}"
+        self.say(f"collision list at step {self.step}: {len(elements)} element(s), d_t = {_g(world.d_t)}{near}")
+        for el in elements:
+            self.say(f"  '{el.obj_a.name}' x '{el.obj_b.name}': {len(el.pairs)} pair(s)")
+            for a, b, d in el.pairs[:MAX_PAIRS]:
+                self.say(f"    particle {a.id} - particle {b.id}   d = {_g(d)}")
+            if len(el.pairs) > MAX_PAIRS:
+                self.say(f"    ... and {len(el.pairs) - MAX_PAIRS} more")
+
+    # -- ch. 4 ----------------------------------------------------------------
+    def timestep(self, world, inputs, t_start, dt, trials, stable, t_left):
+        if not self.on("timestep"):
+            return
+        limit = world.fraction * inputs.d_min
+        a_max = inputs.a_max()
+        self.say(f"timestep for step {self.step}: d_min {_g(inputs.d_min)}, d_max {_g(inputs.d_max)}, "
+                 f"s_max {_g(inputs.s_max)}, k_max {_g(inputs.k_max)}, m_min {_g(inputs.m_min)} "
+                 f"-> a_max {_g(a_max)}; p*d_min = {_g(limit)}")
+        met = False
+        for t, ell in trials:
+            if not met:
+                verdict = "< p*d_min: keep" if ell < limit else ">= p*d_min: halve"
+                met = ell < limit
+            else:
+                verdict = f">= gap to the nearest contact {_g(inputs.contact_gap)}: halve (stable)"
+            self.say(f"  t = {t:<12.6g} ell = {ell:<12.6g} {verdict}")
+        t_rule = trials[-1][0]
+        if stable and inputs.springs_act and dt < t_rule and dt < t_left:
+            self.say(f"  stable cap 0.5*2/w_max = {_g(timestep.stability_cap(inputs.omega2_max))} "
+                     f"< {_g(t_rule)}: t = {_g(dt)}")
+        elif dt < t_rule:
+            self.say(f"  the next frame is {_g(t_left)} away: t = {_g(dt)}")
+        else:
+            cap = timestep.stability_cap(inputs.omega2_max)
+            note = ""
+            if stable and math.isfinite(cap) and not inputs.springs_act:
+                note = f" (no spring acts yet: the stable cap {_g(cap)} waits for a contact)"
+            elif stable and math.isfinite(cap):
+                note = f" (under the stable cap {_g(cap)})"
+            self.say(f"  t = {_g(dt)}{note}")
+
+    # -- ch. 5 ----------------------------------------------------------------
+    def forces(self, world, engine):
+        if not self.on("forces"):
+            return
+        p = self._chosen(world, engine)
+        if p is None:
+            if self.step == self.first:
+                self.say(f"forces at step {self.step}: no colliding particle yet (choose one with --particle ID)")
+            return
+        obj = p.obj
+        self.say(f"forces on particle {p.id} of '{obj.name}' ({p.cls}) at step {self.step}, "
+                 f"m = {_g(p.mass)}, at {_vec(p.pos)}:")
+        if obj.fixed:
+            self.say("  a fixed object: it never moves")
+            return
+        for text, _ in force_terms(world, engine, p):
+            self.say("  " + text)
+        if world.boundary == "wall":
+            self.say("  (wall bumpers, if touching, are in the engine's a)")
+        total = sum_forces(world, engine, p)
+        self.say(f"  sum f = {_vec(total)};  a = sum f / m = {_vec([x / p.mass for x in total])};  "
+                 f"engine's a = {_vec(p.acc)}")
+
+    def _chosen(self, world, engine):
+        if self.particle is not None:
+            for p in world.particles():
+                if p.id == self.particle:
+                    return p
+            return None
+        for el in engine.collisions or ():
+            for a, b, d in el.pairs:
+                return a if not a.obj.fixed else b
+        return None
+
+    def chain_start(self, obj):
+        if self.on("chain"):
+            self.say(f"separation test of '{obj.name}' at step {self.step}: {obj.n_particles} particles, "
+                     f"{obj.n_peripheral} peripheral")
+            return self._chain_log
+        return None
+
+    def _chain_log(self, pointer, current, appended, count):
+        if pointer is None:
+            self.say(f"  queue seeded with peripheral particle {current.id}; count 1")
+            return
+        added = " ".join(str(q.id) for q in appended) or "-"
+        self.say(f"  pointer {pointer:<3} at {current.id:<4} queue += {added:<24} count {count}")
+
+    def chain_end(self, obj, count, pieces):
+        if not self.on("chain"):
+            return
+        if pieces is None:
+            self.say(f"  queue exhausted: {count} of {obj.n_peripheral} peripheral particles counted: one piece")
+        else:
+            self.say(f"  queue exhausted: {count} of {obj.n_peripheral} peripheral particles counted: broken")
+            self.say(f"  redefined: " + ", ".join(f"'{piece.name}' ({_count(piece.n_particles, 'particle')}, "
+                                                    f"{piece.n_peripheral} peripheral)" for piece in pieces))
+
+
+def force_terms(world, engine, p):
+    """Figure 5 for particle ``p`` after the linked engine's evaluation:
+    [(description, force vector or None)], one per neighbour spring (None:
+    not computed, the spring is at rest), bumper spring and gravity."""
+    obj = p.obj
+    terms = []
+    computed = not (obj.n_affected == 0 and not obj.colliding)
+    hysteretic = engine.hysteretic
+    zero = [0.0] * world.dim
+    for d, q in enumerate(p.neighbours):
+        if q is None:
+            continue
+        s = p.springs[d]
+        label = _direction(obj.directions[d])
+        if not computed or (p.cls not in AFFECTED and q.cls not in AFFECTED):
+            terms.append((f"spring {label:<6} to {q.id:<5} neither end affected: at rest, not computed", None))
+            continue
+        dist = math.dist(p.pos, q.pos)
+        delta = dist - s.rest
+        if hysteretic:
+            t = tension_hysteretic(delta, s.dm, s.k_comp, s.k_extn)[0]
+        else:
+            t = tension_thesis(delta, s.k_comp, s.k_extn)[0]
+        f = [t / dist * (b - a) for a, b in zip(p.pos, q.pos)] if dist else zero
+        terms.append((f"spring {label:<6} to {q.id:<5} d = {dist:<10.6g} rest {s.rest:<8.6g} "
+                      f"d-l = {_g4(delta):<10} T = {_g4(t):<10} f = {_vec(f)}", f))
+    for el in engine.collisions or ():
+        kc = series(el.obj_a.k, el.obj_b.k)
+        ke = series(el.obj_a.k / el.obj_a.restitution ** 2, el.obj_b.k / el.obj_b.restitution ** 2)
+        for a, b, dist in el.pairs:
+            if p is not a and p is not b:
+                continue
+            other = b if p is a else a
+            delta = dist - world.d_t
+            if hysteretic:
+                t = tension_hysteretic(delta, engine.bumper_state.get((a.id, b.id), 0.0), kc, ke)[0]
+            else:
+                t = tension_thesis(delta, kc, ke)[0]
+            f = [t / dist * (y - x) for x, y in zip(p.pos, other.pos)] if dist else zero
+            terms.append((f"bumper with {other.id:<4} ('{other.obj.name}') d = {dist:<10.6g} d_t {_g(world.d_t)}  "
+                          f"k_new = {_g(kc)} T = {_g4(t):<10} f = {_vec(f)}", f))
+    if any(world.gravity):
+        g = [p.mass * x for x in world.gravity]
+        terms.append((f"gravity m*g = {_vec(g)}", g))
+    return terms
+
+
+def sum_forces(world, engine, p):
+    total = [0.0] * world.dim
+    for _, f in force_terms(world, engine, p):
+        if f is not None:
+            total = [x + y for x, y in zip(total, f)]
+    return total
+
+
+__all__ = ["Tracer", "force_terms", "sum_forces", "KINDS", "parse_kinds", "parse_steps"]

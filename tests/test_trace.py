@@ -1,0 +1,79 @@
+"""``acme-sim --trace``: what it prints is what the engine did."""
+
+import io
+import math
+import os
+import re
+
+import pytest
+
+from acme_classic.cli import sim_main
+from acme_classic.objects import COLLIDING
+from acme_classic.scene import parse_scene
+from acme_classic.simulation import Simulation
+from acme_classic.trace import Tracer, parse_kinds, parse_steps, sum_forces
+
+REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+
+
+def scene(name):
+    return parse_scene(os.path.join(REPO, "input", name))
+
+
+def test_figure5_forces_on_every_particle_sum_to_the_engines_acceleration():
+    """Recomputing each particle's forces neighbour by neighbour (Figure 5)
+    gives the acceleration the linked engine stored, in and out of contact."""
+    for methods in ({}, {"damping": "thesis", "springs": "axial"}):
+        sim = Simulation(scene("walk_circles.dat"), engine="linked", methods=methods)
+        checked = colliding = 0
+        for _ in range(12):
+            sim.step()
+            sim.engine.evaluate()              # same positions: classes as of this evaluation
+            for p in sim.world.particles():
+                a = [f / p.mass for f in sum_forces(sim.world, sim.engine, p)]
+                assert all(math.isclose(x, y, rel_tol=1e-9, abs_tol=1e-9) for x, y in zip(a, p.acc)), (p.id, a, p.acc)
+                checked += 1
+                colliding += p.cls == COLLIDING
+        assert checked == 12 * 122 and colliding > 0
+
+
+def test_grid_map_shows_every_particle_once():
+    out = io.StringIO()
+    sim = Simulation(scene("walk_circles.dat"), engine="linked", trace=Tracer({"grid"}, out=out))
+    text = out.getvalue()
+    for obj in sim.world.objects:
+        block = text.split(f"grid of '{obj.name}'")[1].split("grid of")[0]
+        rows = [line.strip() for line in block.splitlines() if re.fullmatch(r"\s+[.o#S ]+", line)]
+        cells = "".join(rows).replace(" ", "")
+        assert cells.count("o") == obj.n_peripheral
+        assert cells.count("#") + cells.count("S") == obj.n_particles - obj.n_peripheral
+        assert cells.count("S") == 1
+
+
+def test_chain_trace_counts_agree_with_the_pieces_made():
+    out = io.StringIO()
+    sim = Simulation(scene("walk_rod.dat"), engine="linked", trace=Tracer({"chain"}, out=out))
+    for _ in range(40):
+        sim.step()
+    tests = re.findall(r"queue exhausted: (\d+) of (\d+) peripheral particles counted: (\w+)", out.getvalue())
+    assert tests and any(v == "broken" for _, _, v in tests)
+    for reached, total, verdict in tests:
+        assert (int(reached) < int(total)) == (verdict == "broken")
+    made = re.findall(r"'(rod[.\d]+)' \(", out.getvalue())
+    names = {obj.name for obj in sim.world.objects}
+    leaves = {n for n in made if not any(m.startswith(n + ".") for m in made)}
+    assert leaves == names
+
+
+def test_trace_options_are_checked(tmp_path, capsys):
+    path = os.path.join(REPO, "input", "walk_circles.dat")
+    out = str(tmp_path / "o")
+    for argv in (["--trace", "voxel"], ["--particle", "3"], ["--trace", "grid", "--engine", "numpy"],
+                 ["--trace", "grid", "--trace-steps", "5:2"]):
+        with pytest.raises(SystemExit) as exc:
+            sim_main([path, "-o", out, "--quiet"] + argv)
+        assert exc.value.code == 2
+        assert "acme-sim: error" in capsys.readouterr().err
+    assert not os.path.exists(out)
+    assert parse_kinds("all") == set(parse_kinds("grid,voxels,collisions,timestep,forces,chain"))
+    assert parse_steps("4") == (4, math.inf) and parse_steps("4:6") == (4, 6)
