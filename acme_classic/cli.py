@@ -14,7 +14,7 @@ from .errors import SceneError, UnstableError
 from .frames import STATS_NAME, list_frames
 from .scene import METHODS, parse_scene
 
-DEFAULT_ENGINE = "linked"
+DEFAULT_ENGINE = "numpy"
 
 EPILOG = """\
 examples:

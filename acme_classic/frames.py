@@ -32,6 +32,7 @@ import numpy as np
 MAGIC = "ACME-FRAME 1"
 FRAME_RE = re.compile(r"^frame(\d{4,})\.txt$")
 STATS_NAME = "stats.csv"
+BLOCK = 8192         # particles formatted at a time
 STATS_COLUMNS = ("frame", "step", "time", "dt", "kinetic", "potential", "momentum_x", "momentum_y",
                  "momentum_z", "objects", "particles", "springs", "broken", "dented",
                  "colliding_pairs", "affected")
@@ -75,14 +76,18 @@ def format_positions(positions):
 def write_frame(path, number, step, time, lo, hi, objects):
     """``objects``: iterable of (name, (r, g, b), positions)."""
     objects = list(objects)
-    parts = [f"{MAGIC}\nframe {number}\nstep {step}\ntime {time:.12g}\n",
-             "extents " + " ".join(f"{x:.12g}" for x in (*lo, *hi)) + "\n",
-             f"objects {len(objects)}\n"]
-    for name, color, positions in objects:
-        count = len(positions)
-        parts.append(f"object {name} {color[0]} {color[1]} {color[2]} {count}\n")
-        parts.append(format_positions(positions))
-    _atomic_write(path, "".join(parts))
+    folder, name = os.path.split(path)
+    tmp = os.path.join(folder, f".{name}.tmp")
+    with open(tmp, "w", encoding="ascii") as handle:
+        handle.write(f"{MAGIC}\nframe {number}\nstep {step}\ntime {time:.12g}\n"
+                     + "extents " + " ".join(f"{x:.12g}" for x in (*lo, *hi)) + "\n"
+                     + f"objects {len(objects)}\n")
+        for name, color, positions in objects:
+            count = len(positions)
+            handle.write(f"object {name} {color[0]} {color[1]} {color[2]} {count}\n")
+            for start in range(0, count, BLOCK):       # a block at a time: big frames stay small in memory
+                handle.write(format_positions(positions[start:start + BLOCK]))
+    os.replace(tmp, path)
 
 
 def list_frames(folder):

@@ -9,16 +9,19 @@ grids, as ``FILE:LINE`` errors: particle counts that would not fit in memory,
 objects outside the extents, objects that overlap at the start.
 """
 
+import math
 import os
+
+import numpy as np
 
 from . import creation
 from .errors import SceneError
-from .objects import COLLIDING, PERIPHERAL, ObjectList, define_object
-from .voxels import VoxelGrid, detect_collisions
+from .objects import ObjectList, define_object
+from .voxels import VoxelGrid
 
 # Rough resident bytes per particle, per engine (measured on the 60-cell
-# sphere pair; see README "Memory").
-BYTES_PER_PARTICLE = {"linked": 3600, "numpy": 600}
+# sphere pair by tools/bench.py; see README "Speed and memory").
+BYTES_PER_PARTICLE = {"linked": 3700, "numpy": 800}
 
 
 def _memory_bytes():
@@ -81,7 +84,11 @@ class World:
 
 
 def build_world(scene, methods, engine="linked"):
-    """Create and define every object of ``scene`` (ch. 2) into a ``World``."""
+    """Create and define every object of ``scene`` (ch. 2) into a ``World``.
+
+    ``engine`` is the engine that will step it: for ``numpy`` the objects get
+    no particle nodes unless one can fracture (any engine can step a world
+    with nodes)."""
     world = World(scene, methods)
     path = scene.path
     limit = 0.8 * _memory_bytes()
@@ -103,12 +110,15 @@ def build_world(scene, methods, engine="linked"):
                                  f"object '{spec.name}' lies outside the extents: {name} from {lo[axis]:g} to {hi[axis]:g}, "
                                  f"the scene from {scene.lo[axis]:g} to {scene.hi[axis]:g}")
     grids = {}
+    # The numpy engine keeps particles as arrays; particle nodes are needed
+    # from the start only where the literal fracture code will walk them.
+    nodes = engine != "numpy" or any(spec.fracture > 0 for spec in scene.objects)
     for spec in scene.objects:
         try:
             grid = creation.make_grid(spec)
         except creation.ShellLeak as exc:
             raise SceneError(path, spec.line, f"object '{spec.name}': {exc}") from None
-        obj = define_object(spec, grid, world.next_oid, world.next_pid, world.diagonal)
+        obj = define_object(spec, grid, world.next_oid, world.next_pid, world.diagonal, nodes=nodes)
         world.next_oid += 1
         world.next_pid += obj.n_particles
         world.objects.append(obj)
@@ -124,19 +134,35 @@ def build_world(scene, methods, engine="linked"):
     return world
 
 
+def _positions(grid, which):
+    """Positions (n, dim) of the grid nodes where ``which`` holds, in particle order."""
+    idx = np.nonzero(which)
+    return np.stack([o + i * grid.spacing for o, i in zip(grid.origin, idx)], axis=1)
+
+
 def _check_start_contacts(world, grids):
-    """Objects whose particles start closer than d_t would start with
-    compressed bumper springs, energy from nowhere: an overlap too."""
-    collisions = detect_collisions(world.voxels, world.objects, world.d_t)
-    for el in collisions:
-        a, b, d = min(el.pairs, key=lambda pair: pair[2])
-        later = el.obj_a if grids[el.obj_a.id][0].line > grids[el.obj_b.id][0].line else el.obj_b
-        raise SceneError(world.path, grids[later.id][0].line,
-                         f"objects '{el.obj_a.name}' and '{el.obj_b.name}' overlap at the start: particles "
-                         f"{d:.4g} apart, closer than the collision tolerance d_t = {world.d_t:.4g} "
-                         f"(the largest particle spacing); move them apart")
-    for p in world.particles():
-        p.cls = p.cls if p.cls != COLLIDING else PERIPHERAL
+    """Objects whose peripheral particles start closer than d_t would start
+    with compressed bumper springs, energy from nowhere: an overlap too."""
+    objs = list(world.objects)
+    per = [_positions(grids[o.id][1], grids[o.id][1].cell == creation.PERIPHERAL) for o in objs]
+    for j, b in enumerate(objs):
+        for i, a in enumerate(objs[:j]):
+            pa, pb = per[i], per[j]
+            lo = np.maximum(pa.min(axis=0), pb.min(axis=0)) - world.d_t
+            hi = np.minimum(pa.max(axis=0), pb.max(axis=0)) + world.d_t
+            pa = pa[np.all((pa >= lo) & (pa <= hi), axis=1)]
+            pb = pb[np.all((pb >= lo) & (pb <= hi), axis=1)]
+            best = math.inf
+            for start in range(0, len(pa), 256):
+                diff = pa[start:start + 256, None, :] - pb[None, :, :]
+                if diff.size:
+                    best = min(best, float(np.sqrt((diff * diff).sum(axis=2)).min()))
+            if best < world.d_t:
+                later = a if grids[a.id][0].line > grids[b.id][0].line else b
+                raise SceneError(world.path, grids[later.id][0].line,
+                                 f"objects '{a.name}' and '{b.name}' overlap at the start: particles "
+                                 f"{best:.4g} apart, closer than the collision tolerance d_t = {world.d_t:.4g} "
+                                 f"(the largest particle spacing); move them apart")
 
 
 def _check_overlaps(world, grids):
@@ -144,12 +170,17 @@ def _check_overlaps(world, grids):
     objs = list(world.objects)
     for j, b in enumerate(objs):
         spec_b, grid_b = grids[b.id]
-        counts = grid_b.cell.shape
+        counts = np.array(grid_b.cell.shape)
         for a in objs[:j]:
-            for p in a.particles():
-                idx = tuple(int(round((x - o) / grid_b.spacing)) for x, o in zip(p.pos, grid_b.origin))
-                if all(0 <= i < n for i, n in zip(idx, counts)) and grid_b.cell[idx] != creation.UNDEFINED:
-                    where = ", ".join(f"{x:g}" for x in p.pos)
-                    raise SceneError(world.path, spec_b.line,
-                                     f"objects '{a.name}' and '{b.name}' overlap at the start "
-                                     f"(a particle of '{a.name}' at ({where}) lies inside '{b.name}')")
+            grid_a = grids[a.id][1]
+            pos = _positions(grid_a, grid_a.cell != creation.UNDEFINED)
+            idx = np.rint((pos - np.array(grid_b.origin)) / grid_b.spacing).astype(np.int64)
+            inside = np.all((idx >= 0) & (idx < counts), axis=1)
+            hit = np.zeros(len(pos), dtype=bool)
+            hit[inside] = grid_b.cell[tuple(idx[inside].T)] != creation.UNDEFINED
+            if hit.any():
+                first = pos[int(hit.argmax())]
+                where = ", ".join(f"{x:g}" for x in first)
+                raise SceneError(world.path, spec_b.line,
+                                 f"objects '{a.name}' and '{b.name}' overlap at the start "
+                                 f"(a particle of '{a.name}' at ({where}) lies inside '{b.name}')")

@@ -170,6 +170,7 @@ class SimObject:
     """An object of the scene: its material and its particle lists."""
 
     def __init__(self, spec, oid, spacing, dim, directions_):
+        self.spec = spec
         self.name = spec.name
         self.id = oid
         self.color = spec.color
@@ -282,18 +283,46 @@ class ObjectList:
         return self.count
 
 
-def define_object(spec, grid, oid, first_pid, diagonal):
+def grid_k_sums(occupied, dirs, consts, e2):
+    """Σ k_extn over each grid node's springs, from the occupancy alone."""
+    import numpy as np
+    shape = occupied.shape
+    pad = np.pad(occupied, 1)
+    sums = np.zeros(shape)
+    for off in dirs:
+        order = sum(1 for o in off if o)
+        shifted = pad[tuple(slice(1 + o, n + 1 + o) for o, n in zip(off, shape))]
+        sums += (consts[order] / e2) * (occupied & shifted)
+    return sums
+
+
+def define_object(spec, grid, oid, first_pid, diagonal, nodes=True):
     """Turn a classified grid into a defined object (ch. 2 "Defining Objects").
 
     Particle velocities are the object's ``velocity`` plus ``spin`` × (p - c),
     c the centroid of the particles.
+
+    ``nodes=False`` (the numpy engine, when no object of the scene can
+    fracture): the object gets its counts and constants but no particle
+    nodes; the engine holds the particles as arrays over ``obj.grid`` and
+    makes the nodes only if asked (``Engine.sync``).
     """
     from .creation import PERIPHERAL as G_PER, UNDEFINED
     dim = grid.dim
     dirs = directions(dim, diagonal)
     obj = SimObject(spec, oid, grid.spacing, dim, dirs)
+    obj.spec, obj.grid, obj.first_pid = spec, grid, first_pid
     consts = lattice_constants(spec.youngs, grid.spacing, dim, diagonal)
     e2 = spec.restitution ** 2
+    if not nodes:
+        occupied = grid.cell != UNDEFINED
+        obj.n_particles = int(occupied.sum())
+        obj.n_peripheral = int((grid.cell == G_PER).sum())
+        obj.k_sum_max = float(grid_k_sums(occupied, dirs, consts, e2).max())
+        obj.k_spring_max = max(consts.values()) / e2
+        if any(spec.spin) and not spec.fixed:
+            obj.n_affected = obj.n_particles
+        return obj
 
     cell = grid.cell
     indices = [tuple(int(i) for i in idx) for idx in zip(*(cell != UNDEFINED).nonzero())]

@@ -1,7 +1,7 @@
 """The run: build the world, step it, store frames (thesis ch. 6 loop).
 
     scene = parse_scene("input/figure7_circles.dat")
-    run = Simulation(scene, engine="linked")
+    run = Simulation(scene)            # engine="numpy"; engine="linked" walks the lists
     run.run("frames/")              # frame files + stats.csv
 
 "A count of the number of frames that has been generated is maintained.
@@ -34,7 +34,7 @@ SHRUNK = 1e-10     # an interval this much shorter than the first: particles are
 
 
 class Simulation:
-    def __init__(self, scene, engine="linked", classic=False, methods=None,
+    def __init__(self, scene, engine="numpy", classic=False, methods=None,
                  frames=None, interval=None, frame_time=None, trace=None):
         self.scene = scene
         self.methods = scene.methods(classic, methods)
@@ -114,8 +114,7 @@ class Simulation:
 
     # -- frames and stats ------------------------------------------------------
     def frame_objects(self):
-        self.engine.sync()
-        return [(obj.name, obj.color, [p.pos for p in obj.particles()]) for obj in self.world.objects]
+        return self.engine.frame_objects()
 
     def stats_row(self, number):
         m = self.engine.measure()

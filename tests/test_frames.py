@@ -44,14 +44,17 @@ def test_frames_and_stats_layout(tmp_path):
     assert stats[0]["particles"] == sum(len(pos) for _, _, pos in frame.objects)
 
 
-def test_frame_positions_keep_nine_digits(tmp_path):
+def test_frame_positions_keep_nine_digits(tmp_path, engine):
     from acme_classic.simulation import Simulation
     from helpers import parse
-    sim = Simulation(parse(TWO), frames=3)
+    sim = Simulation(parse(TWO), frames=3, engine=engine)
     sim.run(str(tmp_path / "o"))
     frame = read_frame(str(tmp_path / "o" / "frame0002.txt"))
+    sim.engine.sync()
+    assert len(frame.objects) == len(sim.world.objects) == 2
     for obj, (name, color, pos) in zip(sim.world.objects, frame.objects):
         assert name == obj.name and color == obj.color
+        assert len(pos) == obj.n_particles == len(list(obj.particles()))
         for p, q in zip(obj.particles(), pos):
             assert q == pytest.approx(p.pos, rel=1e-9, abs=0)
 

@@ -241,16 +241,16 @@ def test_wave_speed_along_a_rod(engine):
     cells = 40
     text = rods_scene(cells, speed=0.5, frames=2)
     sim = Simulation(parse(text), engine=engine, methods={"springs": "axial"})
+    sim.engine.sync()                  # the numpy engine makes particle nodes on first sync
     a, b = list(sim.world.objects)
-    far = max(b.particles(), key=lambda p: p.pos[0])
+    far = max(b.particles(), key=lambda p: p.pos[0]).id
     c = rod_wave_speed(sim)
     start = None
     for _ in range(20000):
         sim.step()
-        sim.engine.sync()
         if start is None and sim.engine.measure().colliding_pairs:
             start = sim.world.time
-        if start is not None and far.vel[0] > -0.5 + 0.05:
+        if start is not None and sim.engine.state(far)[1][0] > -0.5 + 0.05:
             break
     travel = sim.world.time - start
     assert travel == pytest.approx(20.0 / c, rel=0.1)

@@ -44,6 +44,7 @@ class TestCollision:
 
     def test_head_on_collision(self, engine):
         sim = Simulation(head_on(), engine=engine)
+        sim.engine.sync()                  # the numpy engine makes particle nodes on first sync
         w = sim.world
         left, right = list(w.objects)
         p0 = sim.engine.measure().momentum
@@ -118,6 +119,7 @@ class TestExtensions:
             circle("ball", (20, 8), 3, (0, 0), cells=8),
         ], gravity="0 -9.8")
         sim = Simulation(parse(text), engine=engine)
+        sim.engine.sync()                  # the numpy engine makes particle nodes on first sync
         floor, ball = list(sim.world.objects)
         floor_pos = [list(p.pos) for p in floor.particles()]
         lowest, rebound = math.inf, False

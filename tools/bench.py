@@ -1,49 +1,118 @@
 """Per-interval time of both engines on the same scenes, in one run.
 
-    python tools/bench.py [--steps N] [SCENE ...]
+    python tools/bench.py [--quick] [--scene FILE ...]
 
-For each scene both engines step to the first contact, then N intervals of
-contact are timed.  Prints ms per interval for each engine, their ratio and
-the numpy engine's spring-updates per second (springs in the scene ×
-intervals / stepping time).  Ratios measured in one run are what to compare:
-these machines are shared and noisy.
+For each scene and engine a fresh process builds the world, steps it to the
+first contact timing the approach intervals, then times the first contact
+intervals (``--contact N``, the same intervals for both engines).  The numpy
+engine then steps on until every particle is affected and times intervals
+there too (``late``), where all springs are worked.  Printed, as a Markdown
+table: build time, ms per interval before and during contact for each engine,
+their ratio, spring-updates per second (springs in the scene × intervals /
+stepping time) and peak resident memory per particle (the whole process's
+peak, interpreter included, divided by the particles).
+
+The linked engine is slow on big scenes; ``--linked-contact`` limits its
+contact intervals (default 3 on scenes over 100,000 particles).  Ratios
+measured in one run are what to compare: these machines are shared and noisy.
 """
 
 import argparse
+import json
 import os
+import platform
+import resource
+import subprocess
 import sys
 import time
 
-sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
+sys.path.insert(0, ROOT)
 
-from acme_classic.scene import parse_scene          # noqa: E402
-from acme_classic.simulation import Simulation      # noqa: E402
-
-DEFAULT = ["input/figure7_circles.dat", "input/two_spheres_small.dat"]
+DEFAULT = ["input/figure7_circles.dat", "input/two_spheres_20.dat", "input/two_spheres_60.dat"]
 
 
-def per_interval(scene_path, engine, steps):
-    sim = Simulation(parse_scene(scene_path), engine=engine)
+def measure(path, engine, contact, late):
+    """Run in a child process: prints one JSON line."""
+    from acme_classic.scene import parse_scene
+    from acme_classic.simulation import Simulation
+    t0 = time.perf_counter()
+    sim = Simulation(parse_scene(path), engine=engine)
+    build = time.perf_counter() - t0
+    m = sim.engine.measure()
+    out = {"particles": m.particles, "springs": m.springs, "build": build}
+    t0, n = time.perf_counter(), 0
     while not sim.engine.measure().colliding_pairs:
         sim.step()
-    start = time.perf_counter()
-    for _ in range(steps):
+        n += 1
+    out["approach"] = (time.perf_counter() - t0) / max(n, 1)
+    out["approach_n"] = n
+    t0 = time.perf_counter()
+    for _ in range(contact):
         sim.step()
-    return (time.perf_counter() - start) / steps, sim.engine.measure()
+    out["contact"] = (time.perf_counter() - t0) / contact
+    out["contact_n"] = contact
+    if late:
+        while sim.engine.measure().affected < m.particles and sim.world.step < 100000:
+            sim.step()
+        t0 = time.perf_counter()
+        for _ in range(late):
+            sim.step()
+        out["late"] = (time.perf_counter() - t0) / late
+        out["late_n"] = late
+    out["peak_rss"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+    print(json.dumps(out))
+
+
+def child(path, engine, contact, late):
+    cmd = [sys.executable, os.path.abspath(__file__), "--child", path, engine, str(contact), str(late)]
+    done = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, text=True, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("scenes", nargs="*", default=DEFAULT)
-    ap.add_argument("--steps", type=int, default=100)
+    ap.add_argument("--scene", action="append", help="scene files (default: Figure 7, 20- and 60-cell spheres)")
+    ap.add_argument("--contact", type=int, default=20, help="contact intervals timed (default 20)")
+    ap.add_argument("--late", type=int, default=10, help="numpy intervals timed once all are affected (default 10)")
+    ap.add_argument("--linked-contact", type=int, default=None,
+                    help="contact intervals for the linked engine on scenes over 100,000 particles (default 3)")
+    ap.add_argument("--quick", action="store_true", help="Figure 7 and the 20-cell spheres only, fewer intervals")
+    ap.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
-    print("| scene | particles | springs | linked ms/interval | numpy ms/interval | ratio | numpy spring-updates/s |")
-    print("|---|---|---|---|---|---|---|")
-    for path in args.scenes:
-        linked, m = per_interval(path, "linked", args.steps)
-        vector, _ = per_interval(path, "numpy", args.steps)
-        print(f"| {os.path.basename(path)} | {m.particles} | {m.springs} | {1000 * linked:.2f} | "
-              f"{1000 * vector:.2f} | {linked / vector:.1f}x | {m.springs / vector:.3g} |", flush=True)
+    if args.child:
+        path, engine, contact, late = args.child
+        measure(path, engine, int(contact), int(late))
+        return 0
+    scenes = args.scene or (DEFAULT[:2] if args.quick else DEFAULT)
+    contact = 5 if args.quick else args.contact
+    late = 3 if args.quick else args.late
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.processor() or 'cpu'}; "
+          f"Python {platform.python_version()}; numpy {__import__('numpy').__version__}")
+    print()
+    print("| scene | particles | springs | engine | build s | approach ms/interval | contact ms/interval "
+          "| linked/numpy (contact) | spring-updates/s (contact) | all affected: ms/interval, spring-updates/s "
+          "| peak memory per particle |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    for path in scenes:
+        vec = child(path, "numpy", contact, late)
+        n_linked = contact
+        if vec["particles"] > 100000:
+            n_linked = args.linked_contact or 3
+        lin = child(path, "linked", n_linked, 0)
+        if n_linked != contact:          # the same intervals for both engines
+            vec_same = child(path, "numpy", n_linked, 0)
+            vec["contact"] = vec_same["contact"]
+            vec["contact_n"] = n_linked
+        name = os.path.basename(path)
+        for label, r in (("linked", lin), ("numpy", vec)):
+            ratio = f"{lin['contact'] / vec['contact']:.1f}x" if label == "numpy" else ""
+            ratio_pre = f" ({lin['approach'] / vec['approach']:.0f}x before contact)" if label == "numpy" else ""
+            late_txt = (f"{1000 * r['late']:.1f} ms, {r['springs'] / r['late']:.3g}/s" if "late" in r else "")
+            print(f"| {name} | {r['particles']} | {r['springs']} | {label} | {r['build']:.1f} | "
+                  f"{1000 * r['approach']:.2f} | {1000 * r['contact']:.1f} ({r['contact_n']}) | {ratio}{ratio_pre} | "
+                  f"{r['springs'] / r['contact']:.3g} | {late_txt} | {r['peak_rss'] / r['particles'] / 1024:.2f} KB |",
+                  flush=True)
     return 0
 
 

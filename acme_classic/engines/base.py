@@ -122,6 +122,11 @@ class Engine:
     def measure(self):
         raise NotImplementedError
 
+    def frame_objects(self):
+        """(name, colour, positions) of every object in the list, for a frame."""
+        self.sync()
+        return [(obj.name, obj.color, [p.pos for p in obj.particles()]) for obj in self.world.objects]
+
     def sync(self):
         """Bring the world's particle nodes up to date (nothing to do here)."""
 
