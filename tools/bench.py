@@ -4,9 +4,10 @@
 
 For each scene and engine a fresh process builds the world, steps it to the
 first contact timing the approach intervals, then times the first contact
-intervals (``--contact N``, the same intervals for both engines).  The numpy
-engine then steps on until every particle is affected and times intervals
-there too (``late``), where all springs are worked.  Printed, as a Markdown
+intervals (``--contact N``, the same intervals for both engines).  Then
+every particle is marked affected, as it is a few dozen intervals into a
+contact, and ``--late N`` intervals are timed where every spring is worked
+(both engines from the same state).  Printed, as a Markdown
 table: build time, ms per interval before and during contact for each engine,
 their ratio, spring-updates per second (springs in the scene × intervals /
 stepping time) and peak resident memory per particle (the whole process's
@@ -53,8 +54,7 @@ def measure(path, engine, contact, late):
     out["contact"] = (time.perf_counter() - t0) / contact
     out["contact_n"] = contact
     if late:
-        while sim.engine.measure().affected < m.particles and sim.world.step < 100000:
-            sim.step()
+        mark_all_affected(sim)
         t0 = time.perf_counter()
         for _ in range(late):
             sim.step()
@@ -62,6 +62,23 @@ def measure(path, engine, contact, late):
         out["late_n"] = late
     out["peak_rss"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     print(json.dumps(out))
+
+
+def mark_all_affected(sim):
+    """Every particle affected (what the marking reaches after as many
+    intervals as the object is cells across)."""
+    from acme_classic.engines import vectorised
+    from acme_classic.objects import (AFFECTED_INTERIOR, AFFECTED_PERIPHERAL, INTERIOR, PERIPHERAL)
+    eng = sim.engine
+    if isinstance(eng, vectorised.VectorEngine):
+        eng.cls[eng.cls == vectorised.C_PER] = vectorised.C_AFP
+        eng.cls[eng.cls == vectorised.C_INT] = vectorised.C_AFI
+    else:
+        for p in sim.world.particles():
+            p.cls = {PERIPHERAL: AFFECTED_PERIPHERAL, INTERIOR: AFFECTED_INTERIOR}.get(p.cls, p.cls)
+    for obj in sim.world.objects:
+        if not obj.fixed:
+            obj.n_affected = obj.n_particles
 
 
 def child(path, engine, contact, late):
@@ -74,9 +91,10 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scene", action="append", help="scene files (default: Figure 7, 20- and 60-cell spheres)")
     ap.add_argument("--contact", type=int, default=20, help="contact intervals timed (default 20)")
-    ap.add_argument("--late", type=int, default=10, help="numpy intervals timed once all are affected (default 10)")
+    ap.add_argument("--late", type=int, default=10, help="intervals timed with every particle affected (default 10)")
     ap.add_argument("--linked-contact", type=int, default=None,
-                    help="contact intervals for the linked engine on scenes over 100,000 particles (default 3)")
+                    help="contact (and late) intervals for the linked engine on scenes over 100,000 particles "
+                    "(default 3, and 2)")
     ap.add_argument("--quick", action="store_true", help="Figure 7 and the 20-cell spheres only, fewer intervals")
     ap.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -90,29 +108,33 @@ def main(argv=None):
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.processor() or 'cpu'}; "
           f"Python {platform.python_version()}; numpy {__import__('numpy').__version__}")
     print()
-    print("| scene | particles | springs | engine | build s | approach ms/interval | contact ms/interval "
-          "| linked/numpy (contact) | spring-updates/s (contact) | all affected: ms/interval, spring-updates/s "
-          "| peak memory per particle |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    print("| scene | particles | springs | engine | build s | approach ms/interval | contact ms/interval (n) "
+          "| contact spring-updates/s | all affected ms/interval | all affected spring-updates/s "
+          "| linked/numpy: approach, contact, all affected | peak memory per particle |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for path in scenes:
         vec = child(path, "numpy", contact, late)
-        n_linked = contact
+        n_linked, late_linked = contact, late
         if vec["particles"] > 100000:
             n_linked = args.linked_contact or 3
-        lin = child(path, "linked", n_linked, 0)
+            late_linked = min(late, 2)
+        lin = child(path, "linked", n_linked, late_linked)
         if n_linked != contact:          # the same intervals for both engines
             vec_same = child(path, "numpy", n_linked, 0)
             vec["contact"] = vec_same["contact"]
             vec["contact_n"] = n_linked
         name = os.path.basename(path)
         for label, r in (("linked", lin), ("numpy", vec)):
-            ratio = f"{lin['contact'] / vec['contact']:.1f}x" if label == "numpy" else ""
-            ratio_pre = f" ({lin['approach'] / vec['approach']:.0f}x before contact)" if label == "numpy" else ""
-            late_txt = (f"{1000 * r['late']:.1f} ms, {r['springs'] / r['late']:.3g}/s" if "late" in r else "")
+            ratio = ""
+            if label == "numpy":
+                ratio = (f"{lin['approach'] / vec['approach']:.0f}x, {lin['contact'] / vec['contact']:.0f}x, "
+                         + (f"{lin['late'] / vec['late']:.0f}x" if "late" in lin and "late" in vec else "-"))
+            late_ms = f"{1000 * r['late']:.1f} ({r['late_n']})" if "late" in r else ""
+            late_rate = f"{r['springs'] / r['late']:.3g}" if "late" in r else ""
             print(f"| {name} | {r['particles']} | {r['springs']} | {label} | {r['build']:.1f} | "
-                  f"{1000 * r['approach']:.2f} | {1000 * r['contact']:.1f} ({r['contact_n']}) | {ratio}{ratio_pre} | "
-                  f"{r['springs'] / r['contact']:.3g} | {late_txt} | {r['peak_rss'] / r['particles'] / 1024:.2f} KB |",
-                  flush=True)
+                  f"{1000 * r['approach']:.2f} | {1000 * r['contact']:.1f} ({r['contact_n']}) | "
+                  f"{r['springs'] / r['contact']:.3g} | {late_ms} | {late_rate} | {ratio} | "
+                  f"{r['peak_rss'] / r['particles'] / 1024:.2f} KB |", flush=True)
     return 0
 
 
