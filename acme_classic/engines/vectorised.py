@@ -364,23 +364,16 @@ class VectorEngine(Engine):
         order = np.argsort(key, kind="stable")
         skey, sper = key[order], per[order]
         sobj = self.obj_of[sper]
-        ia, ib = [], []
-        for off in np.array(np.meshgrid(*[(-1, 0, 1)] * dim, indexing="ij")).reshape(dim, -1).T:
-            target = skey + off @ strides
-            lo = np.searchsorted(skey, target, side="left")
-            hi = np.searchsorted(skey, target, side="right")
-            count = hi - lo
-            if not count.any():
-                continue
-            rep = np.repeat(np.arange(len(skey)), count)
-            start = np.repeat(lo, count)
-            within = np.arange(len(rep)) - np.repeat(np.cumsum(count) - count, count)
-            other = start + within
-            keep = self.obj_uid[sobj[rep]] < self.obj_uid[sobj[other]]
-            ia.append(sper[rep[keep]])
-            ib.append(sper[other[keep]])
-        a = np.concatenate(ia) if ia else np.zeros(0, np.int64)
-        b = np.concatenate(ib) if ib else np.zeros(0, np.int64)
+        # every particle against its own and the 3^dim - 1 neighbouring cells, at once
+        offsets = np.array(np.meshgrid(*[(-1, 0, 1)] * dim, indexing="ij")).reshape(dim, -1).T @ strides
+        target = (skey[:, None] + offsets[None, :]).ravel()
+        lo = np.searchsorted(skey, target, side="left")
+        count = np.searchsorted(skey, target, side="right") - lo
+        rep = np.repeat(np.repeat(np.arange(len(skey)), len(offsets)), count)
+        within = np.arange(len(rep)) - np.repeat(np.cumsum(count) - count, count)
+        other = np.repeat(lo, count) + within
+        keep = self.obj_uid[sobj[rep]] < self.obj_uid[sobj[other]]
+        a, b = sper[rep[keep]], sper[other[keep]]
         diff = self.q[:, b] - self.q[:, a]
         d2 = np.einsum("ij,ij->j", diff, diff)
         gap = math.sqrt(min(float(d2.min()), clip * clip)) if len(d2) else clip
