@@ -35,7 +35,7 @@ def test_a_world_for_the_numpy_engine_has_no_particle_nodes_until_synced():
 def test_arrays_from_the_grids_equal_arrays_from_the_nodes():
     """Built straight from the grids (no nodes) or from define_object's
     nodes, the engine starts from the same state, spring for spring."""
-    for text in (SPHERES, FLOOR, open("input/tin_stretch.dat").read()):
+    for text in (SPHERES, FLOOR, open("input/tin_stretch.dat").read(), open("input/mesh_die.dat").read()):
         a = make_engine("numpy", build_world(parse(text), METHODS, "numpy"))
         b = make_engine("numpy", build_world(parse(text), METHODS, "linked"))
         assert a.nodes is None and b.nodes is not None

@@ -10,8 +10,9 @@ affected end, dents and fractures), the second half kick of velocity Verlet,
 and the marking of newly affected particles.
 
 Layout.  ACME's objects *are* grids (ch. 2), so every object's cookie-cutter
-grid, padded by one empty node on each side, becomes a *lattice*: a segment
-of flat arrays in C order (x slowest).  A node's neighbour in direction o is
+grid, padded by one empty node at the high end of each axis, becomes a
+*lattice*: a segment of flat arrays in C order (x slowest).  A node's
+neighbour in direction o is
 the node ``o · strides`` further on, so all springs of one direction are two
 shifted views of the same array and a spring force is
 
@@ -116,7 +117,10 @@ class Lattice:
         self.obj = obj
         self.off = off
         self.inner = grid.cell.shape
-        self.shape = tuple(n + 2 for n in self.inner)
+        # One empty node past the end of each axis: a shift off the grid on any
+        # side lands on one of them (off the low end of an axis wraps into the
+        # padding at the high end of the row before), never on a node.
+        self.shape = tuple(n + 1 for n in self.inner)
         self.size = int(np.prod(self.shape))
         strides = [1] * len(self.shape)
         for axis in range(len(self.shape) - 2, -1, -1):
@@ -238,7 +242,7 @@ class VectorEngine(Engine):
         occ = grid.cell != UNDEFINED
         idx = np.nonzero(occ)                               # C order: the particle order
         inner = tuple(np.asarray(i) for i in idx)
-        padded_flat = np.ravel_multi_index(tuple(i + 1 for i in inner), lat.shape)
+        padded_flat = np.ravel_multi_index(inner, lat.shape)
         g = lat.off + padded_flat
         n = len(g)
         pos = np.empty((dim, n))
@@ -281,7 +285,7 @@ class VectorEngine(Engine):
         lat_of = {id(lat.obj.grid): lat for lat in self.lattices}
         for pid, p in self.nodes.items():
             lat = lat_of[id(p.obj.grid)]
-            g = lat.off + int(np.ravel_multi_index(tuple(i + 1 for i in p.index), lat.shape))
+            g = lat.off + int(np.ravel_multi_index(tuple(p.index), lat.shape))
             self.pid_of[g] = pid
             self.g_of_pid[pid] = g
             self.q[:, g] = p.pos
