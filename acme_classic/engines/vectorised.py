@@ -615,8 +615,9 @@ class VectorEngine(Engine):
         """One worker's share of the spring pass: [(lattice, range, directions, acc)].
 
         A chunk of springs is worked in place (two shifted views of the
-        arrays) when most of it is active, or gathered (the active springs'
-        nodes by index) when few are, as early in a contact."""
+        arrays) when most of it is active.  The active springs of chunks
+        where few are (as early in a contact) are gathered by index, from
+        all directions together, and worked in one go."""
         q, dim = self.q, self.dim
         out = [0.0, math.inf, 0.0, 0, [], []]         # energy, d_min, d_max, dented, broken, merges
         buf = self.buffers[worker]
@@ -628,6 +629,7 @@ class VectorEngine(Engine):
                 acc = np.zeros((dim, lat.size))
                 base = lat.off
             end = lat.off + lat.size
+            gathered = []                             # (direction, node indices) of sparse chunks
             for d in dirs:
                 s = lat.shifts[d]
                 lo_d = max(lat.off, rng[0] - s)
@@ -645,40 +647,76 @@ class VectorEngine(Engine):
                         n_act = int(np.count_nonzero(a_))
                         if n_act == 0:
                             continue
-                    diffs = [buf[5 + c] for c in range(dim)]
-                    if n_act < SPARSE * m:            # gathered (never when all are affected)
-                        idx = np.flatnonzero(a_)
-                        idx += lo
-                        jdx = idx + s
-                        n = len(idx)
-                        diffs = [x[:n] for x in diffs]
-                        for c in range(dim):
-                            np.take(q[c], jdx, out=diffs[c])
-                            diffs[c] -= q[c][idx]
-                        f = self._kernel(lat, d, diffs, idx, None, buf, worker, out)
-                        for c in range(dim):
-                            acc[c][idx - base] += f[c]
-                            acc[c][jdx - base] -= f[c]
-                    else:                             # in place
-                        diffs = [x[:m] for x in diffs]
-                        for c in range(dim):
-                            np.subtract(q[c, lo + s:hi + s], q[c, lo:hi], out=diffs[c])
-                        f = self._kernel(lat, d, diffs, slice(lo, hi), a_, buf, worker, out)
-                        for c in range(dim):
-                            acc[c, lo - base:hi - base] += f[c]
-                            acc[c, lo + s - base:hi + s - base] -= f[c]
+                        if n_act < SPARSE * m:
+                            idx = np.flatnonzero(a_)
+                            idx += lo
+                            gathered.append((d, idx))
+                            continue
+                    sl = slice(lo, hi)
+                    diffs = [buf[5 + c, :m] for c in range(dim)]
+                    for c in range(dim):
+                        np.subtract(q[c, lo + s:hi + s], q[c, lo:hi], out=diffs[c])
+                    dm = self.dm[d][sl] if self.dm is not None else None
+                    rest = self.rest[d][sl] if self.rest is not None else lat.rest0[d]
+                    f, brk, dnt = self._kernel(lat, diffs, lat.kc[d], lat.ke[d], lat.rest0[d], lat.axial[d],
+                                               dm, rest, a_, buf, worker, out)
+                    for j in brk:
+                        out[4].append((lo + int(j), d))
+                    if len(dnt) and self.dm is not None:
+                        self.dm[d][lo + dnt] = 0.0
+                    for c in range(dim):
+                        acc[c, lo - base:hi - base] += f[c]
+                        acc[c, lo + s - base:hi + s - base] -= f[c]
+            if gathered:
+                self._gathered(lat, gathered, acc, base, buf, worker, out)
             if own is not None:
                 out[5].append((lat, acc))
         return tuple(out)
 
-    def _kernel(self, lat, d, diffs, where, act, buf, worker, out):
-        """Springs ``where`` (a slice or node indices) of direction ``d``:
-        lengths, dents and fractures, the force law, (5.7)-(5.8).  ``act``
-        masks the springs worked (None: all of them).  Returns the forces
-        on the first ends (times 1/m), in ``diffs``."""
+    def _gathered(self, lat, gathered, acc, base, buf, worker, out):
+        """The active springs of sparse chunks, all directions at once."""
+        q, dim = self.q, self.dim
+        dirs = np.concatenate([np.full(len(idx), d) for d, idx in gathered])
+        idx = np.concatenate([idx for _, idx in gathered])
+        shifts = np.asarray(lat.shifts)
+        jdx = idx + shifts[dirs]
+        n = len(idx)
+        if n > buf.shape[1]:
+            buf = np.empty((buf.shape[0], n))
+        diffs = [buf[5 + c, :n] for c in range(dim)]
+        for c in range(dim):
+            np.take(q[c], jdx, out=diffs[c])
+            diffs[c] -= q[c][idx]
+        kc, ke, rest0 = (np.asarray(x)[dirs] for x in (lat.kc, lat.ke, lat.rest0))
+        axial = np.asarray(lat.axial)[dirs]
+        dm = np.concatenate([self.dm[d][i] for d, i in gathered]) if self.dm is not None else None
+        rest = np.concatenate([self.rest[d][i] for d, i in gathered]) if self.rest is not None else rest0
+        f, brk, dnt = self._kernel(lat, diffs, kc, ke, rest0, axial, dm, rest, None, buf, worker, out)
+        for j in brk:
+            out[4].append((int(idx[j]), int(dirs[j])))
+        start = 0
+        for d, i in gathered:                         # δ_m and rest lengths back to their directions
+            seg = slice(start, start + len(i))
+            if dm is not None:
+                self.dm[d][i] = dm[seg]
+            if self.rest is not None:
+                self.rest[d][i] = rest[seg]
+            start += len(i)
+        for c in range(dim):
+            np.add.at(acc[c], idx - base, f[c])
+            np.subtract.at(acc[c], jdx - base, f[c])
+
+    def _kernel(self, lat, diffs, kc, ke, rest0, axial, dm, rest, act, buf, worker, out):
+        """Lengths, dents and fractures, the force law, (5.7)-(5.8), for the
+        springs whose end-to-end vectors are ``diffs``.  ``kc``, ``ke``,
+        ``rest0`` and ``axial`` are per direction (scalars) or per spring;
+        ``dm`` and ``rest`` are updated in place; ``act`` masks the springs
+        worked (None: all).  Returns the forces on the first ends (times
+        1/m, in ``diffs``) and the local indices of broken and dented springs."""
         m = len(diffs[0])
-        kc, ke, rest0 = lat.kc[d], lat.ke[d], lat.rest0[d]
         bb = self.bool_buffers[worker]
+        if m > bb.shape[1]:
+            bb = np.empty((4, m), dtype=bool)
         b1, b2, b3 = bb[1, :m], bb[2, :m], bb[3, :m]
         dist, delta, t, tmp, tmp2 = buf[0, :m], buf[1, :m], buf[2, :m], buf[3, :m], buf[4, :m]
         np.multiply(diffs[0], diffs[0], out=dist)
@@ -686,33 +724,27 @@ class VectorEngine(Engine):
             np.multiply(diffs[c], diffs[c], out=tmp)
             dist += tmp
         np.sqrt(dist, out=dist)
-        sliced = isinstance(where, slice)
-        rest = rest0 if self.rest is None else self.rest[d][where]     # a view when sliced
+        broken = dented = ()
         if self.check.active and (lat.fracture > 0 or lat.dent > 0):
             if act is None:
                 act = np.ones(m, dtype=bool)
             if lat.fracture > 0:
                 br = act & (np.abs(dist - rest0) > lat.fracture * rest0)
                 if br.any():
-                    j = np.flatnonzero(br)
-                    g = j + where.start if sliced else where[j]
-                    out[4].extend((int(x), d) for x in g)
-                    act &= ~br
+                    broken = np.flatnonzero(br)
+                    act = act & ~br                   # (``act`` may be a view of ``alive``)
             if lat.dent > 0:
                 dn = act & (np.abs(dist - rest) > lat.dent * rest)
                 if dn.any():
-                    j = np.flatnonzero(dn)
-                    g = j + where.start if sliced else where[j]
-                    rest[j] = dist[j]
-                    self.rest[d][g] = dist[j]
-                    if self.dm is not None:
-                        self.dm[d][g] = 0.0
-                    out[3] += len(j)
+                    dented = np.flatnonzero(dn)
+                    rest[dented] = dist[dented]
+                    if dm is not None:
+                        dm[dented] = 0.0
+                    out[3] += len(dented)
         np.subtract(dist, rest, out=delta)
         if act is not None:
             delta *= act                              # springs not worked: δ = 0, T = 0
-        if self.dm is not None:                       # hysteretic, as forces.tension_hysteretic
-            dm = self.dm[d][where] if sliced else self.dm[d][where]
+        if dm is not None:                            # hysteretic, as forces.tension_hysteretic
             # Unloading where δ has δ_m's sign and |δ| < |δ_m| (so δ_m ≠ 0);
             # loading everywhere else: fresh, past zero, beyond δ_m.
             np.greater(delta, 0.0, out=b1)
@@ -733,22 +765,27 @@ class VectorEngine(Engine):
             np.copyto(t, tmp, where=b1)
             np.logical_not(b1, out=b1)
             np.copyto(dm, delta, where=b1)            # δ_m follows while loading
-            if not sliced:
-                self.dm[d][where] = dm
-            out[0] += float(np.einsum("i,i->", t, t)) / (2.0 * ke)
+            if np.ndim(ke):
+                out[0] += 0.5 * float(np.einsum("i,i,i->", t, t, 1.0 / ke))
+            else:
+                out[0] += float(np.einsum("i,i->", t, t)) / (2.0 * ke)
         else:                                         # (5.9)
             np.multiply(delta, ke, out=t)
             np.less(delta, 0.0, out=b1)
             np.multiply(delta, kc, out=tmp)
             np.copyto(t, tmp, where=b1)
             out[0] += 0.5 * float(np.einsum("i,i->", t, delta))
-        if lat.axial[d]:
-            if act is None:
-                out[1] = min(out[1], float(dist.min()))
-                out[2] = max(out[2], float(dist.max()))
-            elif act.any():
-                out[1] = min(out[1], float(np.min(dist, where=act, initial=math.inf)))
-                out[2] = max(out[2], float(np.max(dist, where=act, initial=0.0)))
+        ax = act
+        if np.ndim(axial):
+            ax = axial if act is None else (axial & act)
+        elif not axial:
+            ax = False
+        if ax is None:
+            out[1] = min(out[1], float(dist.min()))
+            out[2] = max(out[2], float(dist.max()))
+        elif ax is not False and ax.any():
+            out[1] = min(out[1], float(np.min(dist, where=ax, initial=math.inf)))
+            out[2] = max(out[2], float(np.max(dist, where=ax, initial=0.0)))
         # Coincident particles (d = 0, so d's components are 0) get no push,
         # as in the linked engine: T/TINY stays finite, times 0.
         np.maximum(dist, TINY_DIST, out=dist)
@@ -756,7 +793,7 @@ class VectorEngine(Engine):
         t *= lat.invm
         for f in diffs:
             f *= t
-        return diffs
+        return diffs, broken, dented
 
     # -- fractures: through the literal code -------------------------------------
     def _break(self, broken):
