@@ -27,7 +27,7 @@ import sys
 
 from . import creation, timestep
 from .forces import series, tension_hysteretic, tension_thesis
-from .objects import AFFECTED, PERIPHERAL_CLASSES
+from .objects import AFFECTED
 from .scene import TYPE_NAMES
 from .shapes import MODULES
 
@@ -267,7 +267,7 @@ class Tracer:
             self.say(f"  queue exhausted: {count} of {obj.n_peripheral} peripheral particles counted: one piece")
         else:
             self.say(f"  queue exhausted: {count} of {obj.n_peripheral} peripheral particles counted: broken")
-            self.say(f"  redefined: " + ", ".join(f"'{piece.name}' ({_count(piece.n_particles, 'particle')}, "
+            self.say("  redefined: " + ", ".join(f"'{piece.name}' ({_count(piece.n_particles, 'particle')}, "
                                                     f"{piece.n_peripheral} peripheral)" for piece in pieces))
 
 

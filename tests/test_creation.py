@@ -5,9 +5,9 @@ import math
 
 import pytest
 
-from acme_classic.creation import INTERIOR, PERIPHERAL, UNDEFINED, make_grid
+from acme_classic.creation import INTERIOR, UNDEFINED, make_grid
 from acme_classic.model import build_world
-from acme_classic.objects import PERIPHERAL_CLASSES, define_object
+from acme_classic.objects import PERIPHERAL_CLASSES
 
 from helpers import parse
 

@@ -1,7 +1,6 @@
 """fracture.py (ch. 5): dents, fractures, the chain algorithm of Figure 6 and
 redefinition into pieces."""
 
-import math
 import random
 
 import pytest

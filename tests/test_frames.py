@@ -1,7 +1,6 @@
 """frames.py and acme-sim end to end (SPEC §2-4): files, headers, stats,
 overwrite protection, exit codes."""
 
-import math
 import os
 
 import pytest

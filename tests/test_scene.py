@@ -1,6 +1,5 @@
 """scene.py: the grammar of SPEC §1 and its FILE:LINE errors, through acme-sim."""
 
-import os
 
 import pytest
 

@@ -145,7 +145,7 @@ BAD_NURBS = [
     ("knots wrong length", nurbs_circle(10).replace(f" knots {KNOTS_9}", " knots 0 0 0 1 1 1"), 18, "needs 12 values"),
     ("knots decreasing", nurbs_circle(10).replace(f" knots {KNOTS_9}", " knots 0 0 0 0.5 0.25 0.5 0.5 0.75 0.75 1 1 1"),
      18, "non-decreasing"),
-    ("weight not positive", nurbs_circle(10).replace(f" control 28.0 20.0 1\n", " control 28.0 20.0 0\n", 1), 9,
+    ("weight not positive", nurbs_circle(10).replace(" control 28.0 20.0 1\n", " control 28.0 20.0 0\n", 1), 9,
      "weight must be > 0"),
     ("too few control points", base("curve", 10) + " degree 3\n control 1 1 1\n control 2 2 1\n control 3 1 1\nend\n",
      11, "at least 4 control points"),

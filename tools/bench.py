@@ -87,6 +87,17 @@ def child(path, engine, contact, late):
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
+def cpu_name():
+    try:
+        with open("/proc/cpuinfo") as handle:
+            for line in handle:
+                if line.startswith("model name"):
+                    return line.split(":", 1)[1].strip()
+    except OSError:
+        pass
+    return platform.processor() or "cpu"
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scene", action="append", help="scene files (default: Figure 7, 20- and 60-cell spheres)")
@@ -105,7 +116,7 @@ def main(argv=None):
     scenes = args.scene or (DEFAULT[:2] if args.quick else DEFAULT)
     contact = 5 if args.quick else args.contact
     late = 3 if args.quick else args.late
-    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {platform.processor() or 'cpu'}; "
+    print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {cpu_name()}; "
           f"Python {platform.python_version()}; numpy {__import__('numpy').__version__}")
     print()
     print("| scene | particles | springs | engine | build s | approach ms/interval | contact ms/interval (n) "
