@@ -73,3 +73,23 @@ def test_threads_and_gathering_do_not_change_the_motion(text, monkeypatch):
         q, t = run(text, 60, monkeypatch, **settings)
         assert t == pytest.approx(t_ref, rel=1e-12)
         assert np.abs(q - ref).max() < 1e-9, settings
+
+
+def test_array_force_laws_equal_the_scalar_ones_exactly():
+    """The in-place array laws the spring pass uses give bit for bit what
+    forces.tension_hysteretic / tension_thesis give, edge cases included
+    (δ_m = 0, δ = 0, δ = δ_m, a change of sign, the slack band)."""
+    from acme_classic.forces import tension_hysteretic, tension_thesis
+    rng = np.random.default_rng(7)
+    delta = np.concatenate([rng.normal(0, 0.1, 4000), [0.0, 0.0, 0.05, -0.05, 0.02, -0.02, 0.1]])
+    dm = np.concatenate([rng.normal(0, 0.1, 4000) * (rng.random(4000) > 0.2), [0.0, -0.03, 0.05, -0.05, 0.05, -0.05, 0.0]])
+    kc, ke = 30.0, 30.0 / 0.64
+    t, new_dm, energy = V._hysteretic(delta, dm, kc, ke)
+    for i in range(len(delta)):
+        t_s, dm_s, e_s = tension_hysteretic(float(delta[i]), float(dm[i]), kc, ke)
+        assert (t[i], new_dm[i]) == (t_s, dm_s), (delta[i], dm[i])
+        assert energy[i] == pytest.approx(e_s, rel=1e-15, abs=0)
+    t, energy = V._thesis(delta, kc, ke)
+    for i in range(len(delta)):
+        t_s, e_s = tension_thesis(float(delta[i]), kc, ke)
+        assert t[i] == t_s and energy[i] == pytest.approx(e_s, rel=1e-15, abs=1e-300)

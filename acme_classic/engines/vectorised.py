@@ -93,20 +93,53 @@ class _Summary:
         self.contact_gap = math.inf
 
 
+def hysteretic_law(delta, dm, kc, ke, t, tmp, tmp2, b1, b2, b3):
+    """``forces.tension_hysteretic`` on arrays, in place: T into ``t``, the
+    new δ_m into ``dm``; the rest are scratch arrays of the same length."""
+    # Unloading where δ has δ_m's sign and |δ| < |δ_m| (so δ_m ≠ 0);
+    # loading everywhere else: fresh, past zero, beyond δ_m.
+    np.greater(delta, 0.0, out=b1)
+    np.greater(dm, 0.0, out=b3)
+    np.equal(b1, b3, out=b1)
+    np.abs(delta, out=tmp)
+    np.abs(dm, out=tmp2)
+    np.less(tmp, tmp2, out=b2)
+    b1 &= b2                                  # unloading region
+    np.subtract(delta, dm, out=tmp)
+    tmp *= ke
+    np.multiply(dm, kc, out=tmp2)
+    tmp += tmp2                               # the unloading line
+    np.greater(tmp, 0.0, out=b2)
+    np.not_equal(b2, b3, out=b2)
+    np.copyto(tmp, 0.0, where=b2)             # slack between δ_0 and 0
+    np.multiply(delta, kc, out=t)             # loading
+    np.copyto(t, tmp, where=b1)
+    np.logical_not(b1, out=b1)
+    np.copyto(dm, delta, where=b1)            # δ_m follows while loading
+
+
+def thesis_law(delta, kc, ke, t, tmp, b1):
+    """(5.9) on arrays, in place: T = k·δ, k = k_comp while δ < 0, k_extn after."""
+    np.multiply(delta, ke, out=t)
+    np.less(delta, 0.0, out=b1)
+    np.multiply(delta, kc, out=tmp)
+    np.copyto(t, tmp, where=b1)
+
+
 def _hysteretic(delta, dm, kc, ke):
-    """Vectorised ``forces.tension_hysteretic``: (T, new δ_m, energy)."""
-    loading = (dm == 0.0) | ((delta > 0.0) != (dm > 0.0)) | (np.abs(delta) >= np.abs(dm))
-    t_unload = kc * dm + ke * (delta - dm)
-    slack = (t_unload > 0.0) != (dm > 0.0)
-    t = np.where(loading, kc * delta, np.where(slack, 0.0, t_unload))
-    new_dm = np.where(loading, delta, dm)
+    """(T, new δ_m, energy it would give back) for bumper springs."""
+    n = len(delta)
+    t, new_dm = np.empty(n), np.array(dm, dtype=np.float64)
+    hysteretic_law(delta, new_dm, kc, ke, t, np.empty(n), np.empty(n), *np.empty((3, n), dtype=bool))
     return t, new_dm, t * t / (2.0 * ke)
 
 
 def _thesis(delta, kc, ke):
-    k = np.where(delta < 0.0, kc, ke)
-    t = k * delta
-    return t, 0.5 * k * delta * delta
+    """(T, energy) for bumper springs: a piecewise quadratic potential."""
+    n = len(delta)
+    t = np.empty(n)
+    thesis_law(delta, kc, ke, t, np.empty(n), np.empty(n, dtype=bool))
+    return t, 0.5 * t * delta
 
 
 class Lattice:
@@ -744,36 +777,14 @@ class VectorEngine(Engine):
         np.subtract(dist, rest, out=delta)
         if act is not None:
             delta *= act                              # springs not worked: δ = 0, T = 0
-        if dm is not None:                            # hysteretic, as forces.tension_hysteretic
-            # Unloading where δ has δ_m's sign and |δ| < |δ_m| (so δ_m ≠ 0);
-            # loading everywhere else: fresh, past zero, beyond δ_m.
-            np.greater(delta, 0.0, out=b1)
-            np.greater(dm, 0.0, out=b3)
-            np.equal(b1, b3, out=b1)
-            np.abs(delta, out=tmp)
-            np.abs(dm, out=tmp2)
-            np.less(tmp, tmp2, out=b2)
-            b1 &= b2                                  # unloading region
-            np.subtract(delta, dm, out=tmp)
-            tmp *= ke
-            np.multiply(dm, kc, out=tmp2)
-            tmp += tmp2                               # the unloading line
-            np.greater(tmp, 0.0, out=b2)
-            np.not_equal(b2, b3, out=b2)
-            np.copyto(tmp, 0.0, where=b2)             # slack between δ_0 and 0
-            np.multiply(delta, kc, out=t)             # loading
-            np.copyto(t, tmp, where=b1)
-            np.logical_not(b1, out=b1)
-            np.copyto(dm, delta, where=b1)            # δ_m follows while loading
+        if dm is not None:                            # hysteretic
+            hysteretic_law(delta, dm, kc, ke, t, tmp, tmp2, b1, b2, b3)
             if np.ndim(ke):
                 out[0] += 0.5 * float(np.einsum("i,i,i->", t, t, 1.0 / ke))
             else:
                 out[0] += float(np.einsum("i,i->", t, t)) / (2.0 * ke)
         else:                                         # (5.9)
-            np.multiply(delta, ke, out=t)
-            np.less(delta, 0.0, out=b1)
-            np.multiply(delta, kc, out=tmp)
-            np.copyto(t, tmp, where=b1)
+            thesis_law(delta, kc, ke, t, tmp, b1)
             out[0] += 0.5 * float(np.einsum("i,i->", t, delta))
         ax = act
         if np.ndim(axial):
