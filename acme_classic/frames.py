@@ -60,10 +60,6 @@ def _atomic_write(path, text):
     os.replace(tmp, path)
 
 
-def _fmt(x):
-    return f"{x:.10g}"
-
-
 def format_positions(positions):
     """Positions (n × dim, array or nested lists) as text lines."""
     arr = np.asarray(positions, dtype=np.float64)
@@ -71,7 +67,7 @@ def format_positions(positions):
         return ""
     if arr.ndim == 1:
         arr = arr[None, :]
-    line = " ".join(["%.10g"] * arr.shape[1]) + "\n"       # the same text as _fmt, 3x faster
+    line = " ".join(["%.10g"] * arr.shape[1]) + "\n"       # one %-format per block: fast
     return (line * arr.shape[0]) % tuple(arr.ravel().tolist())
 
 
