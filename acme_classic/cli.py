@@ -8,6 +8,7 @@ far stay), 130 on Ctrl-C (the frames so far stay whole).
 
 import argparse
 import os
+import re
 import sys
 
 from .errors import SceneError, UnstableError
@@ -82,9 +83,21 @@ def sim_parser():
                     help="trace the evaluations of these steps only (0 = before the first interval)")
     ap.add_argument("--particle", metavar="ID", type=int,
                     help="the particle whose forces --trace forces prints (default: the first colliding one)")
-    ap.add_argument("--force", action="store_true", help="replace frames already in the output folder")
+    ap.add_argument("--force", action="store_true", help="replace frames already in the output folder (their "
+                    "stats.csv, and the animation.gif and frameNNNN.png acme-animate made from them, go too)")
     ap.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     return ap
+
+
+def derived_files(folder):
+    """What acme-animate made from the frames being replaced (its default
+    names only): ``animation.gif`` and ``frameNNNN.png``."""
+    try:
+        names = os.listdir(folder)
+    except OSError:
+        return []
+    return [os.path.join(folder, n) for n in sorted(names)
+            if n == "animation.gif" or re.fullmatch(r"frame\d{4,}\.png", n)]
 
 
 def _err(message):
@@ -131,7 +144,7 @@ def _sim_main(argv):
             _err(f"{folder} already holds {len(existing)} frame file(s); use --force to replace them, "
                  f"or -o to choose another folder")
             return 2
-        for path in existing + ([stats_path] if os.path.exists(stats_path) else []):
+        for path in existing + ([stats_path] if os.path.exists(stats_path) else []) + derived_files(folder):
             os.remove(path)
     progress = None if args.quiet else Progress(sim.frames)
     try:

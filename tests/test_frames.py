@@ -78,9 +78,14 @@ def test_refuses_to_overwrite_without_force(tmp_path, capsys):
     rc, _ = run(tmp_path, TWO.replace("frames 6", "frames 2"))
     assert rc == 2 and "--force" in capsys.readouterr().err
     assert (out / "frame0003.txt").read_text() == before
+    (out / "animation.gif").write_bytes(b"GIF89a")  # what acme-animate made of the old frames
+    (out / "frame0005.png").write_bytes(b"png")
+    (out / "notes.txt").write_text("mine")
     rc, _ = run(tmp_path, TWO.replace("frames 6", "frames 2"), "--force")
     assert rc == 0
     assert len(list_frames(str(out))) == 2          # old frames replaced, not mixed
+    assert not (out / "animation.gif").exists() and not (out / "frame0005.png").exists()
+    assert (out / "notes.txt").read_text() == "mine"      # anything else stays
 
 
 def test_unstable_run_exits_3_and_keeps_frames(tmp_path, capsys):
