@@ -24,6 +24,7 @@ folder and renamed, so a file on disk is always whole.
 raises ``FrameError`` naming the file and line of anything malformed.
 """
 
+import contextlib
 import os
 import re
 
@@ -52,11 +53,13 @@ def frame_name(number, total):
     return f"frame{number:0{width}d}.txt"
 
 
-def _atomic_write(path, text):
+@contextlib.contextmanager
+def _atomic(path):
+    """A file to write that appears at ``path`` whole, or not at all."""
     folder, name = os.path.split(path)
     tmp = os.path.join(folder, f".{name}.tmp")
     with open(tmp, "w", encoding="ascii") as handle:
-        handle.write(text)
+        yield handle
     os.replace(tmp, path)
 
 
@@ -74,9 +77,7 @@ def format_positions(positions):
 def write_frame(path, number, step, time, lo, hi, objects):
     """``objects``: iterable of (name, (r, g, b), positions)."""
     objects = list(objects)
-    folder, name = os.path.split(path)
-    tmp = os.path.join(folder, f".{name}.tmp")
-    with open(tmp, "w", encoding="ascii") as handle:
+    with _atomic(path) as handle:
         handle.write(f"{MAGIC}\nframe {number}\nstep {step}\ntime {time:.12g}\n"
                      + "extents " + " ".join(f"{x:.12g}" for x in (*lo, *hi)) + "\n"
                      + f"objects {len(objects)}\n")
@@ -85,7 +86,6 @@ def write_frame(path, number, step, time, lo, hi, objects):
             handle.write(f"object {name} {color[0]} {color[1]} {color[2]} {count}\n")
             for start in range(0, count, BLOCK):       # a block at a time: big frames stay small in memory
                 handle.write(format_positions(positions[start:start + BLOCK]))
-    os.replace(tmp, path)
 
 
 def list_frames(folder):
@@ -111,7 +111,8 @@ class StatsWriter:
             v = row[key]
             values.append(str(v) if isinstance(v, (int, np.integer)) else f"{v:.10g}")
         self.rows.append(",".join(values))
-        _atomic_write(self.path, "\n".join(self.rows) + "\n")
+        with _atomic(self.path) as handle:
+            handle.write("\n".join(self.rows) + "\n")
 
 
 def read_stats(folder):
