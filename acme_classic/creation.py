@@ -71,6 +71,13 @@ class Grid:
     def position(self, idx):
         return tuple(o + i * self.spacing for o, i in zip(self.origin, idx))
 
+    def nodes(self, which):
+        """Indices (a tuple of arrays) and positions (n, dim) of the nodes
+        where ``which`` holds, in C order: the particle order."""
+        idx = np.nonzero(which)
+        pos = np.stack([o + i * self.spacing for o, i in zip(self.origin, idx)], axis=1)
+        return idx, pos
+
 
 def object_bounds(obj):
     """Extents of all of an object's shapes together."""

@@ -134,17 +134,11 @@ def build_world(scene, methods, engine="linked"):
     return world
 
 
-def _positions(grid, which):
-    """Positions (n, dim) of the grid nodes where ``which`` holds, in particle order."""
-    idx = np.nonzero(which)
-    return np.stack([o + i * grid.spacing for o, i in zip(grid.origin, idx)], axis=1)
-
-
 def _check_start_contacts(world, grids):
     """Objects whose peripheral particles start closer than d_t would start
     with compressed bumper springs, energy from nowhere: an overlap too."""
     objs = list(world.objects)
-    per = [_positions(grids[o.id][1], grids[o.id][1].cell == creation.PERIPHERAL) for o in objs]
+    per = [grids[o.id][1].nodes(grids[o.id][1].cell == creation.PERIPHERAL)[1] for o in objs]
     for j, b in enumerate(objs):
         for i, a in enumerate(objs[:j]):
             pa, pb = per[i], per[j]
@@ -173,7 +167,7 @@ def _check_overlaps(world, grids):
         counts = np.array(grid_b.cell.shape)
         for a in objs[:j]:
             grid_a = grids[a.id][1]
-            pos = _positions(grid_a, grid_a.cell != creation.UNDEFINED)
+            pos = grid_a.nodes(grid_a.cell != creation.UNDEFINED)[1]
             idx = np.rint((pos - np.array(grid_b.origin)) / grid_b.spacing).astype(np.int64)
             inside = np.all((idx >= 0) & (idx < counts), axis=1)
             hit = np.zeros(len(pos), dtype=bool)

@@ -272,15 +272,10 @@ class VectorEngine(Engine):
         """Positions, velocities and classes of one lattice, as ``define_object``."""
         obj, grid = lat.obj, lat.obj.grid
         dim = self.dim
-        occ = grid.cell != UNDEFINED
-        idx = np.nonzero(occ)                               # C order: the particle order
-        inner = tuple(np.asarray(i) for i in idx)
-        padded_flat = np.ravel_multi_index(inner, lat.shape)
-        g = lat.off + padded_flat
+        idx, pos = grid.nodes(grid.cell != UNDEFINED)      # C order: the particle order
+        pos = pos.T
+        g = lat.off + np.ravel_multi_index(idx, lat.shape)
         n = len(g)
-        pos = np.empty((dim, n))
-        for axis in range(dim):
-            pos[axis] = grid.origin[axis] + inner[axis] * grid.spacing
         spec = obj.spec
         vel = np.empty((dim, n))
         for axis in range(dim):
