@@ -88,6 +88,13 @@ class Projector:
 
 
 def _disk_offsets(radius):
+    """Pixel offsets of a particle's disk.  Below a radius of one pixel the
+    disk is a square as wide as the spacing (1 or 2 pixels), so particles
+    1-2 pixels apart still cover the object without a moiré of gaps."""
+    if radius < 1.0:
+        side = 2 if radius > 0.5 else 1
+        dy, dx = np.mgrid[0:side, 0:side]
+        return dx.ravel(), dy.ravel()
     r = max(0, int(math.ceil(radius - 0.5)))
     dy, dx = np.mgrid[-r:r + 1, -r:r + 1]
     keep = dx * dx + dy * dy <= max(radius, 0.5) ** 2 + 0.25

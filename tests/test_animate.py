@@ -88,3 +88,19 @@ def test_malformed_input_is_one_clear_line(tmp_path, capsys, case):
         assert "frame0001.txt:" in err
     if case == "garbage":
         assert "frame0001.txt:4:" in err
+
+
+@pytest.mark.parametrize("spacing_px", [1.3, 1.6, 1.9])
+def test_particles_a_pixel_or_two_apart_leave_no_gaps(tmp_path, spacing_px):
+    """A dense lattice drawn at 1-2 pixels per spacing covers its object:
+    no background pixel inside it (no moiré of dark lines)."""
+    size = 200
+    spacing = spacing_px * 40 / size / 0.9           # the box takes about 90% of the image
+    write_run(tmp_path, [[("a", (0, 255, 0), disc((20, 20), 10, spacing))]])
+    assert main([str(tmp_path), "--png", "--quiet", "--size", f"{size}x{size}", "-o", str(tmp_path / "x.gif")]) == 0
+    rgb = np.asarray(Image.open(tmp_path / "frame0000.png").convert("RGB")).astype(int)
+    proj = Projector((0, 0), (40, 40), (size, size), "xy")
+    x, y = proj.pixels(np.array([[20.0, 20.0], [27.0, 20.0]]))
+    cx, cy, r = int(round(x[0])), int(round(y[0])), int(abs(x[1] - x[0]))
+    inner = rgb[cy - r:cy + r, cx - r:cx + r]        # a square well inside the disc
+    assert (inner[..., 1] > 100).all(), np.argwhere(inner[..., 1] <= 100)[:5]
