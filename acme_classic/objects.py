@@ -283,6 +283,16 @@ class ObjectList:
         return self.count
 
 
+def spin_velocity(spin, r):
+    """ω × r: the velocity a spin gives a particle at offset ``r`` (its
+    components, numbers or arrays) from the centroid; in 2D ω is one number."""
+    if len(r) == 2:
+        w = spin[0]
+        return [-w * r[1], w * r[0]]
+    wx, wy, wz = spin
+    return [wy * r[2] - wz * r[1], wz * r[0] - wx * r[2], wx * r[1] - wy * r[0]]
+
+
 def grid_k_sums(occupied, dirs, consts, e2):
     """Σ k_extn over each grid node's springs, from the occupancy alone."""
     import numpy as np
@@ -335,16 +345,8 @@ def define_object(spec, grid, oid, first_pid, diagonal, nodes=True):
     for pid, (idx, pos) in enumerate(zip(indices, positions), start=first_pid):
         vel = list(spec.velocity)
         if any(spec.spin):
-            r = [pos[a] - centroid[a] for a in range(dim)]
-            if dim == 2:
-                w = spec.spin[0]
-                vel[0] += -w * r[1]
-                vel[1] += w * r[0]
-            else:
-                wx, wy, wz = spec.spin
-                vel[0] += wy * r[2] - wz * r[1]
-                vel[1] += wz * r[0] - wx * r[2]
-                vel[2] += wx * r[1] - wy * r[0]
+            spun = spin_velocity(spec.spin, [pos[a] - centroid[a] for a in range(dim)])
+            vel = [v + s for v, s in zip(vel, spun)]
         cls = PERIPHERAL if cell[idx] == G_PER else INTERIOR
         p = Particle(pid, obj, pos, vel, pmass, idx, cls, len(dirs))
         obj.append(p)

@@ -67,7 +67,7 @@ import numpy as np
 
 from ..fracture import SpringCheck, separate_broken_objects
 from ..objects import (AFFECTED_INTERIOR, AFFECTED_PERIPHERAL, COLLIDING, INTERIOR, PERIPHERAL,
-                       define_object, directions, lattice_constants)
+                       define_object, directions, lattice_constants, spin_velocity)
 from ..creation import PERIPHERAL as G_PER, UNDEFINED
 from ..voxels import CollisionElement
 from .base import Engine, Measure
@@ -281,17 +281,9 @@ class VectorEngine(Engine):
         for axis in range(dim):
             vel[axis] = spec.velocity[axis]
         if any(spec.spin):
-            c = pos.mean(axis=1)
-            r = pos - c[:, None]
-            if dim == 2:
-                w = spec.spin[0]
-                vel[0] += -w * r[1]
-                vel[1] += w * r[0]
-            else:
-                wx, wy, wz = spec.spin
-                vel[0] += wy * r[2] - wz * r[1]
-                vel[1] += wz * r[0] - wx * r[2]
-                vel[2] += wx * r[1] - wy * r[0]
+            r = pos - pos.mean(axis=1)[:, None]
+            for axis, spun in enumerate(spin_velocity(spec.spin, r)):
+                vel[axis] += spun
         if spec.fixed:
             vel[:] = 0.0
         self.q[:, g] = pos
