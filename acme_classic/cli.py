@@ -43,20 +43,15 @@ def _positive_float(text):
     return value
 
 
-def _trace_kinds(text):
-    from .trace import parse_kinds
-    try:
-        return parse_kinds(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
-def _trace_steps(text):
-    from .trace import parse_steps
-    try:
-        return parse_steps(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
+def _trace_option(name):
+    """An argparse type from ``trace.parse_kinds`` / ``trace.parse_steps``."""
+    def parse(text):
+        from . import trace
+        try:
+            return getattr(trace, name)(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from None
+    return parse
 
 
 def sim_parser():
@@ -76,10 +71,10 @@ def sim_parser():
                     "timestep rule, axial springs)")
     for key, (choices, default, classic) in METHODS.items():
         ap.add_argument(f"--{key}", choices=choices, help=f"default {default}; 1991: {classic}")
-    ap.add_argument("--trace", metavar="WHAT", type=_trace_kinds,
+    ap.add_argument("--trace", metavar="WHAT", type=_trace_option("parse_kinds"),
                     help="print what the 1991 algorithms do, on stdout: grid, voxels, collisions, timestep, "
                     "forces, chain, or all (several: grid,timestep); follows the linked engine")
-    ap.add_argument("--trace-steps", metavar="FIRST[:LAST]", type=_trace_steps, default=(0, float("inf")),
+    ap.add_argument("--trace-steps", metavar="FIRST[:LAST]", type=_trace_option("parse_steps"), default=(0, float("inf")),
                     help="trace the evaluations of these steps only (0 = before the first interval)")
     ap.add_argument("--particle", metavar="ID", type=int,
                     help="the particle whose forces --trace forces prints (default: the first colliding one)")
