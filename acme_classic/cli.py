@@ -13,7 +13,8 @@ import sys
 
 from .errors import SceneError, UnstableError
 from .frames import STATS_NAME, list_frames
-from .scene import METHODS, parse_scene
+from .methods import METHODS
+from .scene import parse_scene
 
 DEFAULT_ENGINE = "numpy"
 
@@ -127,7 +128,7 @@ def _sim_main(argv):
         sim = Simulation(scene, engine=args.engine, classic=args.classic,
                          methods={key: getattr(args, key) for key in METHODS},
                          frames=args.frames, interval=args.interval, frame_time=args.frame_time,
-                         trace=tracer)
+                         **({"observer": tracer} if tracer else {}))
     except SceneError as exc:
         sys.stderr.write(f"{exc}\n")
         return 2
@@ -151,14 +152,14 @@ def _sim_main(argv):
         return 3
     except KeyboardInterrupt:
         sys.stderr.write("\n")
-        _err(f"interrupted at step {sim.world.step}; the frames written so far are whole, in {folder}")
+        _err(f"interrupted at step {sim.state.step}; the frames written so far are whole, in {folder}")
         return 130
     except OSError as exc:
         _err(f"cannot write frames to {folder}: {exc.strerror or exc}")
         return 2
     try:
         m = sim.methods
-        print(f"{stored} frames, {sim.world.step} steps, t = {sim.world.time:.6g}, "
+        print(f"{stored} frames, {sim.state.step} steps, t = {sim.state.time:.6g}, "
               f"{sim.world.particle_count()} particles, energy {sim.energy_start:.6g} -> {sim.engine.energy():.6g} "
               f"-> {folder}  [{m['integrator']}, {m['damping']}, {m['timestep']}, {m['springs']}]")
     except BrokenPipeError:

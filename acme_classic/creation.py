@@ -42,7 +42,7 @@ import numpy as np
 
 from .shapes import MODULES
 
-UNDEFINED, PERIPHERAL, INTERIOR = 0, 1, 2
+from .classes import INTERIOR, PERIPHERAL, UNDEFINED  # the grid cells, in the shared encoding
 
 
 class ShellLeak(Exception):

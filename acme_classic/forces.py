@@ -1,27 +1,8 @@
-"""Chapter 5, "Computing Forces": bumper springs, internal springs and the two
-damping rules, walked over the linked lists.
-
-Force laws.  Write δ = d − l for a spring of rest length l at length d (for a
-bumper spring δ = d − d_t, compression only) and T for its tension (T > 0
-pulls the two particles together, T < 0 pushes them apart).
-
-* ``damping thesis`` (5.9): T = k·δ with k = k_comp while δ < 0 and
-  k = k_extn = k_comp/e² while δ > 0.  A bumper spring is never extended, so
-  it is always k_comp.  Both are conservative (a piecewise quadratic
-  potential ½·k·δ²): this rule takes no energy out, whatever e is.
-* ``damping hysteretic`` (SPEC §1, Walton & Braun): while |δ| grows from 0
-  the spring loads, T = k_comp·δ; from a turning point δ_m it unloads along
-  T = k_comp·δ_m + k_extn·(δ − δ_m) until T = 0 at δ_0 = δ_m(1 − e²); between
-  δ_0 and 0 it is slack; past 0 it loads afresh.  Reloading before it goes
-  slack climbs the same unloading line back to δ_m.  The energy it would give
-  back if it unloaded now is T²/(2·k_extn).  A particle pair bouncing on one
-  such spring leaves with e times its approach speed.  It is applied to
-  internal springs, bumper springs and wall bumpers alike.
-
-Forces.
+"""Chapter 5, "Computing Forces": bumper springs and internal springs, walked
+over the linked lists (the laws themselves are in ``laws``).
 
 * (5.2) two bumper springs in series: k_new = k_A·k_B/(k_A + k_B), for
-  k_comp and for k_extn alike.
+  k_comp and for k_extn alike (``laws.series``).
 * (5.3) |f_ab| = k_new·(d_t − d) while d < d_t, f_ba = −f_ab.
 * (5.7) |f_i| = k·(l_i − d_i) along the line to neighbour i; (5.8)
   a = Σ f_i / m.
@@ -42,41 +23,13 @@ spring, where two objects meet with two), the object's k.
 
 import math
 
-from .objects import AFFECTED, COLLIDING
-
-
-def tension_thesis(delta, k_comp, k_extn):
-    """(5.9): (T, energy) with k by the sign of the displacement."""
-    k = k_comp if delta < 0.0 else k_extn
-    return k * delta, 0.5 * k * delta * delta
-
-
-def tension_hysteretic(delta, dm, k_comp, k_extn):
-    """Loading/unloading rule: (T, new δ_m, energy it would give back)."""
-    if dm == 0.0 or (delta > 0.0) != (dm > 0.0) or abs(delta) >= abs(dm):
-        # Loading: fresh, past zero, or beyond the last turning point.
-        t = k_comp * delta
-        return t, delta, t * t / (2.0 * k_extn)
-    t = k_comp * dm + k_extn * (delta - dm)          # unloading line
-    if (t > 0.0) != (dm > 0.0):
-        return 0.0, dm, 0.0                           # slack between δ_0 and 0
-    return t, dm, t * t / (2.0 * k_extn)
-
-
-def spring_energy(delta, dm, k_comp, k_extn, hysteretic):
-    """Elastic energy of a spring in its current state, without changing it."""
-    if hysteretic:
-        return tension_hysteretic(delta, dm, k_comp, k_extn)[2]
-    return tension_thesis(delta, k_comp, k_extn)[1]
-
-
-def series(k_a, k_b):
-    """(5.2) two springs in series."""
-    return k_a * k_b / (k_a + k_b)
+from . import laws
+from .classes import COLLIDING, affected
 
 
 class ForceSummary:
-    """What one force evaluation saw, for the timestep (ch. 4) and the stats."""
+    """What one force evaluation saw, for the timestep (ch. 4) and the stats.
+    Both engines fill one."""
 
     __slots__ = ("d_min", "d_max", "energy", "k_particle_max", "bumpers", "contact_gap")
 
@@ -89,6 +42,12 @@ class ForceSummary:
         self.bumpers = 0
 
 
+def bumper_constants(mat_a, mat_b):
+    """(5.2): (k_comp, k_extn) of two objects' bumper springs in series."""
+    return (laws.series(mat_a.bumper_comp, mat_b.bumper_comp),
+            laws.series(mat_a.bumper_extn, mat_b.bumper_extn))
+
+
 def bumper_forces(collisions, d_t, hysteretic, state, summary):
     """(5.2)-(5.4) on every pair of every collision pair list.
 
@@ -99,21 +58,17 @@ def bumper_forces(collisions, d_t, hysteretic, state, summary):
     k_of = {}
     for el in collisions:
         oa, ob = el.obj_a, el.obj_b
-        kc = series(oa.k, ob.k)
-        ke = series(oa.k / oa.restitution ** 2, ob.k / ob.restitution ** 2)
+        kc, ke = bumper_constants(oa.material, ob.material)
         for a, b, d in el.pairs:
             summary.bumpers += 1
             if d < summary.d_min:
                 summary.d_min = d
             if d == 0.0:
                 continue                      # coincident: no direction to push
-            delta = d - d_t
+            key = (a.id, b.id)
+            t, dm, energy = laws.tension(d - d_t, state.get(key, 0.0), kc, ke, hysteretic)   # (5.3)
             if hysteretic:
-                key = (a.id, b.id)
-                t, dm, energy = tension_hysteretic(delta, state.get(key, 0.0), kc, ke)
                 kept[key] = dm
-            else:
-                t, energy = tension_thesis(delta, kc, ke)
             summary.energy += energy
             scale = t / d
             pa, pb = a.pos, b.pos
@@ -138,14 +93,15 @@ def bumper_forces(collisions, d_t, hysteretic, state, summary):
 
 
 def wall_forces(objects, lo, hi, d_t, hysteretic, state, summary):
-    """Bumper springs against the box walls (``boundary wall``)."""
+    """Bumper springs against the box walls (``boundary wall``).  Returns the
+    ids of the objects touching a wall (their touching particles collide)."""
     rest = 0.5 * d_t
     kept = {}
+    touching_objects = set()
     for obj in objects:
         if obj.fixed:
             continue
-        kc = obj.k
-        ke = kc / obj.restitution ** 2
+        kc, ke = obj.material.bumper_comp, obj.material.bumper_extn
         for p in obj.peripherals():
             pos = p.pos
             touching = False
@@ -155,25 +111,23 @@ def wall_forces(objects, lo, hi, d_t, hysteretic, state, summary):
                         if gap - rest < summary.contact_gap:
                             summary.contact_gap = gap - rest
                         continue
-                    delta = gap - rest
+                    key = (p.id, axis, side)
+                    t, dm, energy = laws.tension(gap - rest, state.get(key, 0.0), kc, ke, hysteretic)
                     if hysteretic:
-                        key = (p.id, axis, side)
-                        t, dm, energy = tension_hysteretic(delta, state.get(key, 0.0), kc, ke)
                         kept[key] = dm
-                    else:
-                        t, energy = tension_thesis(delta, kc, ke)
                     summary.energy += energy
                     push = -t / p.mass                 # t < 0: push away from the wall
                     p.acc[axis] += push if side == 0 else -push
                     touching = True
             if touching:
                 p.cls = COLLIDING
-                obj.colliding = True
+                touching_objects.add(obj.id)
                 w = (p.k_sum + 2 * len(pos) * ke) / p.mass
                 if w > summary.k_particle_max:
                     summary.k_particle_max = w
     state.clear()
     state.update(kept)
+    return touching_objects
 
 
 def internal_forces(obj, hysteretic, summary, spring_check=None):
@@ -183,31 +137,25 @@ def internal_forces(obj, hysteretic, summary, spring_check=None):
     second half): it is called with each spring's current length before its
     force is found and returns False when the spring has just broken.
     """
-    if obj.fixed or obj.n_affected == 0 and not obj.colliding:
-        return
     inv_mass = obj.n_particles / obj.mass        # every particle of an object has mass m
     energy_sum, d_min, d_max = 0.0, summary.d_min, summary.d_max
     dims = range(obj.dim)
     dist_of = math.dist
     for p in obj.particles():
-        if p.cls not in AFFECTED:
+        if not affected(p.cls):
             continue
         pp, pa = p.pos, p.acc
         for d, q in enumerate(p.neighbours):
             if q is None:
                 continue
             s = p.springs[d]
-            if s.a is not p and q.cls in AFFECTED:
+            if s.a is not p and affected(q.cls):
                 continue                          # found from its other end
             qp = q.pos
             dist = dist_of(pp, qp)
             if spring_check is not None and not spring_check(s, dist):
                 continue
-            delta = dist - s.rest                 # (5.7): |f_i| = k (l_i - d_i)
-            if hysteretic:
-                t, s.dm, energy = tension_hysteretic(delta, s.dm, s.k_comp, s.k_extn)
-            else:
-                t, energy = tension_thesis(delta, s.k_comp, s.k_extn)
+            t, s.dm, energy = laws.tension(dist - s.rest, s.dm, s.k_comp, s.k_extn, hysteretic)   # (5.7)
             energy_sum += energy
             if s.axial:
                 if dist < d_min:

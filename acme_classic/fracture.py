@@ -33,8 +33,10 @@ order they had in the old object's particle list (the queue decides only
 which piece a particle joins), so both engines list them alike.
 """
 
-from .objects import (AFFECTED, AFFECTED_INTERIOR, AFFECTED_PERIPHERAL, COLLIDING,
-                      INTERIOR, PERIPHERAL, PERIPHERAL_CLASSES, SimObject)
+from . import laws
+from .classes import AFFECTED_INTERIOR, AFFECTED_PERIPHERAL, PERIPHERAL, peripheral
+from .objects import SimObject
+from .observer import NULL
 
 
 class SpringCheck:
@@ -42,24 +44,27 @@ class SpringCheck:
 
     Returns False when the spring broke (no force from it).  ``pending``
     collects objects to test for separation, ``separated`` the particle pairs
-    whose spring broke and that have not been d_t apart since.
+    whose spring broke and that have not been d_t apart since.  ``state`` is
+    the engine's ``RunState`` (its ``broken`` and ``dented`` counts).
     """
 
-    def __init__(self, world):
+    def __init__(self, world, state):
         self.world = world
-        self.active = any(obj.dent > 0 or obj.fracture > 0 for obj in world.objects)
+        self.state = state
+        self.active = any(obj.material.dent > 0 or obj.material.fracture > 0 for obj in world.objects)
         self.pending = []
+        self._pending_ids = set()
         self.separated = set()
 
     def __call__(self, spring, d):
-        obj = spring.a.obj
-        if obj.fracture > 0 and abs(d - spring.rest0) > obj.fracture * spring.rest0:
+        mat = spring.a.obj.material
+        if mat.fracture > 0 and laws.breaks(d, spring.rest0, mat.fracture):
             self.break_spring(spring)
             return False
-        if obj.dent > 0 and abs(d - spring.rest) > obj.dent * spring.rest:
+        if mat.dent > 0 and laws.dents(d, spring.rest, mat.dent):
             spring.rest = d
             spring.dm = 0.0
-            self.world.dented += 1
+            self.state.dented += 1
         return True
 
     def break_spring(self, spring):
@@ -69,16 +74,22 @@ class SpringCheck:
         b.neighbours[da ^ 1] = b.springs[da ^ 1] = None
         a.k_sum -= spring.k_extn
         b.k_sum -= spring.k_extn
-        self.world.broken += 1
+        self.state.broken += 1
         self.separated.add((a.id, b.id))
         self.separated.add((b.id, a.id))
         for p in (a, b):
-            if p.cls not in PERIPHERAL_CLASSES and spring.axial:
+            if not peripheral(p.cls) and spring.axial:
                 expose(self.world, p)
         obj = a.obj
-        if not obj.needs_separation_test:
-            obj.needs_separation_test = True
+        if obj.id not in self._pending_ids:
+            self._pending_ids.add(obj.id)
             self.pending.append(obj)
+
+    def take_pending(self):
+        """The objects flagged for a separation test since the last call."""
+        pending, self.pending = self.pending, []
+        self._pending_ids.clear()
+        return pending
 
     def forget_separated(self, d_t):
         """Drop pairs that have been farther apart than d_t."""
@@ -132,7 +143,7 @@ def chain_count(obj, log=None):
                 queued.add(q.id)
                 queue.append(q)
                 appended.append(q)
-                if q.cls in PERIPHERAL_CLASSES:
+                if peripheral(q.cls):
                     count += 1
         if log:
             log(pointer, current, appended, count)
@@ -185,19 +196,15 @@ def redefine(world, obj, pieces):
         world.next_oid += 1
         piece.prev = piece.next = piece.head = piece.tail = None
         piece.peripheral_head = piece.peripheral_tail = None
-        piece.n_particles = piece.n_peripheral = piece.n_affected = 0
-        piece.needs_separation_test = False
+        piece.n_particles = piece.n_peripheral = 0
         piece.mass = pmass * len(particles)
         for p in particles:
             p.prev = p.next = p.next_peripheral = None
             p.obj = piece
             piece.append(p)
-            if p.cls in AFFECTED:
-                piece.n_affected += 1
-            if p.cls in PERIPHERAL_CLASSES:
+            if peripheral(p.cls):
                 piece.append_peripheral(p)
                 world.voxels.insert(p)
-        piece.colliding = any(p.cls == COLLIDING for p in particles)
         piece.k_sum_max = max(p.k_sum for p in particles)
         world.objects.insert(piece, after=after)
         after = piece
@@ -205,21 +212,21 @@ def redefine(world, obj, pieces):
     return made
 
 
-def separate_broken_objects(world, check):
-    """Test every flagged object for separation and redefine those that broke."""
-    pending, check.pending = check.pending, []
-    trace = getattr(world, "trace", None)
-    for obj in pending:
-        obj.needs_separation_test = False
+def separate_broken_objects(world, check, observer=NULL):
+    """Test every flagged object for separation and redefine those that broke.
+    Returns the pieces made (new objects), in object-list order."""
+    made = []
+    for obj in check.take_pending():
         if not obj.n_particles:
             continue
-        count, _ = chain_count(obj, trace.chain_start(obj) if trace else None)
+        count, _ = chain_count(obj, observer.chain_start(obj))
         pieces = None
         if count < obj.n_peripheral:          # fewer reached than exist: broken
             pieces = redefine(world, obj, find_pieces(obj))
-        if trace:
-            trace.chain_end(obj, count, pieces)
+            made += pieces
+        observer.chain_end(obj, count, pieces)
+    return made
 
 
 __all__ = ["SpringCheck", "separate_broken_objects", "chain_count", "is_broken", "find_pieces",
-           "redefine", "expose", "PERIPHERAL", "INTERIOR"]
+           "redefine", "expose"]

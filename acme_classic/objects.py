@@ -1,14 +1,18 @@
-"""Chapter 2, "Defining Objects": particle nodes, springs, objects and the
-doubly linked object list.
+"""Chapter 2, "Defining Objects": objects, the doubly linked object list,
+particle nodes and springs.
 
 Once the cookie-cutter grid is classified (``creation``), the object is
-*defined*: the grid becomes a doubly linked list of particle nodes, the
-peripheral particles are threaded on a list of their own, every node gets
-pointers to its neighbours and the lengths of the springs to them, and each
-particle gets the object's mass divided by the particle count.  After this,
-"the control data, object extents, grid size, and even object identification
-number can be forgotten": everything that happens is done to particles and
-springs.
+*defined* (``define_object``): it gets its material (``materials``), its
+particle count, its particles' mass (the object's mass divided by the count)
+and its directions of neighbours.  ``define_particles`` then does what the
+thesis's definition does literally: the grid becomes a doubly linked list of
+particle nodes, the peripheral particles are threaded on a list of their own,
+and every node gets pointers to its neighbours and the lengths of the springs
+to them.  An engine that walks those lists asks for them; the numpy engine
+keeps the particles as arrays over the grid instead and makes nodes only
+when the literal fracture code needs them.  After this, "the control data,
+object extents, grid size, and even object identification number can be
+forgotten": everything that happens is done to particles and springs.
 
 Glossary (the thesis's symbols, used throughout the package)
 
@@ -22,38 +26,28 @@ Glossary (the thesis's symbols, used throughout the package)
     s_max    largest relative speed of two particles (ch. 4)
     p        ``fraction``: no particle may move more than p·d_min per interval
 
-Particle classifications (ch. 3 and ch. 5 "Marking Newly Affected Particles"):
-``PERIPHERAL``, ``INTERIOR``, ``COLLIDING`` (colliding peripheral),
-``AFFECTED_PERIPHERAL``, ``AFFECTED_INTERIOR`` and the two temporary marks
-used while neighbours of affected particles are marked.
+Particle classifications: ``classes``.
 
 Deviation: the thesis stores the spring lengths in the particle node, one
 per neighbour.  Here each node's ``springs[d]`` points at one ``Spring``
-record shared by both ends, and ``spring_length(d)`` reads its length, so a
-dent changes both ends at once and a hysteretic spring keeps one state.
+record shared by both ends, so a dent changes both ends at once and a
+hysteretic spring keeps one state.
 
 Deviation (``springs diagonal``, the default): besides the thesis's four (2D)
 or six (3D) axial neighbours a node also points at its face-diagonal and, in
 3D, body-diagonal neighbours.  Direction slots come in pairs (d, d ^ 1) that
 point opposite ways; the axial ones come first.  Constants are chosen so
-Young's modulus along the axes is still Y with an isotropic lattice (see
-``lattice_constants``).
+Young's modulus along the axes is still Y (``materials.lattice_constants``).
 """
 
 import itertools
 import math
 
-# Particle classifications.
-PERIPHERAL = "peripheral"
-INTERIOR = "interior"
-COLLIDING = "colliding peripheral"
-AFFECTED_PERIPHERAL = "affected peripheral"
-AFFECTED_INTERIOR = "affected interior"
-AFFECTED_PERIPHERAL_TEMP = "affected peripheral temporary"
-AFFECTED_INTERIOR_TEMP = "affected interior temporary"
+import numpy as np
 
-AFFECTED = frozenset({COLLIDING, AFFECTED_PERIPHERAL, AFFECTED_INTERIOR})
-PERIPHERAL_CLASSES = frozenset({PERIPHERAL, COLLIDING, AFFECTED_PERIPHERAL, AFFECTED_PERIPHERAL_TEMP})
+from . import classes
+from .classes import INTERIOR, PERIPHERAL, UNDEFINED
+from .materials import material_of
 
 
 def directions(dim, diagonal):
@@ -81,34 +75,9 @@ def directions(dim, diagonal):
     return axial
 
 
-def lattice_constants(youngs, spacing, dim, diagonal):
-    """Spring constants per neighbour order: {1: axial, 2: face diag, 3: body diag}.
-
-    ``springs axial`` (the thesis): k = Y·l on the axial springs (5.1).  In 3D
-    a simple cubic lattice then has Young's modulus Y along its axes (stress
-    k·l·ε / l² = Y·ε); in 2D the sheet is one spacing thick, E_2D = Y·l.
-
-    ``springs diagonal``: an isotropic central-force lattice with the same
-    Young's modulus along the axes.  From the energy density of the bonds,
-    C_ijkl = Σ k L² n_i n_j n_k n_l / V:
-
-    * 2D (axial k_a, diagonals k_d): C11 = k_a + k_d, C12 = C44 = k_d,
-      isotropic when k_a = 2·k_d; then E = k_a(k_a + 2k_d)/(k_a + k_d) = (4/3)k_a,
-      so k_a = (3/4)·Y·l and k_d = (3/8)·Y·l.  Poisson's ratio 1/3.
-    * 3D (axial k_a, face k_f, body k_b; k_f = k_b = k_d):
-      C11 = (k_a + 2k_f + 4k_b/3)/l, C12 = C44 = (k_f + 4k_b/3)/l, isotropic
-      when k_a = k_f + 8k_b/3 = (11/3)k_d; then E = (35/6)·k_d/l, so
-      k_d = (6/35)·Y·l and k_a = (22/35)·Y·l.  Poisson's ratio 1/4.
-
-    (Central forces alone cannot give another Poisson's ratio on an isotropic
-    lattice: the Cauchy relation C12 = C44 holds.)
-    """
-    k = youngs * spacing
-    if not diagonal:
-        return {1: k}
-    if dim == 2:
-        return {1: 0.75 * k, 2: 0.375 * k}
-    return {1: 22.0 / 35.0 * k, 2: 6.0 / 35.0 * k, 3: 6.0 / 35.0 * k}
+def order_of(off):
+    """Neighbour order of an offset: 1 axial, 2 face diagonal, 3 body diagonal."""
+    return sum(1 for o in off if o)
 
 
 class Spring:
@@ -134,7 +103,8 @@ class Particle:
 
     ``prev``/``next``: particle list; ``next_peripheral``: the object's
     peripheral list; ``vprev``/``vnext``/``voxel``: the voxel list it sits in
-    (ch. 3); ``neighbours[d]`` and ``springs[d]`` per direction slot d.
+    (ch. 3); ``neighbours[d]`` and ``springs[d]`` per direction slot d;
+    ``cls`` its classification (``classes``).
     """
 
     __slots__ = ("id", "obj", "prev", "next", "next_peripheral", "pos", "vel", "acc",
@@ -156,45 +126,31 @@ class Particle:
         self.vprev = self.vnext = self.voxel = None
         self.k_sum = 0.0            # Σ k_extn of its springs (Gershgorin bound)
 
-    def spring_length(self, d):
-        """The equilibrium length of the spring in direction slot ``d``."""
-        spring = self.springs[d]
-        return None if spring is None else spring.rest
-
-    @property
-    def peripheral(self):
-        return self.cls in PERIPHERAL_CLASSES
-
 
 class SimObject:
-    """An object of the scene: its material and its particle lists."""
+    """An object of the scene: what it is (material, lattice, mass) and, once
+    ``define_particles`` has made them, its particle lists."""
 
-    def __init__(self, spec, oid, spacing, dim, directions_):
+    def __init__(self, spec, oid, grid, material, directions_, first_pid, n_particles, n_peripheral):
         self.spec = spec
         self.name = spec.name
         self.id = oid
         self.color = spec.color
         self.mass = spec.mass
-        self.youngs = spec.youngs
-        self.restitution = spec.restitution
-        self.dent = spec.dent
-        self.fracture = spec.fracture
         self.fixed = spec.fixed
-        self.spacing = spacing                   # l
-        self.k = spec.youngs * spacing           # (5.1), used by bumper springs
-        self.dim = dim
+        self.material = material
+        self.grid = grid                         # the cookie-cutter grid it was cut from
+        self.spacing = grid.spacing              # l
+        self.dim = grid.dim
         self.directions = directions_
+        self.first_pid = first_pid               # particle ids: first_pid .. in grid C order
+        self.n_particles = n_particles
+        self.n_peripheral = n_peripheral
+        self.k_sum_max = 0.0                     # max over particles of Σ k_extn
         self.prev = self.next = None             # object list
         self.head = self.tail = None             # particle list
         self.peripheral_head = None              # peripheral list
         self.peripheral_tail = None
-        self.n_particles = 0
-        self.n_peripheral = 0
-        self.n_affected = 0
-        self.colliding = False
-        self.needs_separation_test = False
-        self.k_sum_max = 0.0                     # max over particles of Σ k_extn
-        self.k_spring_max = 0.0                  # k_max of (4.4): the stiffest spring constant
 
     def append(self, particle):
         particle.prev = self.tail
@@ -293,67 +249,103 @@ def spin_velocity(spin, r):
     return [wy * r[2] - wz * r[1], wz * r[0] - wx * r[2], wx * r[1] - wy * r[0]]
 
 
-def grid_k_sums(occupied, dirs, consts, e2):
-    """Σ k_extn over each grid node's springs, from the occupancy alone."""
-    import numpy as np
+def lattice_k_sums(occupied, dirs, k_extn):
+    """Σ k_extn over each grid node's springs (the Gershgorin bound of the
+    stable timestep), from the occupancy alone.
+
+    The sum is taken in the order ``define_particles`` creates the springs
+    (nodes in C order, each creating its springs to later nodes in slot
+    order), so it equals, to the last bit, what a node accumulates: first
+    its springs from earlier nodes (most negative flat shift first), then
+    its own in slot order."""
     shape = occupied.shape
+    strides = [int(np.prod(shape[a + 1:])) for a in range(len(shape))]
+    shift = [sum(o * s for o, s in zip(off, strides)) for off in dirs]
+    earlier = sorted((d for d in range(len(dirs)) if shift[d] < 0), key=lambda d: shift[d])
+    later = [d for d in range(len(dirs)) if shift[d] > 0]
     pad = np.pad(occupied, 1)
     sums = np.zeros(shape)
-    for off in dirs:
-        order = sum(1 for o in off if o)
-        shifted = pad[tuple(slice(1 + o, n + 1 + o) for o, n in zip(off, shape))]
-        sums += (consts[order] / e2) * (occupied & shifted)
+    for d in earlier + later:
+        off = dirs[d]
+        neighbour = pad[tuple(slice(1 + o, n + 1 + o) for o, n in zip(off, shape))]
+        sums += k_extn[order_of(off)] * (occupied & neighbour)
     return sums
 
 
-def define_object(spec, grid, oid, first_pid, diagonal, nodes=True):
-    """Turn a classified grid into a defined object (ch. 2 "Defining Objects").
+def count_springs(grid, dirs):
+    """How many springs ``define_particles`` makes on a grid: one per pair of
+    occupied nodes one direction apart (each pair once)."""
+    occupied = grid.cell != UNDEFINED
+    shape = occupied.shape
+    pad = np.pad(occupied, 1)
+    total = 0
+    for off in dirs[::2]:
+        neighbour = pad[tuple(slice(1 + o, n + 1 + o) for o, n in zip(off, shape))]
+        total += int((occupied & neighbour).sum())
+    return total
 
-    Particle velocities are the object's ``velocity`` plus ``spin`` × (p - c),
-    c the centroid of the particles.
 
-    ``nodes=False`` (the numpy engine, when no object of the scene can
-    fracture): the object gets its counts and constants but no particle
-    nodes; the engine holds the particles as arrays over ``obj.grid`` and
-    makes the nodes only if asked (``Engine.sync``).
-    """
-    from .creation import PERIPHERAL as G_PER, UNDEFINED
+def initial_particles(obj):
+    """Grid indices, positions, velocities and classes of ``obj``'s particles
+    at the start, in particle order (the grid's C order), as arrays.
+
+    Velocities are the object's ``velocity`` plus ``spin`` × (p − c), c the
+    centroid of the particles; a fixed object's are 0.  A spinning object is
+    stressed from the start (its springs supply the centripetal force), so
+    its particles start affected."""
+    spec, grid = obj.spec, obj.grid
+    dim = grid.dim
+    idx, pos = grid.nodes(grid.cell != UNDEFINED)
+    n = len(pos)
+    vel = np.empty((n, dim))
+    vel[:] = spec.velocity
+    if any(spec.spin):
+        # The centroid summed particle by particle, as the thesis's list walk would.
+        centroid = [sum(pos[:, a].tolist()) / n for a in range(dim)]
+        spun = spin_velocity(spec.spin, [pos[:, a] - centroid[a] for a in range(dim)])
+        for a in range(dim):
+            vel[:, a] += spun[a]
+    if spec.fixed:
+        vel[:] = 0.0
+    per = grid.cell[idx] == PERIPHERAL
+    cls = np.where(per, PERIPHERAL, INTERIOR).astype(np.int8)
+    if any(spec.spin) and not spec.fixed:
+        cls = np.where(per, classes.AFFECTED_PERIPHERAL, classes.AFFECTED_INTERIOR).astype(np.int8)
+    return idx, pos, vel, cls
+
+
+def define_object(spec, grid, oid, first_pid, diagonal):
+    """Define the object an ObjectSpec and its classified grid describe (ch. 2):
+    material, directions, counts, and the stiffest particle's Σ k_extn."""
     dim = grid.dim
     dirs = directions(dim, diagonal)
-    obj = SimObject(spec, oid, grid.spacing, dim, dirs)
-    obj.spec, obj.grid, obj.first_pid = spec, grid, first_pid
-    consts = lattice_constants(spec.youngs, grid.spacing, dim, diagonal)
-    e2 = spec.restitution ** 2
-    if not nodes:
-        occupied = grid.cell != UNDEFINED
-        obj.n_particles = int(occupied.sum())
-        obj.n_peripheral = int((grid.cell == G_PER).sum())
-        obj.k_sum_max = float(grid_k_sums(occupied, dirs, consts, e2).max())
-        obj.k_spring_max = max(consts.values()) / e2
-        if any(spec.spin) and not spec.fixed:
-            obj.n_affected = obj.n_particles
-        return obj
+    material = material_of(spec, grid.spacing, dim, diagonal)
+    occupied = grid.cell != UNDEFINED
+    obj = SimObject(spec, oid, grid, material, dirs, first_pid,
+                    n_particles=int(occupied.sum()), n_peripheral=int((grid.cell == PERIPHERAL).sum()))
+    obj.k_sum_max = float(lattice_k_sums(occupied, dirs, material.k_extn).max())
+    return obj
 
-    cell = grid.cell
-    indices = [tuple(int(i) for i in idx) for idx in zip(*(cell != UNDEFINED).nonzero())]
+
+def define_particles(obj):
+    """The thesis's "Defining Objects" proper: the grid becomes the object's
+    doubly linked particle list (and peripheral list) of nodes with
+    neighbour pointers and springs.  Returns the particles."""
+    grid, mat, dirs = obj.grid, obj.material, obj.directions
+    idx, pos, vel, cls = initial_particles(obj)
+    indices = [tuple(int(i) for i in ix) for ix in zip(*idx)]
     n = len(indices)
-    pmass = spec.mass / n
-    positions = [grid.position(idx) for idx in indices]
-    centroid = [sum(p[a] for p in positions) / n for a in range(dim)]
-
+    pmass = obj.spec.mass / n
+    k_sums = lattice_k_sums(grid.cell != UNDEFINED, dirs, mat.k_extn)
+    obj.n_particles = obj.n_peripheral = 0
     by_index = {}
-    for pid, (idx, pos) in enumerate(zip(indices, positions), start=first_pid):
-        vel = list(spec.velocity)
-        if any(spec.spin):
-            spun = spin_velocity(spec.spin, [pos[a] - centroid[a] for a in range(dim)])
-            vel = [v + s for v, s in zip(vel, spun)]
-        cls = PERIPHERAL if cell[idx] == G_PER else INTERIOR
-        p = Particle(pid, obj, pos, vel, pmass, idx, cls, len(dirs))
+    for i, (ix, pid) in enumerate(zip(indices, range(obj.first_pid, obj.first_pid + n))):
+        p = Particle(pid, obj, pos[i].tolist(), vel[i].tolist(), pmass, ix, int(cls[i]), len(dirs))
+        p.k_sum = float(k_sums[ix])
         obj.append(p)
-        by_index[idx] = p
-        if cls == PERIPHERAL:
+        by_index[ix] = p
+        if classes.peripheral(p.cls):
             obj.append_peripheral(p)
-
     # Neighbour pointers and springs.
     for p in obj.particles():
         for d, off in enumerate(dirs):
@@ -362,22 +354,8 @@ def define_object(spec, grid, oid, first_pid, diagonal, nodes=True):
             q = by_index.get(tuple(i + o for i, o in zip(p.index, off)))
             if q is None:
                 continue
-            order = sum(1 for o in off if o)
-            k = consts[order]
-            s = Spring(p, q, d, grid.spacing * math.sqrt(order), k, k / e2, order == 1)
+            order = order_of(off)
+            s = Spring(p, q, d, grid.spacing * math.sqrt(order), mat.k_comp[order], mat.k_extn[order], order == 1)
             p.neighbours[d], p.springs[d] = q, s
             q.neighbours[d ^ 1], q.springs[d ^ 1] = p, s
-            p.k_sum += s.k_extn
-            q.k_sum += s.k_extn
-    obj.k_sum_max = max((p.k_sum for p in obj.particles()), default=0.0)
-    obj.k_spring_max = max(consts.values()) / e2
-    if any(spec.spin) and not spec.fixed:
-        # A spinning object is stressed from the start (its springs supply the
-        # centripetal force), so every particle is affected.
-        for p in obj.particles():
-            p.cls = AFFECTED_PERIPHERAL if p.cls == PERIPHERAL else AFFECTED_INTERIOR
-        obj.n_affected = n
-    if spec.fixed:
-        for p in obj.particles():
-            p.vel = [0.0] * dim
-    return obj
+    return list(obj.particles())

@@ -19,8 +19,10 @@ else is done" (ch. 7).  This module is that data file's grammar:
 
 Every error is a ``SceneError`` naming ``FILE:LINE`` and what is wrong; the
 whole file is checked before any object is created, so a bad scene writes
-nothing.  Shape geometry that needs the object grid (overlaps, particle counts)
-is checked later by ``creation.build_world`` with the same kind of error.
+nothing.  Each shape type checks its own data (``prepare`` in its module of
+``shapes/``).  Geometry that needs the object grid (overlaps, particle counts)
+is checked later by ``model.build_world`` / ``model.check_memory`` with the
+same kind of error.
 
 Required in an object block: ``type``, ``mass``, ``youngs``, ``restitution``,
 ``cells`` and the shape data.  Optional: ``velocity`` (0), ``spin`` (0),
@@ -33,21 +35,14 @@ import re
 from dataclasses import dataclass, field
 
 from .errors import SceneError
+from .methods import METHODS, choose
+from .shapes import MODULES
 
 # ---------------------------------------------------------------------------
 # Table I of the thesis: object types and identification numbers.
 TYPE_NAMES = {0: "circle", 1: "sphere", 2: "polygon", 3: "mesh", 4: "curve", 5: "surface"}
 TYPE_IDS = {name: num for num, name in TYPE_NAMES.items()}
 TYPE_DIM = {0: 2, 1: 3, 2: 2, 3: 3, 4: 2, 5: 3}
-IMPLEMENTED_TYPES = {0, 1, 2, 3, 4, 5}
-
-# Methods (SPEC §1 "Methods"): (default, classic) for each choice.
-METHODS = {
-    "integrator": (("thesis", "verlet"), "verlet", "thesis"),
-    "damping": (("thesis", "hysteretic"), "hysteretic", "thesis"),
-    "timestep": (("thesis", "stable"), "stable", "thesis"),
-    "springs": (("axial", "diagonal"), "diagonal", "axial"),
-}
 
 GLOBAL_KEYWORDS = {
     "extents", "frames", "interval", "fraction", "voxels", "frame_time",
@@ -129,22 +124,10 @@ class Scene:
     last_line: int = 1
 
     def methods(self, classic_flag=False, overrides=None):
-        """The four method choices in force.
-
-        Precedence, weakest first: defaults, ``classic yes``, the scene's own
-        ``integrator``/``damping``/``timestep``/``springs`` lines, the
-        ``--classic`` flag, then the individual flags (``overrides``).
-        """
-        chosen = {key: default for key, (_, default, _) in METHODS.items()}
-        if self.classic:
-            chosen.update({key: classic for key, (_, _, classic) in METHODS.items()})
-        chosen.update(self.method_directives)
-        if classic_flag:
-            chosen.update({key: classic for key, (_, _, classic) in METHODS.items()})
-        for key, value in (overrides or {}).items():
-            if value is not None:
-                chosen[key] = value
-        return chosen
+        """The methods in force (``methods.choose``): defaults, then the
+        scene's ``classic yes``, its own method lines, the ``--classic`` flag,
+        the single flags (``overrides``)."""
+        return choose(self.classic, self.method_directives, classic_flag, overrides)
 
 
 # ---------------------------------------------------------------------------
@@ -177,6 +160,14 @@ class _Reader:
             want = " or ".join(str(c) for c in (count if isinstance(count, tuple) else (count,)))
             self.fail(line, f"{what} needs {want} numbers, got {len(tokens)}")
         return tuple(self.number(tok, line, what) for tok in tokens)
+
+    def need(self, obj, shape, key):
+        """The single (values, line) of shape data ``key``, or an error naming the shape."""
+        entry = shape.one(key)
+        if entry is None:
+            where = "object" if shape.line == obj.line else "shape"
+            self.fail(shape.line, f"object '{obj.name}': {where} is missing '{key}'")
+        return entry
 
     def yes_no(self, tokens, line, what):
         if len(tokens) != 1 or tokens[0].lower() not in ("yes", "no"):
@@ -396,9 +387,7 @@ def _validate(rd, scene):
             for key, entries in shape.data.items():
                 if key not in allowed:
                     rd.fail(entries[0][1], f"'{key}' is not shape data for a {tname} (type {obj.type}); a {tname} takes {', '.join(sorted(allowed))}")
-            _SHAPE_CHECKS[obj.type](rd, obj, shape, dim)
-        if obj.type not in IMPLEMENTED_TYPES:
-            rd.fail(obj.lines["type"], f"object '{obj.name}': type {obj.type} ({tname}) is not implemented yet")
+            MODULES[obj.type].prepare(rd, obj, shape, dim)
 
 
 def _vector(rd, obj, key, count, dim):
@@ -408,54 +397,3 @@ def _vector(rd, obj, key, count, dim):
     if len(value) != count:
         rd.fail(obj.lines[key], f"{key} needs {count} number{'s' if count > 1 else ''} in a {dim}D scene, got {len(value)}")
     return value
-
-
-def _need(rd, obj, shape, key):
-    entry = shape.one(key)
-    if entry is None:
-        where = "object" if shape.line == obj.line else "shape"
-        rd.fail(shape.line, f"object '{obj.name}': {where} is missing '{key}'")
-    return entry
-
-
-def _check_round(rd, obj, shape, dim):
-    args, line = _need(rd, obj, shape, "center")
-    shape.center = rd.numbers(args, line, "center", dim)
-    args, line = _need(rd, obj, shape, "radius")
-    (radius,) = rd.numbers(args, line, "radius", 1)
-    if radius <= 0:
-        rd.fail(line, f"radius must be > 0, got {args[0]}")
-    shape.radius = radius
-
-
-def _check_polygon(rd, obj, shape, dim):
-    entries = shape.data.get("vertex", [])
-    verts = [rd.numbers(args, line, "vertex", 2) for args, line in entries]
-    if len(verts) < 3:
-        line = entries[-1][1] if entries else shape.line
-        rd.fail(line, f"object '{obj.name}': a polygon needs at least 3 vertices, got {len(verts)}")
-    area = 0.5 * sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(verts, verts[1:] + verts[:1]))
-    if abs(area) <= 1e-12 * max(1.0, max(abs(c) for v in verts for c in v)) ** 2:
-        rd.fail(entries[0][1], f"object '{obj.name}': polygon has zero area (its vertices are on one line)")
-    shape.vertices = verts
-
-
-def _check_mesh(rd, obj, shape, dim):
-    for key, count in (("edge", 4), ("face", None)):
-        for args, line in shape.data.get(key, []):
-            if (count and len(args) != count) or (not count and len(args) < 3):
-                rd.fail(line, f"{key} needs {'4 whole numbers: V1 V2 P1 P2' if count else 'at least 3 vertex numbers'}, got {len(args)}")
-    from .shapes import mesh
-    mesh.assemble(rd, obj, shape)
-
-
-def _check_curve(rd, obj, shape, dim):
-    from .shapes import nurbs
-    if obj.type == 4:
-        nurbs.prepare_curve(rd, obj, shape)
-    else:
-        nurbs.prepare_surface(rd, obj, shape)
-
-
-_SHAPE_CHECKS = {0: _check_round, 1: _check_round, 2: _check_polygon,
-                 3: _check_mesh, 4: _check_curve, 5: _check_curve}

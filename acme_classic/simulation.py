@@ -1,8 +1,9 @@
 """The run: build the world, step it, store frames (thesis ch. 6 loop).
 
     scene = parse_scene("input/figure7_circles.dat")
-    run = Simulation(scene)            # engine="numpy"; engine="linked" walks the lists
+    run = Simulation(scene)         # engine="numpy"; engine="linked" walks the lists
     run.run("frames/")              # frame files + stats.csv
+    run.state.time, run.state.step  # the run's counters (state.RunState)
 
 "A count of the number of frames that has been generated is maintained.
 After an update for a time interval has been completed, the count is checked
@@ -24,10 +25,11 @@ import os
 import sys
 import time as _time
 
-from .engines import make_engine
+from .engines import engine_class
 from .errors import UnstableError
 from .frames import StatsWriter, frame_name, write_frame
-from .model import build_world
+from .model import build_world, check_memory
+from .observer import NULL
 
 RUNAWAY = 100.0
 SHRUNK = 1e-10     # an interval this much shorter than the first: particles are meeting
@@ -35,7 +37,7 @@ SHRUNK = 1e-10     # an interval this much shorter than the first: particles are
 
 class Simulation:
     def __init__(self, scene, engine="numpy", classic=False, methods=None,
-                 frames=None, interval=None, frame_time=None, trace=None):
+                 frames=None, interval=None, frame_time=None, observer=NULL):
         self.scene = scene
         self.methods = scene.methods(classic, methods)
         self.frames = frames if frames is not None else scene.frames
@@ -45,11 +47,12 @@ class Simulation:
             self.interval, self.frame_time = scene.interval, frame_time
         else:
             self.interval, self.frame_time = scene.interval, scene.frame_time
-        self.world = build_world(scene, self.methods, engine)
-        if trace:
-            self.world.trace = trace
-            trace.grid(self.world)
-        self.engine = make_engine(engine, self.world)
+        cls = engine_class(engine)
+        check_memory(scene, cls.BYTES_PER_PARTICLE, engine)
+        self.world = build_world(scene, self.methods)
+        observer.built(self.world)
+        self.engine = cls(self.world, observer)
+        self.state = self.engine.state          # time, step, dt, broken, dented
         self.energy_start = self.engine.energy()
         self.energy_ref = abs(self.energy_start)
         self.t_next = self.frame_time if self.frame_time else 1.0
@@ -60,13 +63,13 @@ class Simulation:
         try:
             dt = self.engine.advance(self.t_next, t_left)
         except ArithmeticError as exc:      # the halving rule found no t: particles met
-            w = self.world
+            w = self.state
             raise UnstableError(w.step + 1, w.time, f"{exc}; two particles have met; " + self._remedy()) from None
         self.t_next = 2.0 * dt
-        if self.world.step == 1:
+        if self.state.step == 1:
             self.dt_first = dt
         elif dt < SHRUNK * self.dt_first and (not self.frame_time or dt < t_left):
-            w = self.world
+            w = self.state
             raise UnstableError(w.step, w.time,
                                 f"the time interval has shrunk to {dt:.3g}, {dt / self.dt_first:.1e} of the first "
                                 f"one: two particles are about to meet (d_min = "
@@ -76,7 +79,7 @@ class Simulation:
         return dt
 
     def _check(self):
-        w = self.world
+        w = self.state
         energy = self.engine.energy()
         if w.step <= 1:
             self.energy_ref = max(self.energy_ref, abs(energy))
@@ -102,7 +105,7 @@ class Simulation:
         """Step until frame ``number`` is due."""
         if self.frame_time:
             target = number * self.frame_time
-            w = self.world
+            w = self.state
             while target - w.time > 1e-12 * self.frame_time:
                 t_left = target - w.time
                 dt = self.step(t_left)
@@ -118,7 +121,7 @@ class Simulation:
 
     def stats_row(self, number):
         m = self.engine.measure()
-        w = self.world
+        w = self.state
         mom = tuple(m.momentum) + (0.0,) * (3 - len(m.momentum))
         return {"frame": number, "step": w.step, "time": w.time, "dt": w.dt,
                 "kinetic": m.kinetic, "potential": m.potential,
@@ -128,8 +131,8 @@ class Simulation:
                 "affected": m.affected}
 
     def write(self, folder, number, stats):
-        w = self.world
-        write_frame(os.path.join(folder, frame_name(number, self.frames)), number, w.step, w.time,
+        w, state = self.world, self.state
+        write_frame(os.path.join(folder, frame_name(number, self.frames)), number, state.step, state.time,
                     w.lo, w.hi, self.frame_objects())
         stats.add(self.stats_row(number))
 
@@ -169,9 +172,9 @@ class Progress:
         elapsed = now - self.start
         rate = (done - 1) / elapsed if elapsed > 0 and done > 1 else 0.0
         left = (self.total - done) / rate if rate > 0 else float("nan")
-        w = sim.world
+        w = sim.state
         text = (f"frame {done}/{self.total}  t={w.time:.6g}  step {w.step}  "
-                f"particles {w.particle_count()}  {rate:.3g} frames/s  "
+                f"particles {sim.world.particle_count()}  {rate:.3g} frames/s  "
                 + (f"{left:.0f} s left" if math.isfinite(left) else "-- s left"))
         if self.tty:
             self.stream.write("\r" + text.ljust(100) + ("\n" if final else ""))

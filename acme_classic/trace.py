@@ -19,15 +19,19 @@ What each kind prints (on stdout), in the words of the thesis:
 
 The trace follows the linked engine, whose lists these are.  Per-interval
 kinds print for the evaluations of steps ``first``..``last`` (``--trace-steps``);
-step 0 is the evaluation before the first interval.
+step 0 is the evaluation before the first interval.  A ``Tracer`` is the
+engine's observer (``observer.Observer``): the engine calls it, it never
+reaches into the engine's work except to read.
 """
 
 import math
 import sys
 
-from . import creation, timestep
-from .forces import series, tension_hysteretic, tension_thesis
-from .objects import AFFECTED
+from . import creation, laws, timestep
+from .classes import NAME, affected
+from .forces import bumper_constants
+from .objects import count_springs
+from .observer import Observer
 from .scene import TYPE_NAMES
 from .shapes import MODULES
 
@@ -82,13 +86,16 @@ def _direction(off):
     return "".join(("+" if o > 0 else "-") + "xyz"[a] for a, o in enumerate(off) if o)
 
 
-class Tracer:
+class Tracer(Observer):
     def __init__(self, kinds, out=None, particle=None, steps=(0, math.inf)):
         self.kinds = set(kinds)
         self.out = out or sys.stdout
         self.particle = particle
         self.first, self.last = steps
         self.step = 0
+
+    def step_started(self, step):
+        self.step = step
 
     def on(self, kind):
         return kind in self.kinds and (kind == "grid" or self.first <= self.step <= self.last)
@@ -97,11 +104,11 @@ class Tracer:
         self.out.write(text + "\n")
 
     # -- ch. 2 ----------------------------------------------------------------
-    def grid(self, world):
+    def built(self, world):
         if "grid" not in self.kinds:
             return
         for obj in world.objects:
-            spec, grid = world.grids[obj.id]
+            spec, grid = obj.spec, obj.grid
             cell = grid.cell
             counts = cell.shape
             self.say(f"grid of '{obj.name}' ({TYPE_NAMES[spec.type]}, cells {spec.cells}): "
@@ -124,8 +131,8 @@ class Tracer:
             n_int = int((cell == creation.INTERIOR).sum())
             self.say(f"  {n_per} peripheral + {n_int} interior = {n_per + n_int} particles; "
                      f"flood-fill seeds {sorted(s for shape_seeds in grid.seeds for s in shape_seeds)}")
-            self.say(f"  defined: {obj.n_particles} particles (ids {obj.head.id}..{obj.tail.id}), "
-                     f"{sum(1 for _ in obj.springs())} springs, k = Y*l = {_g(obj.k)}, "
+            self.say(f"  defined: {obj.n_particles} particles (ids {obj.first_pid}..{obj.first_pid + obj.n_particles - 1}), "
+                     f"{count_springs(grid, obj.directions)} springs, k = Y*l = {_g(obj.material.bumper_comp)}, "
                      f"m = {_g(obj.mass / obj.n_particles)} each")
 
     def _scanline(self, spec, grid):
@@ -222,7 +229,7 @@ class Tracer:
                 self.say(f"forces at step {self.step}: no colliding particle yet (choose one with --particle ID)")
             return
         obj = p.obj
-        self.say(f"forces on particle {p.id} of '{obj.name}' ({p.cls}) at step {self.step}, "
+        self.say(f"forces on particle {p.id} of '{obj.name}' ({NAME[p.cls]}) at step {self.step}, "
                  f"m = {_g(p.mass)}, at {_vec(p.pos)}:")
         if obj.fixed:
             self.say("  a fixed object: it never moves")
@@ -274,10 +281,11 @@ class Tracer:
 def force_terms(world, engine, p):
     """Figure 5 for particle ``p`` after the linked engine's evaluation:
     [(description, force vector or None)], one per neighbour spring (None:
-    not computed, the spring is at rest), bumper spring and gravity."""
+    not computed, the spring is at rest), bumper spring and gravity.  The
+    tensions come from ``laws``, the same functions the engine calls."""
     obj = p.obj
     terms = []
-    computed = not (obj.n_affected == 0 and not obj.colliding)
+    computed = dict((o.id, act) for o, act in engine.activity())[obj.id].springs_act
     hysteretic = engine.hysteretic
     zero = [0.0] * world.dim
     for d, q in enumerate(p.neighbours):
@@ -285,30 +293,23 @@ def force_terms(world, engine, p):
             continue
         s = p.springs[d]
         label = _direction(obj.directions[d])
-        if not computed or (p.cls not in AFFECTED and q.cls not in AFFECTED):
+        if not computed or (not affected(p.cls) and not affected(q.cls)):
             terms.append((f"spring {label:<6} to {q.id:<5} neither end affected: at rest, not computed", None))
             continue
         dist = math.dist(p.pos, q.pos)
         delta = dist - s.rest
-        if hysteretic:
-            t = tension_hysteretic(delta, s.dm, s.k_comp, s.k_extn)[0]
-        else:
-            t = tension_thesis(delta, s.k_comp, s.k_extn)[0]
+        t = laws.tension(delta, s.dm, s.k_comp, s.k_extn, hysteretic)[0]
         f = [t / dist * (b - a) for a, b in zip(p.pos, q.pos)] if dist else zero
         terms.append((f"spring {label:<6} to {q.id:<5} d = {dist:<10.6g} rest {s.rest:<8.6g} "
                       f"d-l = {_g4(delta):<10} T = {_g4(t):<10} f = {_vec(f)}", f))
     for el in engine.collisions or ():
-        kc = series(el.obj_a.k, el.obj_b.k)
-        ke = series(el.obj_a.k / el.obj_a.restitution ** 2, el.obj_b.k / el.obj_b.restitution ** 2)
+        kc, ke = bumper_constants(el.obj_a.material, el.obj_b.material)
         for a, b, dist in el.pairs:
             if p is not a and p is not b:
                 continue
             other = b if p is a else a
             delta = dist - world.d_t
-            if hysteretic:
-                t = tension_hysteretic(delta, engine.bumper_state.get((a.id, b.id), 0.0), kc, ke)[0]
-            else:
-                t = tension_thesis(delta, kc, ke)[0]
+            t = laws.tension(delta, engine.bumper_state.get((a.id, b.id), 0.0), kc, ke, hysteretic)[0]
             f = [t / dist * (y - x) for x, y in zip(p.pos, other.pos)] if dist else zero
             terms.append((f"bumper with {other.id:<4} ('{other.obj.name}') d = {dist:<10.6g} d_t {_g(world.d_t)}  "
                           f"k_new = {_g(kc)} T = {_g4(t):<10} f = {_vec(f)}", f))

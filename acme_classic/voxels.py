@@ -30,7 +30,7 @@ edge voxel (indices clamp), so nothing is ever lost from the lists.
 import itertools
 import math
 
-from .objects import COLLIDING, AFFECTED_PERIPHERAL
+from .classes import AFFECTED_PERIPHERAL, COLLIDING
 
 
 class VoxelGrid:
@@ -149,18 +149,21 @@ class CollisionList:
     def pair_count(self):
         return sum(len(el.pairs) for el in self)
 
+    def object_ids(self):
+        """Ids of the objects in a collision (the thesis's "colliding objects")."""
+        return {obj.id for el in self for obj in (el.obj_a, el.obj_b)}
+
 
 def detect_collisions(voxels, objects, d_t, separated=None):
     """Build the collision list (ch. 3) from the voxel lists.
 
     ``separated`` is a set of particle-id pairs that must not get a bumper
     spring yet (a spring between them just broke; SPEC §5).  Returns the
-    collision list; pair particles are marked ``COLLIDING`` and their objects
-    flagged ``colliding``.  Particles colliding in the last interval but not
-    in this one fall back to ``AFFECTED_PERIPHERAL``.
+    collision list; pair particles are marked ``COLLIDING`` (its
+    ``object_ids`` are the colliding objects).  Particles colliding in the
+    last interval but not in this one fall back to ``AFFECTED_PERIPHERAL``.
     """
     for obj in objects:
-        obj.colliding = False
         for p in obj.peripherals():
             if p.cls == COLLIDING:
                 p.cls = AFFECTED_PERIPHERAL
@@ -185,7 +188,6 @@ def detect_collisions(voxels, objects, d_t, separated=None):
                     gap2 = _compare(voxels, collisions, head_a, head_b, d_t2, separated, gap2)
     collisions.gap = math.sqrt(gap2)
     for el in collisions:
-        el.obj_a.colliding = el.obj_b.colliding = True
         for a, b, _ in el.pairs:
             a.cls = b.cls = COLLIDING
     return collisions

@@ -2,11 +2,14 @@
 
 import math
 
+import numpy as np
+
+from acme_classic.classes import PERIPHERAL
+from acme_classic.creation import Grid
 from acme_classic.engines import make_engine
 from acme_classic.model import World
-from acme_classic.objects import PERIPHERAL, Particle, SimObject
+from acme_classic.objects import define_object
 from acme_classic.scene import Scene, ObjectSpec, parse_scene_text
-from acme_classic.voxels import VoxelGrid
 
 
 def scene_text(objects, dim=2, extents=None, **globals_):
@@ -36,38 +39,50 @@ def circle(name, center, radius, velocity=(0, 0), cells=10, **kw):
     return obj
 
 
-def point_pair_world(speed, restitution, k=1000.0, mass=1.0, damping="hysteretic",
-                     integrator="verlet", gap=0.2, dim=2):
-    """Two one-particle objects approaching head on along x, one bumper
-    spring between them when closer than d_t = 1."""
-    scene = Scene(path="<pair>", dim=dim, lo=(0.0,) * dim, hi=(10.0,) * dim, fraction=0.5, voxels=4)
-    methods = {"integrator": integrator, "damping": damping, "timestep": "stable", "springs": "axial"}
-    world = World(scene, methods)
-    start = 5.0 - 0.5 - gap / 2
-    for i, (x, v) in enumerate(((start, speed / 2), (10.0 - start, -speed / 2))):
-        spec = ObjectSpec(name=f"p{i}", line=0, type=0, velocity=(v,) + (0.0,) * (dim - 1),
-                          spin=(0.0,), mass=mass, youngs=k, restitution=restitution, cells=2)
-        obj = SimObject(spec, i, 1.0, dim, [])
-        p = Particle(i, obj, (x,) + (5.0,) * (dim - 1), spec.velocity, mass, (0,) * dim, PERIPHERAL, 0)
-        obj.append(p)
-        obj.append_peripheral(p)
-        obj.k_spring_max = k / restitution ** 2
+def grid_world(objects, dim=2, size=10.0, fraction=0.5, voxels=4, **methods):
+    """A world of tiny hand-made lattices, built as ``build_world`` builds
+    one (a classified grid, ``define_object``, ``World.make_nodes``), for the
+    experiments no scene file can set up.  ``objects``: dicts with ``cells``
+    (an array of grid classes), ``origin``, ``spacing``, ``mass``, ``youngs``,
+    ``restitution`` and optional ``velocity``.  Returns the world, nodes made."""
+    scene = Scene(path="<grid world>", dim=dim, lo=(0.0,) * dim, hi=(size,) * dim, fraction=fraction, voxels=voxels)
+    chosen = {"integrator": "verlet", "damping": "hysteretic", "timestep": "stable", "springs": "axial"}
+    chosen.update(methods)
+    world = World(scene, chosen)
+    first_pid = 0
+    for i, o in enumerate(objects):
+        spec = ObjectSpec(name=o.get("name", f"o{i}"), line=0, type=0, velocity=tuple(o.get("velocity", (0.0,) * dim)),
+                          spin=(0.0,) * (1 if dim == 2 else 3), mass=o["mass"], youngs=o["youngs"],
+                          restitution=o["restitution"], cells=2)
+        grid = Grid(origin=tuple(o["origin"]), spacing=o["spacing"], cell=np.asarray(o["cells"], dtype=np.int8))
+        obj = define_object(spec, grid, i, first_pid, world.diagonal)
+        first_pid += obj.n_particles
         world.objects.append(obj)
-    world.d_t = 1.0
-    world.voxels = VoxelGrid(scene.lo, scene.hi, scene.voxels, world.d_t, (1.0 + scene.fraction) * world.d_t)
-    for obj in world.objects:
-        world.voxels.insert(obj.head)
-    world.next_pid = world.next_oid = 2
+    world.next_oid = len(objects)
+    world.d_t = max(obj.spacing for obj in world.objects)
+    world.make_nodes()
     return world
 
 
+def point_pair_world(speed, restitution, k=1000.0, mass=1.0, damping="hysteretic",
+                     integrator="verlet", gap=0.2, dim=2):
+    """Two one-particle objects approaching head on along x, one bumper
+    spring between them when closer than d_t = 1 (k = Y·l with l = 1)."""
+    start = 5.0 - 0.5 - gap / 2
+    one = np.full((1,) * dim, PERIPHERAL)
+    objects = [{"cells": one, "origin": (x,) + (5.0,) * (dim - 1), "spacing": 1.0, "mass": mass, "youngs": k,
+                "restitution": restitution, "velocity": (v,) + (0.0,) * (dim - 1)}
+               for x, v in ((start, speed / 2), (10.0 - start, -speed / 2))]
+    return grid_world(objects, dim=dim, damping=damping, integrator=integrator)
+
+
 def relative_velocity(eng):
-    (_, va), (_, vb) = eng.state(0), eng.state(1)
+    (_, va), (_, vb) = eng.particle_state(0), eng.particle_state(1)
     return vb[0] - va[0]
 
 
 def distance(eng):
-    (pa, _), (pb, _) = eng.state(0), eng.state(1)
+    (pa, _), (pb, _) = eng.particle_state(0), eng.particle_state(1)
     return math.dist(pa, pb)
 
 
@@ -109,9 +124,9 @@ def contact_time(sim, limit=200000):
         sim.step()
         pairs = sim.engine.measure().colliding_pairs
         if pairs and start is None:
-            start = sim.world.time - sim.world.dt
+            start = sim.state.time - sim.state.dt
         elif start is not None and not pairs:
-            return sim.world.time - 0.5 * sim.world.dt - start
+            return sim.state.time - 0.5 * sim.state.dt - start
     raise AssertionError("contact did not end")
 
 
@@ -119,4 +134,4 @@ def rod_wave_speed(sim):
     """c = l·sqrt(k/m) for the axial springs of the first rod (k = Y·l)."""
     obj = sim.world.objects.head
     m = obj.mass / obj.n_particles
-    return obj.spacing * math.sqrt(obj.youngs * obj.spacing / m)
+    return obj.spacing * math.sqrt(obj.material.youngs * obj.spacing / m)

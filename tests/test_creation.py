@@ -5,9 +5,9 @@ import math
 
 import pytest
 
-from acme_classic.creation import INTERIOR, UNDEFINED, make_grid
+from acme_classic.classes import INTERIOR, UNDEFINED, peripheral
+from acme_classic.creation import make_grid
 from acme_classic.model import build_world
-from acme_classic.objects import PERIPHERAL_CLASSES
 
 from helpers import parse
 
@@ -81,6 +81,8 @@ def test_defining_objects_lists_and_masses():
     scene = parse("extents 0 0 0 100 100 100\nobject a\n type sphere\n mass 2.5\n youngs 4\n"
                   " restitution 0.5\n cells 8\n center 50 50 50\n radius 10\nend\n")
     world = build_world(scene, METHODS)
+    assert not world.has_nodes                 # the model alone: nodes are made when asked
+    world.make_nodes()
     (obj,) = list(world.objects)
     particles = list(obj.particles())
     # the doubly linked particle list
@@ -92,7 +94,7 @@ def test_defining_objects_lists_and_masses():
     # peripheral list holds exactly the peripheral particles
     peripherals = list(obj.peripherals())
     assert len(peripherals) == obj.n_peripheral
-    assert {p.id for p in peripherals} == {p.id for p in particles if p.cls in PERIPHERAL_CLASSES}
+    assert {p.id for p in peripherals} == {p.id for p in particles if peripheral(p.cls)}
     # neighbour pointers are mutual and the spring lengths are l (axial) / l·√2, l·√3
     l = obj.spacing
     assert l == pytest.approx(20 / 8)
@@ -101,12 +103,12 @@ def test_defining_objects_lists_and_masses():
             if q is not None:
                 assert q.neighbours[d ^ 1] is p and q.springs[d ^ 1] is p.springs[d]
                 order = sum(1 for o in obj.directions[d] if o)
-                assert p.spring_length(d) == pytest.approx(l * math.sqrt(order))
+                assert p.springs[d].rest == pytest.approx(l * math.sqrt(order))
         # interior particles have all six axial neighbours
-        if p.cls not in PERIPHERAL_CLASSES:
+        if not peripheral(p.cls):
             assert all(q is not None for q in p.neighbours[:6])
     # spring constant (5.1) for the bumpers; k_extn = k_comp / e² (5.9)
-    assert obj.k == pytest.approx(4 * l)
+    assert obj.material.bumper_comp == pytest.approx(4 * l)
     s = next(obj.springs())
     assert s.k_extn == pytest.approx(s.k_comp / 0.25)
 
@@ -115,6 +117,7 @@ def test_axial_lattice_has_thesis_springs():
     scene = parse("extents 0 0 100 100\nobject a\n type circle\n mass 1\n youngs 3\n restitution 1\n"
                   " cells 10\n center 50 50\n radius 10\nend\n")
     world = build_world(scene, dict(METHODS, springs="axial"))
+    world.make_nodes()
     (obj,) = list(world.objects)
     assert len(obj.directions) == 4
     assert all(s.k_comp == pytest.approx(3 * obj.spacing) for s in obj.springs())
@@ -124,6 +127,7 @@ def test_spin_gives_rigid_rotation_velocities():
     scene = parse("extents 0 0 100 100\nobject a\n type circle\n mass 1\n youngs 3\n restitution 1\n"
                   " cells 10\n center 50 50\n radius 10\n velocity 1 2\n spin 0.5\nend\n")
     world = build_world(scene, METHODS)
+    world.make_nodes()
     for p in world.particles():
         rx, ry = p.pos[0] - 50, p.pos[1] - 50
         assert p.vel[0] == pytest.approx(1 - 0.5 * ry, abs=1e-9)

@@ -74,10 +74,10 @@ def test_engines_give_the_same_frames(tmp_path, name):
 def test_fracture_scene_really_breaks():
     """The equivalence above covers pieces: the shatter scene makes them."""
     sim = Simulation(parse(SCENES["fracture and pieces"]), engine="numpy")
-    while sim.world.time < 0.18:
+    while sim.state.time < 0.18:
         sim.step()
-    assert sim.world.broken > 0 and len(sim.world.objects) > 2
+    assert sim.state.broken > 0 and len(sim.world.objects) > 2
     sim3 = Simulation(parse(SCENES["3D pieces"]), engine="numpy")
-    while sim3.world.time < 0.4:
+    while sim3.state.time < 0.4:
         sim3.step()
-    assert sim3.world.broken > 0
+    assert sim3.state.broken > 0

@@ -8,12 +8,20 @@ import pytest
 from acme_classic.engines import make_engine
 from acme_classic.fracture import SpringCheck, chain_count, find_pieces, is_broken, separate_broken_objects
 from acme_classic.model import build_world
-from acme_classic.objects import PERIPHERAL_CLASSES
+from acme_classic.classes import peripheral
+from acme_classic.state import RunState
 from acme_classic.simulation import Simulation
 
 from helpers import circle, parse, scene_text
 
 METHODS = {"integrator": "verlet", "damping": "hysteretic", "timestep": "stable", "springs": "diagonal"}
+
+
+def nodes(scene, methods):
+    """A world with its particle nodes made (the fracture code walks them)."""
+    world = build_world(scene, methods)
+    world.make_nodes()
+    return world
 
 
 def rectangle(name="beam", x0=10, x1=30, y0=18, y1=22, cells=20, **kw):
@@ -46,9 +54,9 @@ def test_chain_algorithm_matches_connected_components(springs):
     cases = 0
     for shape in shapes:
         for _ in range(70):
-            world = build_world(parse(scene_text([shape])), dict(METHODS, springs=springs))
+            world = nodes(parse(scene_text([shape])), dict(METHODS, springs=springs))
             obj = world.objects.head
-            check = SpringCheck(world)
+            check = SpringCheck(world, RunState())
             springs_now = list(obj.springs())
             for s in rng.sample(springs_now, rng.randint(1, len(springs_now))):
                 check.break_spring(s)
@@ -56,7 +64,7 @@ def test_chain_algorithm_matches_connected_components(springs):
             # every particle without an axial neighbour is peripheral, and listed
             for p in obj.particles():
                 if any(q is None for q in p.neighbours[:2 * obj.dim]):
-                    assert p.cls in PERIPHERAL_CLASSES
+                    assert peripheral(p.cls)
             assert len(list(obj.peripherals())) == obj.n_peripheral
             assert is_broken(obj) == (n > 1)
             pieces = find_pieces(obj)
@@ -70,12 +78,12 @@ def test_split_through_the_interior_only():
     """A plug cut out of the middle: only interior springs break, yet the
     chain algorithm (seeded on the outer boundary) sees two pieces, because
     the plug's exposed particles became peripheral."""
-    world = build_world(parse(scene_text([rectangle(x0=10, x1=20, y0=10, y1=20, cells=10)])), METHODS)
+    world = nodes(parse(scene_text([rectangle(x0=10, x1=20, y0=10, y1=20, cells=10)])), METHODS)
     obj = world.objects.head
-    check = SpringCheck(world)
+    check = SpringCheck(world, RunState())
     inside = {p.id for p in obj.particles() if 4 <= p.index[0] <= 6 and 4 <= p.index[1] <= 6}
     cut = [s for s in obj.springs() if (s.a.id in inside) != (s.b.id in inside)]
-    assert all(s.a.cls not in PERIPHERAL_CLASSES and s.b.cls not in PERIPHERAL_CLASSES for s in cut)
+    assert all(not peripheral(s.a.cls) and not peripheral(s.b.cls) for s in cut)
     before = obj.n_peripheral
     for s in cut:
         check.break_spring(s)
@@ -90,15 +98,16 @@ def test_split_through_the_interior_only():
 
 def test_fracture_is_measured_from_the_creation_length():
     """A dent threshold below the fracture threshold still lets a spring break."""
-    world = build_world(parse(scene_text([rectangle(cells=4, dent=0.01, fracture=0.1)])), METHODS)
-    check = SpringCheck(world)
+    world = nodes(parse(scene_text([rectangle(cells=4, dent=0.01, fracture=0.1)])), METHODS)
+    state = RunState()
+    check = SpringCheck(world, state)
     s = next(world.objects.head.springs())
     l0 = s.rest0
     for d in (1.02 * l0, 1.04 * l0, 1.06 * l0, 1.08 * l0):
         assert check(s, d)                    # each step dents (|d - l| > 1% of l) and re-rests
-    assert s.rest == pytest.approx(1.08 * l0) and world.dented == 4
+    assert s.rest == pytest.approx(1.08 * l0) and state.dented == 4
     assert not check(s, 1.105 * l0)           # 2.3% past the rest length, 10.5% past l0: breaks
-    assert world.broken == 1
+    assert state.broken == 1
 
 
 def test_spinning_object_stretches_dents_and_breaks(engine):
@@ -106,9 +115,9 @@ def test_spinning_object_stretches_dents_and_breaks(engine):
     sim = Simulation(parse(text), engine=engine)
     for _ in range(400):
         sim.step()
-        if sim.world.broken:
+        if sim.state.broken:
             break
-    assert sim.world.dented > 0 and sim.world.broken > 0
+    assert sim.state.dented > 0 and sim.state.broken > 0
 
 
 def totals(world):
@@ -122,12 +131,12 @@ def test_brittle_impact_breaks_into_pieces_and_loses_nothing(engine):
     sim = Simulation(parse(text), engine=engine)
     n0, m0, p0 = totals(sim.world)
     names = set()
-    while sim.world.time < 0.3:
+    while sim.state.time < 0.3:
         sim.step()
         sim.engine.sync()
         names.update(o.name for o in sim.world.objects)
     n1, m1, p1 = totals(sim.world)
-    assert sim.world.broken > 50
+    assert sim.state.broken > 50
     assert len(sim.world.objects) > 3
     assert {"beam.1", "beam.2", "ball"} <= names
     assert all(n.startswith("beam.") or n == "ball" for n in (o.name for o in sim.world.objects))
@@ -141,9 +150,9 @@ def test_pieces_of_one_parent_collide(engine):
     meet again; their exposed faces (interior particles before the cut) are
     peripheral now and the collision is detected."""
     text = scene_text([rectangle(x0=12, x1=28, y0=18, y1=22, cells=16, velocity="0 0")], boundary="wall")
-    world = build_world(parse(text), METHODS)
+    world = nodes(parse(text), METHODS)
     obj = world.objects.head
-    check = SpringCheck(world)
+    check = SpringCheck(world, RunState())
     mid = 20.0
     cut = [s for s in obj.springs() if (s.a.pos[0] < mid - 1e-9) != (s.b.pos[0] < mid - 1e-9)]
     for s in cut:
@@ -152,7 +161,7 @@ def test_pieces_of_one_parent_collide(engine):
     left, right = list(world.objects)
     assert (left.name, right.name) == ("beam.1", "beam.2")
     exposed = {p.id for p in left.particles() if p.pos[0] > mid - 1.5 and 18.5 < p.pos[1] < 21.5}
-    assert exposed and all(p.cls in PERIPHERAL_CLASSES for p in left.particles() if p.id in exposed)
+    assert exposed and all(peripheral(p.cls) for p in left.particles() if p.id in exposed)
     for p in left.particles():
         p.vel = [-4.0, 0.0]
     for p in right.particles():
@@ -161,7 +170,7 @@ def test_pieces_of_one_parent_collide(engine):
     met = False
     for _ in range(20000):
         eng.advance(0.01)
-        if world.time > 1.0 and eng.measure().colliding_pairs:
+        if eng.state.time > 1.0 and eng.measure().colliding_pairs:
             eng.sync()
             colliding = {a.id for el in eng.collision_list() for a, b, _ in el.pairs
                          if {el.obj_a.name, el.obj_b.name} == {"beam.1", "beam.2"}}

@@ -6,50 +6,31 @@ import math
 import numpy as np
 import pytest
 
+from acme_classic.classes import AFFECTED_OF, PERIPHERAL
 from acme_classic.cli import sim_main
 from acme_classic.engines import make_engine
-from acme_classic.model import World, build_world
-from acme_classic.objects import AFFECTED_PERIPHERAL, directions, lattice_constants
-from acme_classic.scene import ObjectSpec, Scene
+from acme_classic.materials import lattice_constants
+from acme_classic.model import build_world
+from acme_classic.objects import directions
 from acme_classic.simulation import Simulation
 
-from helpers import bounce, circle, contact_time, parse, rod_wave_speed, rods_scene, scene_text
+from helpers import bounce, circle, contact_time, grid_world, parse, rod_wave_speed, rods_scene, scene_text
 
 
 # -- a mass on a spring, through the engines' own integrators -----------------
 
 def spring_pair(k=1.0, mass=2.0, stretch=0.1, restitution=1.0, damping="thesis", integrator="thesis"):
-    """One object of two particles joined by one axial spring of rest length 1,
-    stretched by ``stretch``; ω² = 2k/m (reduced mass m/2).  Returns a world."""
-    scene = Scene(path="<pair>", dim=2, lo=(0.0, 0.0), hi=(40.0, 40.0), fraction=1.0, voxels=2)
-    methods = {"integrator": integrator, "damping": damping, "timestep": "stable", "springs": "axial"}
-    world = World(scene, methods)
-    from acme_classic.objects import Particle, SimObject, Spring
-    spec = ObjectSpec(name="pair", line=0, type=2, velocity=(0.0, 0.0), spin=(0.0,), mass=2 * mass,
-                      youngs=k, restitution=restitution, cells=2)
-    obj = SimObject(spec, 0, 1.0, 2, directions(2, False))
-    a = Particle(0, obj, (10.0, 10.0), (0.0, 0.0), mass, (0, 0), AFFECTED_PERIPHERAL, 4)
-    b = Particle(1, obj, (11.0 + stretch, 10.0), (0.0, 0.0), mass, (1, 0), AFFECTED_PERIPHERAL, 4)
+    """One object of two particles joined by one axial spring of rest length 1
+    (k = Y·l, l = 1), stretched by ``stretch``; ω² = 2k/m (reduced mass m/2).
+    Both particles start affected.  Returns (world, ω)."""
+    world = grid_world([{"cells": [[PERIPHERAL], [PERIPHERAL]], "origin": (10.0, 10.0), "spacing": 1.0,
+                         "mass": 2 * mass, "youngs": k, "restitution": restitution}],
+                       size=40.0, fraction=1.0, voxels=2, damping=damping, integrator=integrator)
+    a, b = world.objects.head.particles()
+    b.pos[0] += stretch
     for p in (a, b):
-        obj.append(p)
-        obj.append_peripheral(p)
-    obj.n_affected = 2
-    s = Spring(a, b, 0, 1.0, k, k / restitution ** 2, True)
-    a.neighbours[0], a.springs[0], b.neighbours[1], b.springs[1] = b, s, a, s
-    a.k_sum = b.k_sum = obj.k_sum_max = s.k_extn
-    obj.k_spring_max = s.k_extn
-    world.objects.append(obj)
-    world.d_t = 1.0
-    from acme_classic.voxels import VoxelGrid
-    world.voxels = VoxelGrid(scene.lo, scene.hi, scene.voxels, world.d_t, (1.0 + scene.fraction) * world.d_t)
-    for p in (a, b):
-        world.voxels.insert(p)
-    world.next_pid, world.next_oid = 2, 1
+        p.cls = AFFECTED_OF[p.cls]
     return world, math.sqrt(2 * k / mass)
-
-
-def energy(eng):
-    return eng.energy()
 
 
 def test_thesis_integrator_gains_energy_by_its_determinant_every_step(engine):
@@ -58,11 +39,11 @@ def test_thesis_integrator_gains_energy_by_its_determinant_every_step(engine):
         world, omega = spring_pair(integrator="thesis", stretch=0.01)
         eng = make_engine(engine, world)
         dt = omega_t / omega
-        e0 = energy(eng)
+        e0 = eng.energy()
         steps = int(round(5 * 2 * math.pi / omega_t))          # 5 whole periods
         for _ in range(steps):
             eng.advance(dt)
-        factor = math.exp(math.log(energy(eng) / e0) / steps)
+        factor = math.exp(math.log(eng.energy() / e0) / steps)
         assert factor - 1 == pytest.approx(omega_t ** 2 / 2, rel=0.05)
 
 
@@ -71,11 +52,11 @@ def test_verlet_keeps_energy_and_its_error_is_second_order(engine):
     for omega_t in (0.2, 0.1):
         world, omega = spring_pair(integrator="verlet")
         eng = make_engine(engine, world)
-        e0 = energy(eng)
+        e0 = eng.energy()
         worst = 0.0
         for _ in range(int(20 * 2 * math.pi / omega_t)):
             eng.advance(omega_t / omega)
-            worst = max(worst, abs(energy(eng) / e0 - 1))
+            worst = max(worst, abs(eng.energy() / e0 - 1))
         drifts.append(worst)
     assert drifts[0] < 0.02                                  # bounded, no growth
     order = math.log(drifts[0] / drifts[1], 2)
@@ -86,11 +67,11 @@ def test_thesis_damping_keeps_all_energy_hysteretic_returns_e(engine):
     """(5.9) picks k by the sign of the displacement: a conservative spring."""
     world, omega = spring_pair(restitution=0.5, damping="thesis", integrator="verlet")
     eng = make_engine(engine, world)
-    e0 = energy(eng)
+    e0 = eng.energy()
     dt = 0.02 / omega
     for _ in range(int(40 * 2 * math.pi / 0.02 * math.sqrt(2))):     # 40 cycles (k_comp half the slower)
         eng.advance(dt)
-    assert abs(energy(eng) / e0 - 1) < 3e-4                 # verlet's bounded O(dt²) wobble, no loss
+    assert abs(eng.energy() / e0 - 1) < 3e-4                 # verlet's bounded O(dt²) wobble, no loss
     # The hysteretic spring from rest: released at δ = 0.1 (a turning point),
     # it passes its rest length with speed e times what an ideal spring gives.
     world, omega = spring_pair(restitution=0.5, damping="hysteretic", integrator="verlet")
@@ -99,7 +80,7 @@ def test_thesis_damping_keeps_all_energy_hysteretic_returns_e(engine):
     stored = 0.5 * 1.0 * 0.1 ** 2                            # ½ k δ² loaded
     for _ in range(100000):
         eng.advance(0.001 / omega)
-        (pa, va), (pb, vb) = eng.state(a.id), eng.state(b.id)
+        (pa, va), (pb, vb) = eng.particle_state(a.id), eng.particle_state(b.id)
         if math.dist(pa, pb) <= 1.0:
             break
     rel = vb[0] - va[0]
@@ -127,7 +108,7 @@ def test_thesis_timestep_exceeds_the_stability_bound_and_explodes(tmp_path, caps
     sim = Simulation(parse(STIFF), engine=engine, methods={"timestep": "thesis"})
     from acme_classic.errors import UnstableError
     exploded = False
-    while sim.world.time < 40 and not sim.engine.measure().colliding_pairs:
+    while sim.state.time < 40 and not sim.engine.measure().colliding_pairs:
         try:
             sim.step()
         except UnstableError:
@@ -135,7 +116,7 @@ def test_thesis_timestep_exceeds_the_stability_bound_and_explodes(tmp_path, caps
             break
     # the interval that began the contact, against the bound with the contact's springs
     omega2 = sim.engine.timestep_inputs().omega2_max
-    ratio = sim.world.dt / (2 / math.sqrt(omega2))
+    ratio = sim.state.dt / (2 / math.sqrt(omega2))
     assert ratio > 10, ratio             # the halving rule chose > 10x the explicit bound
     for _ in range(50):
         if exploded:
@@ -156,8 +137,8 @@ def test_stable_timestep_completes_the_stiff_impact_with_bounded_energy(tmp_path
     sim = Simulation(parse(STIFF), engine=engine)
     e0 = sim.engine.energy()
     contact, worst = False, 0.0
-    while sim.world.time < 40.0:
-        sim.step(40.0 - sim.world.time)
+    while sim.state.time < 40.0:
+        sim.step(40.0 - sim.state.time)
         contact = contact or sim.engine.measure().colliding_pairs > 0
         worst = max(worst, sim.engine.energy() / e0)
     assert contact
@@ -194,11 +175,11 @@ def shear_history(springs, engine):
                         "cells": 10, "vertex": ["15 15", "25 15", "25 25", "15 25"]}])
     world = build_world(parse(text), {"integrator": "verlet", "damping": "hysteretic",
                                       "timestep": "stable", "springs": springs})
+    world.make_nodes()
     obj = world.objects.head
     for p in obj.particles():
         p.pos[0] += 0.1 * (p.pos[1] - 20.0)              # shear by 0.1
-        p.cls = AFFECTED_PERIPHERAL if p.peripheral else "affected interior"
-    obj.n_affected = obj.n_particles
+        p.cls = AFFECTED_OF[p.cls]
     eng = make_engine(engine, world)
     history = []
     for _ in range(600):
@@ -249,8 +230,8 @@ def test_wave_speed_along_a_rod(engine):
     for _ in range(20000):
         sim.step()
         if start is None and sim.engine.measure().colliding_pairs:
-            start = sim.world.time
-        if start is not None and sim.engine.state(far)[1][0] > -0.5 + 0.05:
+            start = sim.state.time
+        if start is not None and sim.engine.particle_state(far)[1][0] > -0.5 + 0.05:
             break
-    travel = sim.world.time - start
+    travel = sim.state.time - start
     assert travel == pytest.approx(20.0 / c, rel=0.1)

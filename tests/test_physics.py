@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from acme_classic.objects import COLLIDING, PERIPHERAL_CLASSES
+from acme_classic.classes import COLLIDING, peripheral
 from acme_classic.simulation import Simulation
 
 from helpers import bounce, circle, parse, scene_text
@@ -30,7 +30,7 @@ def check_voxel_lists(world):
     counts = world.voxels.count()
     for obj in world.objects:
         for p in obj.particles():
-            if p.cls in PERIPHERAL_CLASSES:
+            if peripheral(p.cls):
                 assert counts.get(p.id) == 1, f"particle {p.id} in {counts.get(p.id)} voxel lists"
                 assert p.voxel == world.voxels.voxel_of(p.pos)
             else:
@@ -38,10 +38,6 @@ def check_voxel_lists(world):
 
 
 class TestCollision:
-    def run(self, engine, steps, **kw):
-        sim = Simulation(head_on(**kw), engine=engine)
-        return sim, sim.world
-
     def test_head_on_collision(self, engine):
         sim = Simulation(head_on(), engine=engine)
         sim.engine.sync()                  # the numpy engine makes particle nodes on first sync
@@ -63,7 +59,7 @@ class TestCollision:
             m = sim.engine.measure().momentum
             # momentum is conserved to rounding error, every step
             assert all(abs(a - b) < 1e-12 for a, b in zip(m, p0)), (m, p0)
-            if saw_contact and not sim.engine.measure().colliding_pairs and w.time > 1.5:
+            if saw_contact and not sim.engine.measure().colliding_pairs and sim.state.time > 1.5:
                 break
         assert saw_contact, "the collision was never detected"
         assert strain["left"] > 0.01 and strain["right"] > 0.01, strain   # both deform

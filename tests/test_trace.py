@@ -8,7 +8,7 @@ import re
 import pytest
 
 from acme_classic.cli import sim_main
-from acme_classic.objects import COLLIDING
+from acme_classic.classes import COLLIDING
 from acme_classic.scene import parse_scene
 from acme_classic.simulation import Simulation
 from acme_classic.trace import Tracer, parse_kinds, parse_steps, sum_forces
@@ -39,7 +39,7 @@ def test_figure5_forces_on_every_particle_sum_to_the_engines_acceleration():
 
 def test_grid_map_shows_every_particle_once():
     out = io.StringIO()
-    sim = Simulation(scene("walk_circles.dat"), engine="linked", trace=Tracer({"grid"}, out=out))
+    sim = Simulation(scene("walk_circles.dat"), engine="linked", observer=Tracer({"grid"}, out=out))
     text = out.getvalue()
     for obj in sim.world.objects:
         block = text.split(f"grid of '{obj.name}'")[1].split("grid of")[0]
@@ -52,7 +52,7 @@ def test_grid_map_shows_every_particle_once():
 
 def test_chain_trace_counts_agree_with_the_pieces_made():
     out = io.StringIO()
-    sim = Simulation(scene("walk_rod.dat"), engine="linked", trace=Tracer({"chain"}, out=out))
+    sim = Simulation(scene("walk_rod.dat"), engine="linked", observer=Tracer({"chain"}, out=out))
     for _ in range(40):
         sim.step()
     tests = re.findall(r"queue exhausted: (\d+) of (\d+) peripheral particles counted: (\w+)", out.getvalue())

@@ -54,7 +54,7 @@ def measure(path, engine, contact, late):
     out["contact"] = (time.perf_counter() - t0) / contact
     out["contact_n"] = contact
     if late:
-        mark_all_affected(sim)
+        sim.engine.mark_all_affected()
         t0 = time.perf_counter()
         for _ in range(late):
             sim.step()
@@ -62,23 +62,6 @@ def measure(path, engine, contact, late):
         out["late_n"] = late
     out["peak_rss"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     print(json.dumps(out))
-
-
-def mark_all_affected(sim):
-    """Every particle affected (what the marking reaches after as many
-    intervals as the object is cells across)."""
-    from acme_classic.engines import vectorised
-    from acme_classic.objects import (AFFECTED_INTERIOR, AFFECTED_PERIPHERAL, INTERIOR, PERIPHERAL)
-    eng = sim.engine
-    if isinstance(eng, vectorised.VectorEngine):
-        eng.cls[eng.cls == vectorised.C_PER] = vectorised.C_AFP
-        eng.cls[eng.cls == vectorised.C_INT] = vectorised.C_AFI
-    else:
-        for p in sim.world.particles():
-            p.cls = {PERIPHERAL: AFFECTED_PERIPHERAL, INTERIOR: AFFECTED_INTERIOR}.get(p.cls, p.cls)
-    for obj in sim.world.objects:
-        if not obj.fixed:
-            obj.n_affected = obj.n_particles
 
 
 def child(path, engine, contact, late):

@@ -50,8 +50,8 @@ def figure7(engine="linked"):
     p0 = [stats[0][f"momentum_{a}"] for a in "xy"]
     drift = max(math.hypot(row["momentum_x"] - p0[0], row["momentum_y"] - p0[1]) for row in stats)
     contact = [row for row in stats if row["colliding_pairs"] > 0]
-    print(f"\nFigure 7 ({engine}): {stats[-1]['particles']:.0f} particles, {sim.world.step} intervals, "
-          f"{wall:.2f} s wall, {1000 * wall / sim.world.step:.2f} ms per interval")
+    print(f"\nFigure 7 ({engine}): {stats[-1]['particles']:.0f} particles, {sim.state.step} intervals, "
+          f"{wall:.2f} s wall, {1000 * wall / sim.state.step:.2f} ms per interval")
     print(f"  momentum drift (max |p - p0| over frames, |p_each| = 2): {drift:.3g}")
     print(f"  kinetic energy {stats[0]['kinetic']:.4g} -> {stats[-1]['kinetic']:.4g}; "
           f"contact frames {len(contact)}")

@@ -53,7 +53,7 @@ def timestep():
     sim = Simulation(parse(STIFF), methods={"timestep": "thesis"})
     step = None
     try:
-        while sim.world.time < 40 and not sim.engine.measure().colliding_pairs:
+        while sim.state.time < 40 and not sim.engine.measure().colliding_pairs:
             sim.step()
         for _ in range(100):
             sim.step()
@@ -61,14 +61,14 @@ def timestep():
         step = exc.step
     omega2 = sim.engine.timestep_inputs().omega2_max
     print(f"timestep thesis, stiff slow impact (v/c ~ 3e-6): the interval that began the contact had t = "
-          f"{sim.world.dt:.3g}, {sim.world.dt / (2 / math.sqrt(omega2)):.0f}x the bound 2/ω_max; "
+          f"{sim.state.dt:.3g}, {sim.state.dt / (2 / math.sqrt(omega2)):.0f}x the bound 2/ω_max; "
           + (f"unstable at step {step}" if step else "it did not blow up"))
     sim = Simulation(parse(STIFF))
     e0, worst = sim.engine.energy(), 0.0
-    while sim.world.time < 40:
-        sim.step(40 - sim.world.time)
+    while sim.state.time < 40:
+        sim.step(40 - sim.state.time)
         worst = max(worst, sim.engine.energy() / e0)
-    print(f"timestep stable: completes in {sim.world.step} steps, largest energy / initial = {worst:.6f}")
+    print(f"timestep stable: completes in {sim.state.step} steps, largest energy / initial = {worst:.6f}")
 
 
 def lattice():

@@ -56,7 +56,7 @@ def one_run(method, cells, fraction, engine):
     except (UnstableError, AssertionError):
         status = "unstable"
     return {"method": method, "cells": cells, "fraction": fraction, "wall_s": time.perf_counter() - start,
-            "steps": sim.world.step, "contact_time_error": error, "energy_drift": drift, "status": status}
+            "steps": sim.state.step, "contact_time_error": error, "energy_drift": drift, "status": status}
 
 
 def chart(rows, path, size=(760, 520)):

@@ -1,14 +1,23 @@
-"""The steppers: ``linked`` (the thesis's lists, literally) and, later,
-``numpy`` (the same model vectorised).  ``make_engine(name, world)``."""
+"""The steppers, two over one model (``model.World``), behind one interface
+(``base.Engine``): ``linked`` walks the thesis's lists literally (the
+readable reference), ``numpy`` runs the same model on arrays (``vector/``).
+
+    engine = make_engine("numpy", world)
+"""
 
 from .linked import LinkedEngine
-from .vectorised import VectorEngine
+from .vector import VectorEngine
 
 ENGINES = {"linked": LinkedEngine, "numpy": VectorEngine}
 
 
-def make_engine(name, world):
+def engine_class(name):
     try:
-        return ENGINES[name](world)
+        return ENGINES[name]
     except KeyError:
         raise ValueError(f"unknown engine '{name}' (choose from {', '.join(ENGINES)})") from None
+
+
+def make_engine(name, world, observer=None):
+    cls = engine_class(name)
+    return cls(world) if observer is None else cls(world, observer)

@@ -1,21 +1,28 @@
 """The one small interface both steppers keep.
 
-An engine steps a ``model.World`` one time interval at a time:
+An engine steps a ``model.World`` (what the world is) one time interval at a
+time, keeping what it is doing in its own form plus a ``state.RunState``:
 
-    engine = LinkedEngine(world)       # evaluates the forces at t = 0
+    engine = LinkedEngine(world)           # evaluates the forces at t = 0
     dt = engine.advance(t_start, t_left)   # one interval (ch. 4 timestep inside)
-    m = engine.measure()               # energies, momentum, counts (SPEC §3)
-    engine.sync()                      # particle nodes hold the current state
+    engine.state.time, engine.state.step   # the run's counters
+    m = engine.measure()                   # energies, momentum, counts (SPEC §3)
+    engine.frame_objects()                 # (name, colour, positions) per object
+    engine.sync()                          # particle nodes hold the current state
 
 ``advance`` returns the interval's t.  Between calls the world's particle
 nodes may lag behind the engine's own state (the numpy engine keeps arrays);
-``sync`` brings them up to date before frames are written from them.
+``sync`` brings them up to date (making them if need be) for code that reads
+them.  An engine tells its ``observer`` (``observer.Observer``) what the
+algorithms do; ``acme-sim --trace`` passes a ``trace.Tracer``.
 """
 
 import math
 from dataclasses import dataclass
 
 from .. import timestep
+from ..observer import NULL
+from ..state import RunState
 
 
 @dataclass
@@ -38,19 +45,30 @@ class Measure:
 
 
 class Engine:
-    """Base class: the interface, the method choices every engine reads, and
-    the chapter 4 inputs, which both engines gather from the same per-object
-    counts (``n_affected``, ``colliding``) and their last force evaluation
-    (``self.summary``: d_min, d_max, k_particle_max, contact_gap) and motion
-    (``self.s_max``)."""
+    """Base class: the interface, the method choices every engine reads, the
+    chapter 4 inputs and the interval's order of steps.
+
+    An engine supplies ``activity()`` (each object's ``state.Activity``),
+    ``evaluate()`` (forces at the current positions, into ``self.summary``,
+    a ``forces.ForceSummary``), ``_update``, ``_kick``,
+    ``_mark_newly_affected``, ``_measure_motion`` (``self.kinetic``,
+    ``self.s_max``), ``_gravitational``, ``measure``, ``frame_objects``,
+    ``sync`` and ``particle_state``."""
 
     name = "base"
+    BYTES_PER_PARTICLE = 3000      # resident memory per particle, for the scene's memory check
 
-    def __init__(self, world):
+    def __init__(self, world, observer=NULL):
         self.world = world
+        self.observer = observer
+        self.state = RunState()
         self.verlet = world.methods["integrator"] == "verlet"
         self.hysteretic = world.methods["damping"] == "hysteretic"
         self.stable = world.methods["timestep"] == "stable"
+
+    def activity(self):
+        """[(object, state.Activity)] for every object in the list."""
+        raise NotImplementedError
 
     def timestep_inputs(self):
         """d_min, d_max, s_max, k_max, m_min (ch. 4) and ω_max² for the cap.
@@ -64,17 +82,18 @@ class Engine:
         d_min, d_max = s.d_min, s.d_max
         k_max, m_min, omega2 = 0.0, math.inf, 2.0 * s.k_particle_max
         springs_act = False
-        for obj in w.objects:
-            if obj.n_affected < obj.n_particles:
+        activity = self.activity()
+        for obj, act in activity:
+            if act.n_affected < obj.n_particles:
                 d_min = min(d_min, obj.spacing)     # unaffected springs are at rest
                 d_max = max(d_max, obj.spacing)
-            k_max = max(k_max, obj.k_spring_max)
+            k_max = max(k_max, obj.material.k_max)
             if not obj.fixed:
                 m_min = min(m_min, obj.mass / obj.n_particles)
-                springs_act = springs_act or obj.n_affected > 0 or obj.colliding
+                springs_act = springs_act or act.springs_act
         if not math.isfinite(m_min):
             m_min = 1.0
-        for obj in w.objects:
+        for obj, _ in activity:
             if not obj.fixed:
                 omega2 = max(omega2, 2.0 * obj.k_sum_max * obj.n_particles / obj.mass)
         gravity = math.sqrt(sum(x * x for x in w.gravity))
@@ -88,12 +107,11 @@ class Engine:
         the new positions (ch. 3, ch. 5); the second half kick of velocity
         Verlet; marking newly affected particles (ch. 5).
         """
-        w = self.world
+        w, state = self.world, self.state
         inputs = self.timestep_inputs()
         dt, self.last_trials = timestep.choose_timestep(inputs, t_start, w.fraction, self.stable, t_left)
-        if w.trace:
-            w.trace.step = w.step + 1
-            w.trace.timestep(w, inputs, t_start, dt, self.last_trials, self.stable, t_left)
+        self.observer.step_started(state.step + 1)
+        self.observer.timestep(w, inputs, t_start, dt, self.last_trials, self.stable, t_left)
         kick = 0.5 * dt if self.verlet else dt
         self._update(dt, kick)
         self.evaluate()
@@ -101,9 +119,9 @@ class Engine:
             self._kick(kick)
         self._mark_newly_affected()
         self._measure_motion()
-        w.time += dt
-        w.step += 1
-        w.dt = dt
+        state.time += dt
+        state.step += 1
+        state.dt = dt
         return dt
 
     def _update(self, dt, kick):
@@ -124,12 +142,16 @@ class Engine:
 
     def frame_objects(self):
         """(name, colour, positions) of every object in the list, for a frame."""
-        self.sync()
-        return [(obj.name, obj.color, [p.pos for p in obj.particles()]) for obj in self.world.objects]
+        raise NotImplementedError
+
+    def mark_all_affected(self):
+        """Every movable particle affected, as the marking (ch. 5) reaches
+        after about as many intervals as an object is cells across (benchmarks)."""
+        raise NotImplementedError
 
     def sync(self):
         """Bring the world's particle nodes up to date (nothing to do here)."""
 
-    def state(self, pid):
+    def particle_state(self, pid):
         """(position, velocity) of particle ``pid`` now, without a full sync."""
         raise NotImplementedError

@@ -33,9 +33,10 @@ interval: symplectic, second order, energy bounded.
 
 
 from .. import forces, timestep
+from ..classes import AFFECTED_OF, COLLIDING, INTERIOR, PERIPHERAL, SETTLED_OF, TEMPORARY_OF, affected
 from ..fracture import SpringCheck, separate_broken_objects
-from ..objects import (AFFECTED, AFFECTED_INTERIOR, AFFECTED_INTERIOR_TEMP, AFFECTED_PERIPHERAL,
-                       AFFECTED_PERIPHERAL_TEMP, INTERIOR, PERIPHERAL)
+from ..observer import NULL
+from ..state import Activity
 from ..voxels import detect_collisions
 from .base import Engine, Measure
 
@@ -44,18 +45,33 @@ class LinkedEngine(Engine):
     """Steps the world by walking its object, particle and voxel lists."""
 
     name = "linked"
+    BYTES_PER_PARTICLE = 3700      # measured on the 60-cell sphere pair (README "Speed and memory")
 
-    def __init__(self, world):
-        super().__init__(world)
+    def __init__(self, world, observer=NULL):
+        super().__init__(world, observer)
+        if not world.has_nodes:
+            world.make_nodes()
         self.bumper_state = {}          # (id_a, id_b) -> δ_m of a bumper spring
         self.wall_state = {}            # (id, axis, side) -> δ_m of a wall bumper
-        self.spring_check = SpringCheck(world)
+        self.spring_check = SpringCheck(world, self.state)
         self.collisions = None
         self.summary = None
         self.kinetic = 0.0
         self.s_max = 0.0
+        self._activity = {}             # object id -> Activity
+        for obj in world.objects:
+            self._count(obj)
         self._measure_motion()
         self.evaluate()
+
+    def _count(self, obj, colliding=False):
+        """An object's activity from its particles' classes."""
+        n = sum(1 for p in obj.particles() if affected(p.cls))
+        colliding = colliding or any(p.cls == COLLIDING for p in obj.particles())
+        self._activity[obj.id] = Activity(n, colliding)
+
+    def activity(self):
+        return [(obj, self._activity[obj.id]) for obj in self.world.objects]
 
     # -- step 3: forces ----------------------------------------------------
     def evaluate(self):
@@ -71,22 +87,26 @@ class LinkedEngine(Engine):
             w.voxels.update(obj)
         self.spring_check.forget_separated(w.d_t)
         self.collisions = detect_collisions(w.voxels, w.objects, w.d_t, self.spring_check.separated)
-        if w.trace:
-            w.trace.voxels(w)
-            w.trace.collisions(w, self.collisions)
+        colliding = self.collisions.object_ids()
+        self.observer.voxels(w)
+        self.observer.collisions(w, self.collisions)
         summary = forces.ForceSummary()
         summary.contact_gap = self.collisions.gap - w.d_t
         forces.bumper_forces(self.collisions, w.d_t, self.hysteretic, self.bumper_state, summary)
         if w.boundary == "wall":
-            forces.wall_forces(w.objects, w.lo, w.hi, w.d_t, self.hysteretic, self.wall_state, summary)
+            colliding |= forces.wall_forces(w.objects, w.lo, w.hi, w.d_t, self.hysteretic, self.wall_state, summary)
+        for obj in w.objects:
+            act = self._activity[obj.id]
+            act.colliding = obj.id in colliding
         check = self.spring_check if self.spring_check.active else None
         for obj in w.objects:
-            forces.internal_forces(obj, self.hysteretic, summary, check)
+            if not obj.fixed and self._activity[obj.id].springs_act:
+                forces.internal_forces(obj, self.hysteretic, summary, check)
         self.summary = summary
-        if w.trace:
-            w.trace.forces(w, self)
+        self.observer.forces(w, self)
         if self.spring_check.pending:
-            separate_broken_objects(w, self.spring_check)
+            for piece in separate_broken_objects(w, self.spring_check, self.observer):
+                self._count(piece)
 
     # -- step 2: the update (5.5)-(5.6) ------------------------------------
     def _update(self, dt, kick):
@@ -112,26 +132,20 @@ class LinkedEngine(Engine):
     # -- step 4: marking newly affected particles --------------------------
     def _mark_newly_affected(self):
         for obj in self.world.objects:
-            if obj.fixed or (obj.n_affected == 0 and not obj.colliding):
+            act = self._activity[obj.id]
+            if obj.fixed or not act.springs_act:
                 continue
             for p in obj.particles():
-                if p.cls in AFFECTED:
+                if affected(p.cls):
                     for q in p.neighbours:
-                        if q is None:
-                            continue
-                        if q.cls == PERIPHERAL:
-                            q.cls = AFFECTED_PERIPHERAL_TEMP
-                        elif q.cls == INTERIOR:
-                            q.cls = AFFECTED_INTERIOR_TEMP
+                        if q is not None and q.cls in (PERIPHERAL, INTERIOR):
+                            q.cls = TEMPORARY_OF[q.cls]
             count = 0
             for p in obj.particles():
-                if p.cls == AFFECTED_PERIPHERAL_TEMP:
-                    p.cls = AFFECTED_PERIPHERAL
-                elif p.cls == AFFECTED_INTERIOR_TEMP:
-                    p.cls = AFFECTED_INTERIOR
-                if p.cls in AFFECTED:
+                p.cls = SETTLED_OF.get(p.cls, p.cls)
+                if affected(p.cls):
                     count += 1
-            obj.n_affected = count
+            act.n_affected = count
 
     # -- measurements --------------------------------------------------------
     def _measure_motion(self):
@@ -165,7 +179,14 @@ class LinkedEngine(Engine):
                 total += m * sum(g * (r - x) for g, r, x in zip(w.gravity, ref, p.pos))
         return total
 
-    def state(self, pid):
+    def mark_all_affected(self):
+        for obj in self.world.objects:
+            if not obj.fixed:
+                for p in obj.particles():
+                    p.cls = AFFECTED_OF.get(p.cls, p.cls)
+                self._count(obj, self._activity[obj.id].colliding)
+
+    def particle_state(self, pid):
         if not hasattr(self, "_by_id") or self._by_id_count != self.world.particle_count():
             self._by_id = {p.id: p for p in self.world.particles()}
             self._by_id_count = len(self._by_id)
@@ -176,16 +197,19 @@ class LinkedEngine(Engine):
         """The collision list of the last force evaluation (ch. 3)."""
         return self.collisions
 
+    def frame_objects(self):
+        return [(obj.name, obj.color, [p.pos for p in obj.particles()]) for obj in self.world.objects]
+
     def measure(self):
         w = self.world
         momentum = [0.0, 0.0, 0.0]
-        springs = affected = particles = 0
+        springs = n_affected = particles = 0
         for obj in w.objects:
             particles += obj.n_particles
             m = obj.mass / obj.n_particles
             for p in obj.particles():
-                if p.cls in AFFECTED:
-                    affected += 1
+                if affected(p.cls):
+                    n_affected += 1
                 for d, s in enumerate(p.springs):
                     if s is not None and s.a is p and s.da == d:
                         springs += 1
@@ -195,5 +219,4 @@ class LinkedEngine(Engine):
         return Measure(kinetic=self.kinetic, potential=self.summary.energy,
                        gravitational=self._gravitational(), momentum=tuple(momentum),
                        objects=len(w.objects), particles=particles, springs=springs,
-                       colliding_pairs=self.collisions.pair_count(), affected=affected)
-
+                       colliding_pairs=self.collisions.pair_count(), affected=n_affected)

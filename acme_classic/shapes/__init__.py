@@ -11,6 +11,10 @@ the cookie-cutter of ``creation`` needs:
     crossings give the shell (rounded to the nearest cell) and the ray-parity
     test for a seed (odd count beyond the cell: inside).
 
+``prepare(rd, obj, shape, dim)``
+    checks the shape's data lines (``scene``'s reader gives FILE:LINE
+    errors) and stores what the other two need on ``shape``.
+
 ``extra_shell(shape)`` (optional) lists boundary points that scan-lines can
 miss, such as polygon vertices; ``parity_crossings`` (optional) is the
 version of ``crossings`` the seed's ray-parity test uses.

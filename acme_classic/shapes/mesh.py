@@ -46,6 +46,15 @@ class MeshPolygon:
     loop: list = field(default_factory=list)     # vertex numbers in order
 
 
+def prepare(rd, obj, shape, dim):
+    """Check the edge (or face) lines' sizes, then assemble the mesh."""
+    for key, count in (("edge", 4), ("face", None)):
+        for args, line in shape.data.get(key, []):
+            if (count and len(args) != count) or (not count and len(args) < 3):
+                rd.fail(line, f"{key} needs {'4 whole numbers: V1 V2 P1 P2' if count else 'at least 3 vertex numbers'}, got {len(args)}")
+    assemble(rd, obj, shape)
+
+
 def assemble(rd, obj, shape):
     """Build the vertex, edge and polygon lists of ``shape`` and check that
     the mesh is closed; sets ``shape.triangles`` (T, 3, 3)."""

@@ -211,6 +211,14 @@ def _knots(rd, key, entry, count, p):
     return knots
 
 
+def prepare(rd, obj, shape, dim):
+    """Check a spline curve's (type 4) or surface's (type 5) data."""
+    if obj.type == 4:
+        prepare_curve(rd, obj, shape)
+    else:
+        prepare_surface(rd, obj, shape)
+
+
 def prepare_curve(rd, obj, shape):
     entry = shape.one("degree")
     if entry is None:

@@ -8,6 +8,19 @@ rule (an edge owns its lower end), so a ray through a vertex counts once.
 """
 
 
+def prepare(rd, obj, shape, dim):
+    """Check a polygon's vertices (three or more, not all on one line)."""
+    entries = shape.data.get("vertex", [])
+    verts = [rd.numbers(args, line, "vertex", 2) for args, line in entries]
+    if len(verts) < 3:
+        line = entries[-1][1] if entries else shape.line
+        rd.fail(line, f"object '{obj.name}': a polygon needs at least 3 vertices, got {len(verts)}")
+    area = 0.5 * sum(x0 * y1 - x1 * y0 for (x0, y0), (x1, y1) in zip(verts, verts[1:] + verts[:1]))
+    if abs(area) <= 1e-12 * max(1.0, max(abs(c) for v in verts for c in v)) ** 2:
+        rd.fail(entries[0][1], f"object '{obj.name}': polygon has zero area (its vertices are on one line)")
+    shape.vertices = verts
+
+
 def bounds(shape):
     xs = [v[0] for v in shape.vertices]
     ys = [v[1] for v in shape.vertices]

@@ -9,6 +9,17 @@ scan-lines give a closed circle; a sphere adds the depth scan-lines.
 import math
 
 
+def prepare(rd, obj, shape, dim):
+    """Check a circle's or sphere's data (``center``, ``radius > 0``) as FILE:LINE errors."""
+    args, line = rd.need(obj, shape, "center")
+    shape.center = rd.numbers(args, line, "center", dim)
+    args, line = rd.need(obj, shape, "radius")
+    (radius,) = rd.numbers(args, line, "radius", 1)
+    if radius <= 0:
+        rd.fail(line, f"radius must be > 0, got {args[0]}")
+    shape.radius = radius
+
+
 def bounds(shape):
     c, r = shape.center, shape.radius
     return tuple(x - r for x in c), tuple(x + r for x in c)

@@ -1,0 +1,209 @@
+"""The numpy engine's contacts: collision detection (ch. 3), bumper springs
+(5.2)-(5.4) and wall bumpers, on arrays.
+
+Collision detection: the thesis's voxels are a broad phase; here the boxes
+of each object's peripheral particles, grown by (1 + p)·d_t, say which
+particles can be near another object at all (objects far apart get no pair
+tests), and a hash of cells of size (1 + p)·d_t compares those with the
+ones in their own and the neighbouring cells.  The result is the linked
+engine's collision pair list (the same pairs, in the same order of particle
+ids) and the same distance to the nearest contact.
+
+Contact state kept from interval to interval (``Contacts``):
+
+    per_g          (P,) int64   nodes of peripheral particles
+    pairs          (a, b, d)    this evaluation's collision pairs: nodes, nodes, distances
+    bumper_keys    (B,) int64   pid_a·N + pid_b of the bumper springs in contact, sorted
+    bumper_dm      (B,) float64 their hysteretic δ_m
+    wall_state     {(pid, axis, side): δ_m}
+"""
+
+import math
+
+import numpy as np
+
+from ... import laws
+from ...classes import COLLIDING, peripheral
+
+EMPTY = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+
+
+class Contacts:
+    def __init__(self, eng):
+        self.eng = eng
+        self.bumper_keys = np.zeros(0, dtype=np.int64)
+        self.bumper_dm = np.zeros(0)
+        self.wall_state = {}
+        self.pairs = EMPTY
+        self.peripherals_changed()
+
+    def peripherals_changed(self):
+        self.per_g = np.flatnonzero(peripheral(self.eng.cls))
+        self._groups = None
+
+    def objects_changed(self):
+        self._groups = None
+
+    # -- ch. 3: the collision pair list ----------------------------------------
+    def detect(self):
+        """Collision pairs (ch. 3) among peripheral particles, and the gap."""
+        eng = self.eng
+        w = eng.world
+        d_t = w.d_t
+        clip = (1.0 + w.fraction) * d_t
+        if len(self.per_g) < 2 or len(eng.objs) < 2:
+            return EMPTY, clip
+        per = self._near_other_objects(clip)
+        if len(per) < 2:
+            return EMPTY, clip
+        dim = eng.dim
+        qp = eng.q[:, per]
+        cells = np.floor((qp.T - np.asarray(w.lo)) / clip).astype(np.int64)
+        cells -= cells.min(axis=0)
+        span = cells.max(axis=0) + 3
+        strides = np.cumprod(np.concatenate(([1], span[:-1])))
+        key = (cells + 1) @ strides
+        order = np.argsort(key, kind="stable")
+        skey, sper = key[order], per[order]
+        sobj = eng.obj_of[sper]
+        # every particle against its own and the 3^dim - 1 neighbouring cells, at once
+        offsets = np.array(np.meshgrid(*[(-1, 0, 1)] * dim, indexing="ij")).reshape(dim, -1).T @ strides
+        target = (skey[:, None] + offsets[None, :]).ravel()
+        lo = np.searchsorted(skey, target, side="left")
+        count = np.searchsorted(skey, target, side="right") - lo
+        rep = np.repeat(np.repeat(np.arange(len(skey)), len(offsets)), count)
+        within = np.arange(len(rep)) - np.repeat(np.cumsum(count) - count, count)
+        other = np.repeat(lo, count) + within
+        keep = eng.obj_uid[sobj[rep]] < eng.obj_uid[sobj[other]]
+        a, b = sper[rep[keep]], sper[other[keep]]
+        diff = eng.q[:, b] - eng.q[:, a]
+        d2 = np.einsum("ij,ij->j", diff, diff)
+        gap = math.sqrt(min(float(d2.min()), clip * clip)) if len(d2) else clip
+        close = d2 < d_t * d_t
+        a, b, d = a[close], b[close], np.sqrt(d2[close])
+        separated = eng.bridge.separated()
+        if separated and len(a):
+            pa, pb = eng.pid_of[a], eng.pid_of[b]
+            ok = np.array([(int(x), int(y)) not in separated for x, y in zip(pa, pb)], dtype=bool)
+            a, b, d = a[ok], b[ok], d[ok]
+        order = np.lexsort((eng.pid_of[b], eng.pid_of[a]))
+        return (a[order], b[order], d[order]), gap
+
+    def _near_other_objects(self, clip):
+        """The peripheral nodes that could be within ``clip`` of another
+        object's: inside the box of that object's peripheral particles grown
+        by ``clip`` (objects far from each other get no pair tests)."""
+        eng = self.eng
+        if self._groups is None:
+            objs = eng.obj_of[self.per_g]
+            order = np.argsort(objs, kind="stable")
+            sorted_g = self.per_g[order]
+            starts = np.flatnonzero(np.r_[True, np.diff(objs[order]) != 0])
+            self._groups = (sorted_g, starts, objs[order][starts])
+        sorted_g, starts, slots = self._groups
+        if len(slots) < 2:
+            return sorted_g[:0]
+        dim = eng.dim
+        q = [eng.q[c, sorted_g] for c in range(dim)]
+        lo = np.stack([np.minimum.reduceat(q[c], starts) for c in range(dim)], axis=1) - clip
+        hi = np.stack([np.maximum.reduceat(q[c], starts) for c in range(dim)], axis=1) + clip
+        ends = np.r_[starts[1:], len(sorted_g)]
+        keep = []
+        for i in range(len(slots)):
+            others = np.all((lo[:, None, :] <= hi[i]) & (hi[:, None, :] >= lo[i]), axis=2)[:, 0]
+            others[i] = False
+            if not others.any():
+                continue
+            seg = slice(starts[i], ends[i])
+            inside = np.zeros(ends[i] - starts[i], dtype=bool)
+            for j in np.flatnonzero(others):
+                box = np.ones_like(inside)
+                for c in range(dim):
+                    x = q[c][seg]
+                    box &= (x >= lo[j, c]) & (x <= hi[j, c])
+                inside |= box
+            keep.append(sorted_g[seg][inside])
+        if not keep:
+            return sorted_g[:0]
+        return np.sort(np.concatenate(keep))
+
+    # -- (5.2)-(5.4): bumper springs ---------------------------------------------
+    def bumpers(self, pa, pb, pd, summary):
+        eng = self.eng
+        w = eng.world
+        if len(pa) == 0:
+            self.bumper_keys, self.bumper_dm = np.zeros(0, np.int64), np.zeros(0)
+            return
+        sa, sb = eng.obj_of[pa], eng.obj_of[pb]
+        kc = laws.series(eng.obj_kc[sa], eng.obj_kc[sb])                  # (5.2)
+        ke = laws.series(eng.obj_ke[sa], eng.obj_ke[sb])
+        summary.d_min = min(summary.d_min, float(pd.min()))
+        delta = pd - w.d_t                                                # (5.3)
+        if eng.hysteretic:
+            keys = eng.pid_of[pa] * len(eng.g_of_pid) + eng.pid_of[pb]
+            dm = np.zeros(len(keys))
+            if len(self.bumper_keys):
+                pos = np.searchsorted(self.bumper_keys, keys)
+                pos = np.minimum(pos, len(self.bumper_keys) - 1)
+                hit = self.bumper_keys[pos] == keys
+                dm[hit] = self.bumper_dm[pos[hit]]
+            t, dm, energy = laws.tension_hysteretic_array(delta, dm, kc, ke)
+            order = np.argsort(keys)
+            self.bumper_keys, self.bumper_dm = keys[order], dm[order]
+        else:
+            t, energy = laws.tension_thesis_array(delta, kc, ke)
+        summary.energy += float(energy.sum())
+        nz = pd != 0.0
+        scale = np.where(nz, t / np.where(nz, pd, 1.0), 0.0)
+        diff = eng.q[:, pb] - eng.q[:, pa]
+        ma, mb = ~eng.obj_fixed[sa] & nz, ~eng.obj_fixed[sb] & nz
+        for axis in range(eng.dim):                                       # (5.4)
+            np.add.at(eng.a[axis], pa[ma], (scale / eng.mass_g[pa])[ma] * diff[axis, ma])
+            np.subtract.at(eng.a[axis], pb[mb], (scale / eng.mass_g[pb])[mb] * diff[axis, mb])
+        ids = np.concatenate([pa[ma], pb[mb]])
+        if len(ids):
+            uniq, inv = np.unique(ids, return_inverse=True)
+            kextra = np.bincount(inv, weights=np.concatenate([ke[ma], ke[mb]]))
+            wmax = ((eng.ksum[uniq] + kextra) / eng.mass_g[uniq]).max()
+            summary.k_particle_max = max(summary.k_particle_max, float(wmax))
+
+    # -- boundary wall ----------------------------------------------------------------
+    def walls(self, summary, colliding_objs):
+        eng = self.eng
+        w = eng.world
+        rest = 0.5 * w.d_t
+        per = self.per_g[~eng.obj_fixed[eng.obj_of[self.per_g]]]
+        lo, hi = np.asarray(w.lo), np.asarray(w.hi)
+        kc = eng.obj_kc[eng.obj_of[per]]
+        ke = eng.obj_ke[eng.obj_of[per]]
+        touching = np.zeros(len(per), dtype=bool)
+        kept = {}
+        for axis in range(w.dim):
+            for side in (0, 1):
+                gap = eng.q[axis, per] - lo[axis] if side == 0 else hi[axis] - eng.q[axis, per]
+                far = gap >= rest
+                if far.any():
+                    summary.contact_gap = min(summary.contact_gap, float((gap[far] - rest).min()))
+                near = np.nonzero(~far)[0]
+                if not len(near):
+                    continue
+                delta = gap[near] - rest
+                ids = per[near]
+                if eng.hysteretic:
+                    pids = eng.pid_of[ids]
+                    dm = np.array([self.wall_state.get((int(i), axis, side), 0.0) for i in pids])
+                    t, dm, energy = laws.tension_hysteretic_array(delta, dm, kc[near], ke[near])
+                    kept.update({(int(i), axis, side): float(x) for i, x in zip(pids, dm)})
+                else:
+                    t, energy = laws.tension_thesis_array(delta, kc[near], ke[near])
+                summary.energy += float(energy.sum())
+                push = -t / eng.mass_g[ids]
+                eng.a[axis, ids] += push if side == 0 else -push
+                touching[near] = True
+        self.wall_state = kept
+        if touching.any():
+            ids = per[touching]
+            eng.cls[ids] = COLLIDING
+            colliding_objs[eng.obj_of[ids]] = True
+            wmax = ((eng.ksum[ids] + 2 * w.dim * ke[touching]) / eng.mass_g[ids]).max()
+            summary.k_particle_max = max(summary.k_particle_max, float(wmax))

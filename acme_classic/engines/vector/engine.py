@@ -1,0 +1,255 @@
+"""The numpy engine: the same model and the same algorithm steps as the
+linked engine (``linked.py`` is the reference), computed on arrays laid out
+as the objects' own grids.
+
+Per interval, exactly as ``Engine.advance`` (``base.py``): the chapter 4
+timestep (the same ``timestep.choose_timestep``), the update (5.5)-(5.6),
+forces at the new positions (``contacts``: collision detection among
+peripheral particles, bumper springs (5.2)-(5.4), walls; ``springs``:
+internal springs (5.7)-(5.8) on the springs with an affected end, dents and
+fractures), the second half kick of velocity Verlet, and the marking of
+newly affected particles.  The arrays and their shapes: ``layout``.  The
+particle nodes and the literal fracture code: ``bridge``.
+
+Per-object arrays (K objects in the list, refreshed by ``objects_changed``):
+
+    objs          the object list as a Python list (slot -> object)
+    obj_pids      K × (n_k,) int64  each object's particle ids, in list order
+    obj_fixed     (K,) bool     obj_uid (K,) int64 object ids
+    obj_kc, obj_ke (K,) float64 k = Y·l and k/e² of its bumper springs
+    mov_g         (M,) int64    nodes of movable particles, sorted; mov_mass their masses
+"""
+
+import math
+
+import numpy as np
+
+from ...classes import (AFFECTED_INTERIOR, AFFECTED_OF, AFFECTED_PERIPHERAL, COLLIDING, INTERIOR,
+                        PERIPHERAL, affected)
+from ...forces import ForceSummary
+from ...objects import directions
+from ...observer import NULL
+from ...state import Activity
+from ..base import Engine, Measure
+from . import layout
+from .bridge import Bridge
+from .contacts import Contacts
+from .springs import SpringPass
+
+
+class VectorEngine(Engine):
+    """Steps the world with numpy arrays over the objects' grids."""
+
+    name = "numpy"
+    BYTES_PER_PARTICLE = 800       # measured on the 60-cell sphere pair (README "Speed and memory")
+
+    def __init__(self, world, observer=NULL):
+        super().__init__(world, observer)
+        dim = world.dim
+        self.dim = dim
+        dirs = directions(dim, world.diagonal)
+        self.slots = list(range(0, len(dirs), 2))                   # positive offsets: even slots
+        self.half = [dirs[d] for d in self.slots]
+        self.bridge = Bridge(self)
+        self.lattices, self.G = layout.make_lattices(world, self.half)
+        layout.allocate(self, world.particle_count())
+        nodes = self.bridge.nodes
+        if nodes is None:
+            layout.fill_from_grids(self)
+        else:
+            layout.fill_from_nodes(self, nodes)
+        layout.link_springs(self)
+        nd = len(self.half)
+        self.dm = [np.zeros(self.G) for _ in range(nd)] if self.hysteretic else None
+        self.rest = None
+        if any(lat.dent > 0 for lat in self.lattices):
+            self.rest = [np.zeros(self.G) for _ in range(nd)]
+            for lat in self.lattices:
+                for d in range(nd):
+                    self.rest[d][lat.segment] = lat.rest0[d]
+        if nodes is not None:
+            layout.springs_from_nodes(self, nodes)
+        self.gravity = np.array(world.gravity, dtype=np.float64)
+        self.springs = SpringPass(self)
+        self.objects_changed()
+        self.contacts = Contacts(self)
+        self._measure_motion()
+        self.evaluate()
+
+    def affected_mask(self):
+        return affected(self.cls)
+
+    # -- object bookkeeping ----------------------------------------------------
+    def objects_changed(self):
+        """The object list changed (start, redefinition): per-object arrays."""
+        objs = self.objs = list(self.world.objects)
+        self.obj_of = np.full(self.G, -1, dtype=np.int64)
+        self.obj_pids = []
+        for slot, obj in enumerate(objs):
+            if self.bridge.nodes is not None:
+                pids = np.fromiter((p.id for p in obj.particles()), dtype=np.int64, count=obj.n_particles)
+            else:
+                pids = obj.first_pid + np.arange(obj.n_particles)
+            self.obj_pids.append(pids)
+            self.obj_of[self.g_of_pid[pids]] = slot
+        self.obj_fixed = np.array([o.fixed for o in objs], dtype=bool)
+        self.obj_kc = np.array([o.material.bumper_comp for o in objs], dtype=np.float64)
+        self.obj_ke = np.array([o.material.bumper_extn for o in objs], dtype=np.float64)
+        self.obj_uid = np.array([o.id for o in objs], dtype=np.int64)
+        self.mov_g = np.sort(np.concatenate([self.g_of_pid[p] for p, o in zip(self.obj_pids, objs)
+                                             if not o.fixed] or [np.zeros(0, np.int64)]))
+        self.mov_mass = self.mass_g[self.mov_g]
+        self.obj_colliding = np.array([np.any(self.cls[self.g_of_pid[p]] == COLLIDING) for p in self.obj_pids],
+                                      dtype=bool)
+        self._count_affected()
+        if hasattr(self, "contacts"):
+            self.contacts.objects_changed()
+
+    def _count_affected(self):
+        aff = affected(self.cls)
+        counts = np.bincount(self.obj_of[aff], minlength=len(self.objs))
+        self.obj_affected = np.where(self.obj_fixed, 0, counts)
+
+    def activity(self):
+        return [(obj, Activity(int(n), bool(c)))
+                for obj, n, c in zip(self.objs, self.obj_affected, self.obj_colliding)]
+
+    # -- forces --------------------------------------------------------------------
+    def evaluate(self):
+        w = self.world
+        self.a[:] = 0.0
+        for axis in range(self.dim):
+            if self.gravity[axis]:
+                self.a[axis, self.mov_g] = self.gravity[axis]
+        self.bridge.forget_separated()
+        (pa, pb, pd), gap = self.contacts.detect()
+        summary = ForceSummary()
+        summary.contact_gap = gap - w.d_t
+        # classification: last interval's colliding fall back; the new pairs collide
+        self.cls[self.cls == COLLIDING] = AFFECTED_PERIPHERAL
+        colliding_objs = np.zeros(len(self.objs), dtype=bool)
+        if len(pa):
+            self.cls[pa] = COLLIDING
+            self.cls[pb] = COLLIDING
+            colliding_objs[self.obj_of[pa]] = True
+            colliding_objs[self.obj_of[pb]] = True
+        self.contacts.pairs = (pa, pb, pd)
+        self.contacts.bumpers(pa, pb, pd, summary)
+        if w.boundary == "wall":
+            self.contacts.walls(summary, colliding_objs)
+        self.obj_colliding = colliding_objs
+        broken = self.springs.run(summary)
+        if broken:
+            self.bridge.break_springs(broken)
+        self.summary = summary
+        if self.bridge.check.pending:
+            self.bridge.separate()
+
+    # -- the interval ------------------------------------------------------------
+    def _update(self, dt, kick):
+        half = 0.5 * dt * dt
+        for lat in self.lattices:
+            if not lat.movable:
+                continue
+            seg = lat.segment
+            for c in range(self.dim):
+                q, qd, a = self.q[c, seg], self.qd[c, seg], self.a[c, seg]
+                q += qd * dt
+                q += a * half
+                qd += a * kick
+
+    def _kick(self, kick):
+        for lat in self.lattices:
+            if lat.movable:
+                seg = lat.segment
+                self.qd[:, seg] += self.a[:, seg] * kick
+
+    def _mark_newly_affected(self):
+        aff = affected(self.cls)
+        newly = np.zeros(self.G, dtype=bool)
+        for lat in self.lattices:
+            if not lat.movable or lat.all_affected:
+                continue
+            rng = layout.affected_range(lat, aff)
+            if rng is None:
+                continue
+            end = lat.off + lat.size
+            for d, s in enumerate(lat.shifts):
+                lo, hi = max(lat.off, rng[0] - s), min(end - s, rng[1])
+                if lo >= hi:
+                    continue
+                alive = self.alive[d][lo:hi]
+                newly[lo:hi] |= alive & aff[lo + s:hi + s]
+                newly[lo + s:hi + s] |= alive & aff[lo:hi]
+        newly &= ~aff
+        self.cls[newly & (self.cls == PERIPHERAL)] = AFFECTED_PERIPHERAL
+        self.cls[newly & (self.cls == INTERIOR)] = AFFECTED_INTERIOR
+        aff |= newly
+        for lat in self.lattices:            # every particle affected: nothing left to mark
+            if lat.movable and not lat.all_affected:
+                lat.all_affected = int(aff[lat.segment].sum()) == lat.n
+        self._count_affected()
+
+    def _measure_motion(self):
+        g = self.mov_g
+        kinetic, span2 = 0.0, 0.0
+        at_rest = self.obj_fixed.any() or self.world.boundary == "wall"
+        for c in range(self.dim):
+            v = self.qd[c, g]
+            kinetic += float(np.einsum("i,i->", self.mov_mass * v, v))
+            if len(v):
+                lo, hi = float(v.min()), float(v.max())
+                if at_rest:
+                    lo, hi = min(lo, 0.0), max(hi, 0.0)
+                span2 += (hi - lo) ** 2
+        self.kinetic = 0.5 * kinetic
+        self.s_max = math.sqrt(span2)
+
+    # -- measurements --------------------------------------------------------------
+    def _gravitational(self):
+        w = self.world
+        if not any(w.gravity):
+            return 0.0
+        ref = np.array(w.gravity_reference())
+        g = self.mov_g
+        return float((self.mass_g[g] * (self.gravity @ (ref[:, None] - self.q[:, g]))).sum())
+
+    def measure(self):
+        g = self.mov_g
+        mom = [float(np.einsum("i,i->", self.mov_mass, self.qd[c, g])) for c in range(self.dim)]
+        springs = sum(int(x.sum()) for x in self.alive)
+        return Measure(kinetic=self.kinetic, potential=self.summary.energy, gravitational=self._gravitational(),
+                       momentum=tuple(float(x) for x in mom), objects=len(self.objs),
+                       particles=len(self.g_of_pid), springs=springs,
+                       colliding_pairs=len(self.contacts.pairs[0]), affected=int(affected(self.cls).sum()))
+
+    def frame_objects(self):
+        """(name, colour, positions) per object in the list, from the arrays."""
+        return [(obj.name, obj.color, self.q[:, self.g_of_pid[pids]].T) for obj, pids in zip(self.objs, self.obj_pids)]
+
+    def collision_list(self):
+        """The collision list of the last evaluation, as the linked engine's elements."""
+        from ...voxels import CollisionElement
+        self.sync()
+        nodes = self.bridge.nodes
+        elements = {}
+        for a, b, d in zip(*self.contacts.pairs):
+            pa, pb = nodes[int(self.pid_of[a])], nodes[int(self.pid_of[b])]
+            key = (pa.obj.id, pb.obj.id)
+            if key not in elements:
+                elements[key] = CollisionElement(pa.obj, pb.obj)
+            elements[key].pairs.append((pa, pb, float(d)))
+        return list(elements.values())
+
+    def mark_all_affected(self):
+        movable = ~self.obj_fixed[np.maximum(self.obj_of, 0)] & (self.obj_of >= 0)
+        for c, to in AFFECTED_OF.items():
+            self.cls[movable & (self.cls == c)] = to
+        self._count_affected()
+
+    def sync(self):
+        self.bridge.sync()
+
+    def particle_state(self, pid):
+        g = self.g_of_pid[pid]
+        return self.q[:, g].tolist(), self.qd[:, g].tolist()

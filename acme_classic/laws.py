@@ -1,0 +1,147 @@
+"""Chapter 5's laws, each written once: a scalar function for the linked engine
+and the tracer, and beside it its array twin for the numpy engine (the heapq
+pattern: ``tests/test_laws.py`` holds every pair to each other bit for bit).
+
+Symbols (glossary in ``objects.py``): δ = d − l is a spring's displacement
+from its rest length l at length d (for a bumper spring δ = d − d_t, for a
+wall bumper δ = gap − d_t/2: compression only); T is its tension (T > 0
+pulls the two ends together, T < 0 pushes them apart).
+
+Tension laws
+
+* ``damping thesis`` (5.9): T = k·δ with k = k_comp while δ < 0 and
+  k = k_extn = k_comp/e² while δ > 0.  Conservative: a piecewise quadratic
+  potential ½·k·δ², so it takes no energy out whatever e is.
+* ``damping hysteretic`` (SPEC §1, Walton & Braun): while |δ| grows from 0
+  the spring loads, T = k_comp·δ; from a turning point δ_m it unloads along
+  T = k_comp·δ_m + k_extn·(δ − δ_m) until T = 0 at δ_0 = δ_m(1 − e²);
+  between δ_0 and 0 it is slack; past 0 it loads afresh.  Reloading before
+  it goes slack climbs the same unloading line back to δ_m.  The energy it
+  would give back if it unloaded now is T²/(2·k_extn).  A particle pair
+  bouncing on one such spring leaves with e times its approach speed.
+
+Both laws serve internal springs (5.7), bumper springs (5.3) and wall
+bumpers alike; (5.2) puts two objects' constants in series for a bumper.
+
+Thresholds (checked as each spring's length is measured; fracture first)
+
+* fracture: |d − l0| > fracture·l0, l0 the spring's length at creation;
+* dent (thesis): |d − l| > dent·l, and then l becomes d.
+"""
+
+import numpy as np
+
+
+# -- (5.2) two bumper springs in series ----------------------------------------
+
+def series(k_a, k_b):
+    """(5.2) k_new = k_A·k_B / (k_A + k_B); numbers or arrays."""
+    return k_a * k_b / (k_a + k_b)
+
+
+# -- tension laws: scalar --------------------------------------------------------
+
+def tension_thesis(delta, k_comp, k_extn):
+    """(5.9): (T, energy) with k by the sign of the displacement."""
+    k = k_comp if delta < 0.0 else k_extn
+    return k * delta, 0.5 * k * delta * delta
+
+
+def tension_hysteretic(delta, dm, k_comp, k_extn):
+    """Loading/unloading rule: (T, new δ_m, energy it would give back)."""
+    if dm == 0.0 or (delta > 0.0) != (dm > 0.0) or abs(delta) >= abs(dm):
+        # Loading: fresh, past zero, or beyond the last turning point.
+        t = k_comp * delta
+        return t, delta, t * t / (2.0 * k_extn)
+    t = k_comp * dm + k_extn * (delta - dm)          # unloading line
+    if (t > 0.0) != (dm > 0.0):
+        return 0.0, dm, 0.0                           # slack between δ_0 and 0
+    return t, dm, t * t / (2.0 * k_extn)
+
+
+def tension(delta, dm, k_comp, k_extn, hysteretic):
+    """Either law: (T, new δ_m, energy); the thesis law keeps δ_m as it is."""
+    if hysteretic:
+        return tension_hysteretic(delta, dm, k_comp, k_extn)
+    t, energy = tension_thesis(delta, k_comp, k_extn)
+    return t, dm, energy
+
+
+# -- tension laws: arrays, in place (the spring pass's inner loop) ---------------
+
+def hysteretic_law(delta, dm, kc, ke, t, tmp, tmp2, b1, b2, b3):
+    """``tension_hysteretic`` on arrays, in place: T into ``t``, the new δ_m
+    into ``dm``; ``tmp``, ``tmp2`` (float) and ``b1``-``b3`` (bool) are
+    scratch arrays of the same length."""
+    # Unloading where δ has δ_m's sign and |δ| < |δ_m| (so δ_m ≠ 0);
+    # loading everywhere else: fresh, past zero, beyond δ_m.
+    np.greater(delta, 0.0, out=b1)
+    np.greater(dm, 0.0, out=b3)
+    np.equal(b1, b3, out=b1)
+    np.abs(delta, out=tmp)
+    np.abs(dm, out=tmp2)
+    np.less(tmp, tmp2, out=b2)
+    b1 &= b2                                  # unloading region
+    np.subtract(delta, dm, out=tmp)
+    tmp *= ke
+    np.multiply(dm, kc, out=tmp2)
+    tmp += tmp2                               # the unloading line
+    np.greater(tmp, 0.0, out=b2)
+    np.not_equal(b2, b3, out=b2)
+    np.copyto(tmp, 0.0, where=b2)             # slack between δ_0 and 0
+    np.multiply(delta, kc, out=t)             # loading
+    np.copyto(t, tmp, where=b1)
+    np.logical_not(b1, out=b1)
+    np.copyto(dm, delta, where=b1)            # δ_m follows while loading
+
+
+def thesis_law(delta, kc, ke, t, tmp, b1):
+    """``tension_thesis`` on arrays, in place: T = k·δ, k = k_comp while
+    δ < 0, k_extn after."""
+    np.multiply(delta, ke, out=t)
+    np.less(delta, 0.0, out=b1)
+    np.multiply(delta, kc, out=tmp)
+    np.copyto(t, tmp, where=b1)
+
+
+# -- tension laws: arrays, allocating (bumpers and walls) ------------------------
+
+def tension_hysteretic_array(delta, dm, kc, ke):
+    """``tension_hysteretic`` on arrays: (T, new δ_m, energy)."""
+    n = len(delta)
+    t, new_dm = np.empty(n), np.array(dm, dtype=np.float64)
+    hysteretic_law(delta, new_dm, kc, ke, t, np.empty(n), np.empty(n), *np.empty((3, n), dtype=bool))
+    return t, new_dm, t * t / (2.0 * ke)
+
+
+def tension_thesis_array(delta, kc, ke):
+    """``tension_thesis`` on arrays: (T, energy), a piecewise quadratic potential."""
+    n = len(delta)
+    t = np.empty(n)
+    thesis_law(delta, kc, ke, t, np.empty(n), np.empty(n, dtype=bool))
+    return t, 0.5 * t * delta
+
+
+def spring_energy(delta, dm, k_comp, k_extn, hysteretic):
+    """Elastic energy of a spring in its current state, without changing it."""
+    return tension(delta, dm, k_comp, k_extn, hysteretic)[2]
+
+
+# -- dents and fractures -----------------------------------------------------------
+
+def breaks(d, rest0, fracture):
+    """Fracture (checked first): |d − l0| > fracture·l0.  Numbers or arrays."""
+    return abs(d - rest0) > fracture * rest0
+
+
+def breaks_array(d, rest0, fracture):
+    return np.abs(d - rest0) > fracture * rest0
+
+
+def dents(d, rest, dent):
+    """Dent or stretch (thesis): |d − l| > dent·l; the new rest length is d."""
+    return abs(d - rest) > dent * rest
+
+
+def dents_array(d, rest, dent):
+    return np.abs(d - rest) > dent * rest

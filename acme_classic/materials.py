@@ -1,0 +1,84 @@
+"""What an object is made of: the constants chapter 5 derives from the user's
+attributes, made once per object (``material_of``) and read by everyone.
+
+* (5.1) k = Y·l, l the object's initial particle separation (its grid
+  spacing), for the thesis's axial springs and for its bumper springs.
+* (5.9) k_extn = k_comp / e², e the coefficient of restitution: the stiffer
+  constant, used while a spring is longer than its rest length (damping
+  thesis) or while it unloads (damping hysteretic).  This is the only place
+  the restitution becomes a spring constant.
+* ``springs diagonal`` (the default): the face and body diagonals get
+  springs too, with constants chosen by ``lattice_constants`` so that
+  Young's modulus along the axes is still Y.
+* The dent and fracture thresholds, fractions of a spring's length.
+"""
+
+from dataclasses import dataclass
+
+
+def lattice_constants(youngs, spacing, dim, diagonal):
+    """Spring constants per neighbour order: {1: axial, 2: face diag, 3: body diag}.
+
+    ``springs axial`` (the thesis): k = Y·l on the axial springs (5.1).  In 3D
+    a simple cubic lattice then has Young's modulus Y along its axes (stress
+    k·l·ε / l² = Y·ε); in 2D the sheet is one spacing thick, E_2D = Y·l.
+
+    ``springs diagonal``: an isotropic central-force lattice with the same
+    Young's modulus along the axes.  From the energy density of the bonds,
+    C_ijkl = Σ k L² n_i n_j n_k n_l / V:
+
+    * 2D (axial k_a, diagonals k_d): C11 = k_a + k_d, C12 = C44 = k_d,
+      isotropic when k_a = 2·k_d; then E = k_a(k_a + 2k_d)/(k_a + k_d) = (4/3)k_a,
+      so k_a = (3/4)·Y·l and k_d = (3/8)·Y·l.  Poisson's ratio 1/3.
+    * 3D (axial k_a, face k_f, body k_b; k_f = k_b = k_d):
+      C11 = (k_a + 2k_f + 4k_b/3)/l, C12 = C44 = (k_f + 4k_b/3)/l, isotropic
+      when k_a = k_f + 8k_b/3 = (11/3)k_d; then E = (35/6)·k_d/l, so
+      k_d = (6/35)·Y·l and k_a = (22/35)·Y·l.  Poisson's ratio 1/4.
+
+    (Central forces alone cannot give another Poisson's ratio on an isotropic
+    lattice: the Cauchy relation C12 = C44 holds.)
+    """
+    k = youngs * spacing
+    if not diagonal:
+        return {1: k}
+    if dim == 2:
+        return {1: 0.75 * k, 2: 0.375 * k}
+    return {1: 22.0 / 35.0 * k, 2: 6.0 / 35.0 * k, 3: 6.0 / 35.0 * k}
+
+
+@dataclass(frozen=True)
+class Material:
+    """The spring constants and thresholds of one object (all read-only).
+
+    ``k_comp[order]``, ``k_extn[order]``: internal springs by neighbour order
+    (1 axial, 2 face diagonal, 3 body diagonal); ``bumper_comp``,
+    ``bumper_extn``: k = Y·l and k/e² of the object's bumper springs;
+    ``k_max``: the stiffest constant in use (k_max of (4.4));
+    ``dent``, ``fracture``: thresholds (0: never).
+    """
+
+    youngs: float
+    restitution: float
+    spacing: float
+    k_comp: dict
+    k_extn: dict
+    bumper_comp: float
+    bumper_extn: float
+    k_max: float
+    dent: float
+    fracture: float
+
+    @property
+    def e2(self):
+        return self.restitution ** 2
+
+
+def material_of(spec, spacing, dim, diagonal):
+    """The Material of an object block (``scene.ObjectSpec``) on a lattice of ``spacing``."""
+    consts = lattice_constants(spec.youngs, spacing, dim, diagonal)
+    e2 = spec.restitution ** 2
+    k = spec.youngs * spacing                               # (5.1)
+    return Material(youngs=spec.youngs, restitution=spec.restitution, spacing=spacing,
+                    k_comp=consts, k_extn={order: c / e2 for order, c in consts.items()},   # (5.9)
+                    bumper_comp=k, bumper_extn=k / e2,
+                    k_max=max(consts.values()) / e2, dent=spec.dent, fracture=spec.fracture)

@@ -1,0 +1,47 @@
+"""The methods (SPEC §1 "Methods"): where the thesis's own choices fail, the
+standard fix is the default, and ``classic yes`` (``acme-sim --classic``)
+restores every 1991 choice at once; each can also be set on its own.
+
+    METHODS[key] = (choices, default, the 1991 choice)
+
+README "Where the 1991 methods fail" says why each default, with numbers;
+``tools/methods_report.py`` measures them and ``tests/test_methods.py`` shows
+each failure happening.
+"""
+
+METHODS = {
+    "integrator": (("thesis", "verlet"), "verlet", "thesis"),
+    "damping": (("thesis", "hysteretic"), "hysteretic", "thesis"),
+    "timestep": (("thesis", "stable"), "stable", "thesis"),
+    "springs": (("axial", "diagonal"), "diagonal", "axial"),
+}
+
+
+def defaults():
+    return {key: default for key, (_, default, _) in METHODS.items()}
+
+
+def classic():
+    return {key: old for key, (_, _, old) in METHODS.items()}
+
+
+def choose(classic_directive=False, directives=None, classic_flag=False, overrides=None):
+    """The methods in force.  Precedence, weakest first: the defaults, the
+    scene's ``classic yes``, the scene's own method lines, the ``--classic``
+    flag, then the single method flags (``overrides``, None = not given)."""
+    chosen = defaults()
+    if classic_directive:
+        chosen.update(classic())
+    chosen.update(directives or {})
+    if classic_flag:
+        chosen.update(classic())
+    chosen.update({key: value for key, value in (overrides or {}).items() if value is not None})
+    return chosen
+
+
+def complete(partial):
+    """A full set of methods from a partial one (the rest at their defaults)."""
+    unknown = set(partial) - set(METHODS)
+    if unknown:
+        raise KeyError(f"unknown method(s): {', '.join(sorted(unknown))}")
+    return dict(defaults(), **partial)

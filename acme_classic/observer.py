@@ -1,0 +1,42 @@
+"""The hooks an engine calls as it runs, with no-op defaults.
+
+An engine (and the fracture code it calls) tells its ``observer`` what the
+1991 algorithms are doing, step by step; the default ``Observer`` ignores
+everything, so the core never depends on who listens.  ``trace.Tracer``
+(``acme-sim --trace``) is the one observer that prints.  Like pymunk's debug
+draw options: one small protocol object, kept out of the core's data.
+"""
+
+
+class Observer:
+    """Does nothing; override the hooks you want."""
+
+    def built(self, world):
+        """The world's objects are created and defined (ch. 2)."""
+
+    def step_started(self, step):
+        """Interval ``step`` (1, 2, …) begins; step 0 is the evaluation before the first."""
+
+    def timestep(self, world, inputs, t_start, dt, trials, stable, t_left):
+        """Chapter 4 chose ``dt`` from ``inputs`` (the halving ``trials``)."""
+
+    def voxels(self, world):
+        """The voxel lists are up to date for this evaluation (ch. 3)."""
+
+    def collisions(self, world, collisions):
+        """The collision list of this evaluation (ch. 3)."""
+
+    def forces(self, world, engine):
+        """Every acceleration of this evaluation is found (ch. 5)."""
+
+    def chain_start(self, obj):
+        """A separation test of ``obj`` begins (Figure 6); return a
+        ``log(pointer, current, appended, count)`` to follow its queue, or None."""
+        return None
+
+    def chain_end(self, obj, count, pieces):
+        """The test counted ``count`` peripheral particles; ``pieces`` the
+        objects it was redefined into, or None when it is whole."""
+
+
+NULL = Observer()

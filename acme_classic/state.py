@@ -1,0 +1,35 @@
+"""What a world is doing, apart from what it is (``model.World``).
+
+``RunState`` holds the counters of a run: the simulated time, the number of
+intervals stepped, the last interval's t, and the springs broken and dented
+since the start (SPEC §3 ``broken``, ``dented``).  Each engine owns one; the
+per-particle state (positions, velocities, accelerations, classes) lives in
+the engine's own form: the particle nodes for the linked engine, arrays for
+the numpy engine.  ``Activity`` is what the chapter 4 timestep needs to know
+of each object's motion: how many of its particles are affected, and
+whether it is in a collision.
+"""
+
+from dataclasses import dataclass
+
+
+@dataclass
+class RunState:
+    time: float = 0.0
+    step: int = 0
+    dt: float = 0.0
+    broken: int = 0
+    dented: int = 0
+
+
+@dataclass
+class Activity:
+    """One object's motion as the timestep sees it (per interval)."""
+
+    n_affected: int = 0
+    colliding: bool = False
+
+    @property
+    def springs_act(self):
+        """Some particle of the object gets internal or bumper forces."""
+        return self.n_affected > 0 or self.colliding
