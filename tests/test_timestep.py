@@ -28,11 +28,17 @@ def test_stable_cap_and_where_it_applies():
     # Nothing affected and the nearest contact 10 units away: no cap needed.
     far = TimestepInputs(1.0, 1.0, 0.1, 1.0, 1.0, 0.0, 1e6, springs_act=False, contact_gap=10.0)
     assert choose_timestep(far, 1.0, 0.5, stable=True)[0] == 1.0
-    # A contact that could begin within the interval: halved until it cannot,
-    # or down to the cap.
+    # A contact that could begin within the interval: halved until it cannot
+    # (gap 0.02: s_max·t < 0.02 first at t = 1/8, above the cap 0.001) ...
     near = TimestepInputs(1.0, 1.0, 0.1, 1.0, 1.0, 0.0, 1e6, springs_act=False, contact_gap=0.02)
-    t, _ = choose_timestep(near, 1.0, 0.5, stable=True)
-    assert 0.1 * t < 0.02 or t <= SAFETY * 2 / 1e3
+    t, trials = choose_timestep(near, 1.0, 0.5, stable=True)
+    assert t == 0.125 and 0.1 * t < 0.02 <= 0.1 * 2 * t
+    assert [tr[0] for tr in trials] == [1.0, 0.5, 0.25, 0.125]
+    # ... or, when the gap is tiny, until the cap (the first halving at or under it)
+    touching = TimestepInputs(1.0, 1.0, 0.1, 1.0, 1.0, 0.0, 1e6, springs_act=False, contact_gap=1e-9)
+    t, _ = choose_timestep(touching, 1.0, 0.5, stable=True)
+    cap = SAFETY * 2 / 1e3
+    assert t == 2.0 ** -10 and t <= cap < 2 * t and 0.1 * t >= 1e-9
 
 
 def test_velocity_spread_bounds_relative_speeds():
