@@ -5,7 +5,8 @@ linked engine's particle nodes and the numpy engine's arrays.
 A grid cell is ``UNDEFINED`` (outside the object; in the numpy engine's
 arrays, a node with no particle), ``PERIPHERAL`` (on the edge) or
 ``INTERIOR``.  Once objects move, a particle is also ``COLLIDING`` (the
-thesis's "colliding peripheral": in a collision pair list), ``AFFECTED_*``
+thesis's "colliding peripheral": in a collision pair list; under ``contact
+all`` an interior particle can be ``COLLIDING_INTERIOR``), ``AFFECTED_*``
 (internal forces act on it) or, while neighbours of affected particles are
 being marked, ``AFFECTED_*_TEMP``.
 
@@ -26,6 +27,7 @@ AFFECTED_INTERIOR_TEMP = 4
 COLLIDING = 5                    # "colliding peripheral": in a collision pair list
 AFFECTED_INTERIOR = 6
 AFFECTED_PERIPHERAL = 7
+COLLIDING_INTERIOR = 8           # contact all: an interior particle in a collision pair list
 
 NAME = {
     UNDEFINED: "undefined",
@@ -36,12 +38,18 @@ NAME = {
     COLLIDING: "colliding peripheral",
     AFFECTED_INTERIOR: "affected interior",
     AFFECTED_PERIPHERAL: "affected peripheral",
+    COLLIDING_INTERIOR: "colliding interior",
 }
 
 # Unaffected class -> its affected (and temporary) counterpart.
 AFFECTED_OF = {PERIPHERAL: AFFECTED_PERIPHERAL, INTERIOR: AFFECTED_INTERIOR}
 TEMPORARY_OF = {PERIPHERAL: AFFECTED_PERIPHERAL_TEMP, INTERIOR: AFFECTED_INTERIOR_TEMP}
 SETTLED_OF = {AFFECTED_PERIPHERAL_TEMP: AFFECTED_PERIPHERAL, AFFECTED_INTERIOR_TEMP: AFFECTED_INTERIOR}
+# A colliding particle whose collision ended: still affected.
+RELEASED_OF = {COLLIDING: AFFECTED_PERIPHERAL, COLLIDING_INTERIOR: AFFECTED_INTERIOR}
+# An interior particle a fracture exposed (ch. 5): the peripheral class of the same standing.
+EXPOSED_OF = {INTERIOR: PERIPHERAL, AFFECTED_INTERIOR: AFFECTED_PERIPHERAL,
+              AFFECTED_INTERIOR_TEMP: AFFECTED_PERIPHERAL_TEMP, COLLIDING_INTERIOR: COLLIDING}
 
 
 def peripheral(c):
@@ -52,3 +60,13 @@ def peripheral(c):
 def affected(c):
     """Colliding or affected (internal forces act on it); scalar or array."""
     return c >= COLLIDING
+
+
+def colliding(c):
+    """In a collision pair list (peripheral or interior); scalar or array."""
+    return (c == COLLIDING) | (c == COLLIDING_INTERIOR)
+
+
+def colliding_of(peripheral_):
+    """The colliding class of a particle that is (or is not) peripheral."""
+    return COLLIDING if peripheral_ else COLLIDING_INTERIOR

@@ -143,6 +143,12 @@ def _sim_main(argv):
         for path in existing + ([stats_path] if os.path.exists(stats_path) else []) + derived_files(folder):
             os.remove(path)
     progress = None if args.quiet else Progress(sim.frames)
+
+    def warn(message):
+        if progress and progress.tty:
+            sys.stderr.write("\n")
+        _err(f"warning: {message}")
+    sim.warn = warn
     try:
         stored = sim.run(folder, progress)
     except UnstableError as exc:
@@ -159,9 +165,10 @@ def _sim_main(argv):
         return 2
     try:
         m = sim.methods
+        said = f"  (warning: {'; '.join(sim.warnings.values())})" if sim.warnings else ""
         print(f"{stored} frames, {sim.state.step} steps, t = {sim.state.time:.6g}, "
               f"{sim.world.particle_count()} particles, energy {sim.energy_start:.6g} -> {sim.engine.energy():.6g} "
-              f"-> {folder}  [{m['integrator']}, {m['damping']}, {m['timestep']}, {m['springs']}]")
+              f"-> {folder}  [{', '.join(m.values())}]{said}")
     except BrokenPipeError:
         pass
     return 0

@@ -19,19 +19,23 @@ momentum is conserved to summation rounding, not to stiffness × rounding.
 Deviation: ``boundary wall`` (an extension) gives every peripheral particle a
 bumper spring against each wall of the box: rest length d_t/2 (one bumper
 spring, where two objects meet with two), the object's k.
+
+Deviation (``contact all``, the default): ``smooth_bumper_forces`` replaces
+(5.3)'s point bumpers by bumpers pressed by the other body's smoothed surface
+(the laws and why: ``contact``).
 """
 
 import math
 
-from . import laws
-from .classes import COLLIDING, affected
+from . import contact, laws
+from .classes import COLLIDING, affected, colliding_of, peripheral
 
 
 class ForceSummary:
     """What one force evaluation saw, for the timestep (ch. 4) and the stats.
     Both engines fill one."""
 
-    __slots__ = ("d_min", "d_max", "energy", "k_particle_max", "bumpers", "contact_gap")
+    __slots__ = ("d_min", "d_max", "energy", "k_particle_max", "bumpers", "contact_gap", "closest")
 
     def __init__(self):
         self.contact_gap = math.inf  # how far the nearest new contact is from starting
@@ -40,6 +44,7 @@ class ForceSummary:
         self.energy = 0.0           # elastic energy, springs and bumpers
         self.k_particle_max = 0.0   # max over particles of Σ k / m (bumpers included)
         self.bumpers = 0
+        self.closest = None         # (d / l, name, name): the nearest two particles of different objects
 
 
 def bumper_constants(mat_a, mat_b):
@@ -48,48 +53,184 @@ def bumper_constants(mat_a, mat_b):
             laws.series(mat_a.bumper_extn, mat_b.bumper_extn))
 
 
-def bumper_forces(collisions, d_t, hysteretic, state, summary):
+def push(a, b, d, t):
+    """(5.4) a pair's force T along the line, on both ends: f_ab = T·(x_b − x_a)/d
+    (T < 0 pushes), f_ba = −f_ab; fixed objects do not move."""
+    scale = t / d
+    pa, pb = a.pos, b.pos
+    if not a.obj.fixed:
+        inv = scale / a.mass
+        acc = a.acc
+        for i in range(len(pa)):
+            acc[i] += inv * (pb[i] - pa[i])
+    if not b.obj.fixed:
+        inv = scale / b.mass
+        acc = b.acc
+        for i in range(len(pa)):
+            acc[i] -= inv * (pb[i] - pa[i])
+
+
+def _note_closest(summary, a, b, d):
+    if a.obj.id != b.obj.id:
+        ratio = d / min(a.obj.spacing, b.obj.spacing)
+        if summary.closest is None or ratio < summary.closest[0]:
+            summary.closest = (ratio, a.obj.name, b.obj.name)
+
+
+def _stiffer(summary, extra):
+    for p, k in extra.items():
+        w = (p.k_sum + k) / p.mass
+        if w > summary.k_particle_max:
+            summary.k_particle_max = w
+
+
+def bumper_forces(collisions, d_t, hysteretic, state, young, summary):
     """(5.2)-(5.4) on every pair of every collision pair list.
 
     ``state`` maps (id_a, id_b) to the bumper spring's δ_m; pairs that are no
     longer in contact are dropped from it (their springs have unloaded).
+    ``young`` maps (id_a, id_b) to the rest length r < d_t of a bumper whose
+    pair became free to touch while closer than d_t (``contact.young_rest``);
+    it is dropped at d_t.
     """
     kept = {}
     k_of = {}
+    young_seen = {}
     for el in collisions:
-        oa, ob = el.obj_a, el.obj_b
-        kc, ke = bumper_constants(oa.material, ob.material)
+        kc, ke = bumper_constants(el.obj_a.material, el.obj_b.material)
         for a, b, d in el.pairs:
             summary.bumpers += 1
             if d < summary.d_min:
                 summary.d_min = d
+            _note_closest(summary, a, b, d)
             if d == 0.0:
                 continue                      # coincident: no direction to push
-            key = (a.id, b.id)
-            t, dm, energy = laws.tension(d - d_t, state.get(key, 0.0), kc, ke, hysteretic)   # (5.3)
+            key = (a.id, b.id) if a.id < b.id else (b.id, a.id)
+            rest = d_t
+            if key in young:
+                rest = young_seen[key] = contact.young_rest(young[key], d, d_t)
+            t, dm, energy = laws.tension(d - rest, state.get(key, 0.0), kc, ke, hysteretic)   # (5.3)
             if hysteretic:
                 kept[key] = dm
             summary.energy += energy
-            scale = t / d
-            pa, pb = a.pos, b.pos
-            if not oa.fixed:
-                inv = scale / a.mass
-                acc = a.acc
-                for i in range(len(pa)):
-                    acc[i] += inv * (pb[i] - pa[i])
-                k_of[a] = k_of.get(a, 0.0) + ke
-            if not ob.fixed:
-                inv = scale / b.mass
-                acc = b.acc
-                for i in range(len(pa)):
-                    acc[i] -= inv * (pb[i] - pa[i])
-                k_of[b] = k_of.get(b, 0.0) + ke
-    for p, k in k_of.items():
-        w = (p.k_sum + k) / p.mass
-        if w > summary.k_particle_max:
-            summary.k_particle_max = w
+            push(a, b, d, t)
+            for p in (a, b):
+                if not p.obj.fixed:
+                    k_of[p] = k_of.get(p, 0.0) + ke
+    _stiffer(summary, k_of)
     state.clear()
     state.update(kept)
+    young.clear()               # a young pair not in the lists has been d_t apart: grown up
+    young.update((key, r) for key, r in young_seen.items() if r < d_t)
+
+
+def bonded(a, b, slot_of):
+    """Two particles of one body that its own field leaves out of each
+    other's: lattice neighbours whose spring is there, or never was one
+    (the diagonals of an axial lattice)."""
+    off = tuple(j - i for i, j in zip(a.index, b.index))
+    if max(abs(o) for o in off) > 1:
+        return False
+    slot = slot_of.get(off)
+    return slot is None or a.springs[slot] is not None
+
+
+def smooth_bumper_forces(pairs, world, keys, cores, events, cracked, hysteretic, summary):
+    """``contact all``: the smoothed bumpers of every particle near another
+    body (or its own, cracked), from the ``pairs`` (a, b, d) closer than two
+    spacings (``voxels.find_pairs``), and the core bumpers of pairs closer
+    than ``contact.CORE``·l.  ``keys`` maps (particle id, body) to (δ_m,
+    offset), ``cores`` (id, id) to (δ_m, rest); both are updated.  Returns the
+    collision pair lists as {(object id, object id): [a, b, [(a, b, d)]]}.
+    """
+    dim = world.dim
+    broken, newly_cracked = events
+    slot_of = {off: d for d, off in enumerate(world.objects.head.directions)}
+    field = {}                                   # (pid, body) -> [φ, particle, body's object, [(q, d, w1, w2)]]
+    tension = {}                                 # (id, id) -> [a, b, d, pair tension]
+    extra = {}
+    freed = {tuple(sorted(pair)) for pair in broken}
+    kept_cores = {}
+    for a, b, d in pairs:
+        if a.obj.body == b.obj.body and bonded(a, b, slot_of):
+            continue
+        _note_closest(summary, a, b, d)
+        core = contact.CORE * min(a.obj.spacing, b.obj.spacing)
+        if d < core:                             # the core bumper: two particles never meet
+            key = (a.id, b.id) if a.id < b.id else (b.id, a.id)
+            dm, rest = cores.get(key, (0.0, core))
+            if key in freed or (a.obj.body == b.obj.body and a.obj.body in newly_cracked):
+                rest = min(rest, d)              # free to touch while already this close: young
+            rest = contact.young_rest(rest, d, core)
+            kc, ke = bumper_constants(a.obj.material, b.obj.material)
+            t, dm, energy = laws.tension(d - rest, dm, kc, ke, hysteretic)
+            summary.energy += energy
+            kept_cores[key] = (dm, rest)
+            pair = (a, b) if (a.obj.id, a.id) < (b.obj.id, b.id) else (b, a)
+            tension.setdefault((pair[0].id, pair[1].id), [pair[0], pair[1], d, 0.0])[3] += t
+            for p in (a, b):
+                if not p.obj.fixed:
+                    extra[p] = extra.get(p, 0.0) + ke
+        for p, q in ((a, b), (b, a)):
+            lq = q.obj.spacing
+            if d >= contact.SUPPORT * lq:
+                continue
+            w, w1, w2 = contact.weights(d, lq, dim)
+            entry = field.setdefault((p.id, q.obj.body), [0.0, p, q.obj, []])
+            entry[0] += w
+            entry[3].append((q, d, w1, w2))
+    cores.clear()                                # a core pair not seen is CORE·l apart: unloaded, grown up
+    cores.update(kept_cores)
+    partners = {}                                # a broken spring's ends: each adds to the other's field
+    for ia, ib in broken:
+        partners.setdefault(ia, set()).add(ib)
+        partners.setdefault(ib, set()).add(ia)
+    gap = min(obj.spacing for obj in world.objects)
+    for key, (phi, p, body_obj, contrib) in field.items():
+        lb = body_obj.spacing
+        s = contact.depth(phi, lb, dim)
+        dm, offset = keys.get(key, (0.0, 0.0))
+        if key[1] == p.obj.body and key[1] in newly_cracked:
+            offset = max(0.0, s)                 # the body's own field appears: absorb it
+        elif key[1] == p.obj.body and p.id in partners:
+            lost = sum(contact.weights(dd, lb, dim)[0] for q, dd, _, _ in contrib if q.id in partners[p.id])
+            offset += max(0.0, s) - max(0.0, contact.depth(phi - lost, lb, dim))
+        offset = contact.young_offset(offset, s)
+        c = s - offset
+        if c <= 0.0:
+            gap = min(gap, -c)
+            if offset > 0.0:
+                keys[key] = (0.0, offset)
+            else:
+                keys.pop(key, None)
+            continue
+        kc, ke = bumper_constants(p.obj.material, body_obj.material)
+        kc, ke = 0.5 * kc, 0.5 * ke
+        t, dm, energy = laws.tension(-c, dm, kc, ke, hysteretic)
+        summary.energy += energy
+        keys[key] = (dm, offset)
+        g1 = sum(w1 for _, _, w1, _ in contrib)
+        g2 = sum(w2 for _, _, _, w2 in contrib)
+        if not p.obj.fixed:
+            extra[p] = extra.get(p, 0.0) + contact.stiffness_bound(ke, t, g1, g2)
+        for q, dd, w1, w2 in contrib:
+            pair = (p, q) if (p.obj.id, p.id) < (q.obj.id, q.id) else (q, p)
+            entry = tension.setdefault((pair[0].id, pair[1].id), [pair[0], pair[1], dd, 0.0])
+            entry[3] += contact.pair_tension(t, w1)
+            if not q.obj.fixed:
+                extra[q] = extra.get(q, 0.0) + 2.0 * ke * g1 * w1 + abs(t) * w2
+    summary.contact_gap = min(summary.contact_gap, gap)
+    elements = {}
+    for a, b, d, t in tension.values():
+        summary.bumpers += 1
+        if d < summary.d_min:
+            summary.d_min = d
+        if t != 0.0 and d != 0.0:
+            push(a, b, d, t)
+        el = elements.setdefault((a.obj.id, b.obj.id), [a.obj, b.obj, []])
+        el[2].append((a, b, d))
+    _stiffer(summary, extra)
+    return elements
 
 
 def wall_forces(objects, lo, hi, d_t, hysteretic, state, summary):

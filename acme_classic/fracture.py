@@ -11,8 +11,11 @@ for separation (the chain algorithm of Figure 6) and redefining an object.
   axial neighbour is on the edge of the object now: an interior one becomes
   peripheral, goes into its voxel list and the object's peripheral list, and
   the peripheral count grows.  The object is flagged for a separation test.
-  Two particles whose spring just broke get no bumper force from each other
-  until they have once been farther apart than d_t (SPEC §5).
+  What a break lets touch that did not before (the pair itself, an exposed
+  particle, the pieces of a redefinition, a whole body under ``contact
+  all``) is recorded as an event for the contacts, which give those
+  bumpers a rest length or offset that stores nothing at first (SPEC §1,
+  "energy never comes from nowhere"; ``contact``).
 * **Testing for separation** (Figure 6).  A queue is seeded with one
   peripheral particle; a pointer walks the queue and appends each current
   particle's neighbours that were never queued; a running count of the
@@ -34,7 +37,7 @@ which piece a particle joins), so both engines list them alike.
 """
 
 from . import laws
-from .classes import AFFECTED_INTERIOR, AFFECTED_PERIPHERAL, PERIPHERAL, peripheral
+from .classes import EXPOSED_OF, peripheral
 from .objects import SimObject
 from .observer import NULL
 
@@ -43,9 +46,12 @@ class SpringCheck:
     """Called with each spring and its length as forces are found.
 
     Returns False when the spring broke (no force from it).  ``pending``
-    collects objects to test for separation, ``separated`` the particle pairs
-    whose spring broke and that have not been d_t apart since.  ``state`` is
-    the engine's ``RunState`` (its ``broken`` and ``dented`` counts).
+    collects objects to test for separation.  ``state`` is the engine's
+    ``RunState`` (its ``broken``, ``dented`` and ``cracked``).  Events for the
+    contacts, until they take them (``take_events``): ``broken_pairs`` (the
+    two particle ids of each broken spring), ``freed`` (particle id -> the
+    object id and peripheral-ness it had before an event let it touch more)
+    and ``newly_cracked`` (bodies that lost their first spring).
     """
 
     def __init__(self, world, state):
@@ -54,7 +60,9 @@ class SpringCheck:
         self.active = any(obj.material.dent > 0 or obj.material.fracture > 0 for obj in world.objects)
         self.pending = []
         self._pending_ids = set()
-        self.separated = set()
+        self.broken_pairs = []
+        self.freed = {}
+        self.newly_cracked = set()
 
     def __call__(self, spring, d):
         mat = spring.a.obj.material
@@ -75,10 +83,13 @@ class SpringCheck:
         a.k_sum -= spring.k_extn
         b.k_sum -= spring.k_extn
         self.state.broken += 1
-        self.separated.add((a.id, b.id))
-        self.separated.add((b.id, a.id))
+        self.broken_pairs.append((a.id, b.id))
+        if a.obj.body not in self.state.cracked:
+            self.state.cracked.add(a.obj.body)
+            self.newly_cracked.add(a.obj.body)
         for p in (a, b):
             if not peripheral(p.cls) and spring.axial:
+                self.freed.setdefault(p.id, (p.obj.id, False))
                 expose(self.world, p)
         obj = a.obj
         if obj.id not in self._pending_ids:
@@ -91,32 +102,20 @@ class SpringCheck:
         self._pending_ids.clear()
         return pending
 
-    def forget_separated(self, d_t):
-        """Drop pairs that have been farther apart than d_t."""
-        if not self.separated:
-            return
-        by_id = {}
-        for a_id, b_id in self.separated:
-            by_id.setdefault(a_id, None)
-            by_id.setdefault(b_id, None)
-        for p in self.world.particles():
-            if p.id in by_id:
-                by_id[p.id] = p
-        d_t2 = d_t * d_t
-        keep = set()
-        for a_id, b_id in self.separated:
-            a, b = by_id[a_id], by_id[b_id]
-            if sum((x - y) ** 2 for x, y in zip(a.pos, b.pos)) <= d_t2:
-                keep.add((a_id, b_id))
-        self.separated = keep
+    def take_events(self):
+        """(broken_pairs, freed, newly_cracked) since the last call."""
+        events = (self.broken_pairs, self.freed, self.newly_cracked)
+        self.broken_pairs, self.freed, self.newly_cracked = [], {}, set()
+        return events
 
 
 def expose(world, p):
     """An interior particle a fracture exposed becomes peripheral (ch. 5)."""
-    p.cls = AFFECTED_PERIPHERAL if p.cls == AFFECTED_INTERIOR else PERIPHERAL
+    p.cls = EXPOSED_OF[p.cls]                 # affected (or colliding) stays so
     obj = p.obj
     obj.append_peripheral(p)
-    world.voxels.insert(p)
+    if not world.voxels.all_particles:        # under contact all it is in its list already
+        world.voxels.insert(p)
 
 
 def chain_count(obj, log=None):
@@ -181,8 +180,12 @@ def find_pieces(obj):
     return pieces
 
 
-def redefine(world, obj, pieces):
-    """Replace ``obj`` in the object list by one object per piece."""
+def redefine(world, obj, pieces, freed=None):
+    """Replace ``obj`` in the object list by one object per piece.  ``freed``
+    (a dict) gets each particle's old object id and peripheral-ness."""
+    if freed is not None:
+        for p in obj.particles():
+            freed.setdefault(p.id, (obj.id, peripheral(p.cls)))
     world.voxels.remove_object(obj)
     after = obj.prev
     world.objects.remove(obj)
@@ -204,6 +207,7 @@ def redefine(world, obj, pieces):
             piece.append(p)
             if peripheral(p.cls):
                 piece.append_peripheral(p)
+            if peripheral(p.cls) or world.voxels.all_particles:
                 world.voxels.insert(p)
         piece.k_sum_max = max(p.k_sum for p in particles)
         world.objects.insert(piece, after=after)
@@ -222,7 +226,7 @@ def separate_broken_objects(world, check, observer=NULL):
         count, _ = chain_count(obj, observer.chain_start(obj))
         pieces = None
         if count < obj.n_peripheral:          # fewer reached than exist: broken
-            pieces = redefine(world, obj, find_pieces(obj))
+            pieces = redefine(world, obj, find_pieces(obj), check.freed)
             made += pieces
         observer.chain_end(obj, count, pieces)
     return made

@@ -14,6 +14,7 @@ METHODS = {
     "damping": (("thesis", "hysteretic"), "hysteretic", "thesis"),
     "timestep": (("thesis", "stable"), "stable", "thesis"),
     "springs": (("axial", "diagonal"), "diagonal", "axial"),
+    "contact": (("peripheral", "all"), "all", "peripheral"),
 }
 
 

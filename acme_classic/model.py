@@ -22,8 +22,8 @@ import os
 
 import numpy as np
 
-from . import creation
-from .classes import PERIPHERAL, UNDEFINED, peripheral
+from . import contact, creation
+from .classes import PERIPHERAL, UNDEFINED
 from .errors import SceneError
 from .methods import complete
 from .objects import ObjectList, define_object, define_particles
@@ -69,6 +69,10 @@ class World:
     def diagonal(self):
         return self.methods["springs"] == "diagonal"
 
+    @property
+    def contact_all(self):
+        return self.methods["contact"] == "all"
+
     def particles(self):
         for obj in self.objects:
             yield from obj.particles()
@@ -88,13 +92,14 @@ class World:
         """Define every object's particle nodes (``objects.define_particles``)
         and file the peripheral ones in the voxel lists (ch. 3)."""
         if self.voxels is None:
-            self.voxels = VoxelGrid(self.lo, self.hi, self.scene.voxels, self.d_t, (1.0 + self.fraction) * self.d_t)
+            every = self.contact_all
+            reach = contact.SUPPORT * self.d_t if every else (1.0 + self.fraction) * self.d_t
+            self.voxels = VoxelGrid(self.lo, self.hi, self.scene.voxels, self.d_t, reach, all_particles=every)
         for obj in self.objects:
             if obj.head is None:
                 define_particles(obj)
-            for p in obj.particles():
-                if peripheral(p.cls):
-                    self.voxels.insert(p)
+            for p in self.voxels.members(obj):
+                self.voxels.insert(p)
 
 
 def check_memory(scene, bytes_per_particle, engine_name):

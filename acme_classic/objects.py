@@ -144,6 +144,7 @@ class SimObject:
         self.dim = grid.dim
         self.directions = directions_
         self.first_pid = first_pid               # particle ids: first_pid .. in grid C order
+        self.body = oid                          # the scene object it is (a piece: its parent's)
         self.n_particles = n_particles
         self.n_peripheral = n_peripheral
         self.k_sum_max = 0.0                     # max over particles of Σ k_extn

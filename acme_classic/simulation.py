@@ -18,6 +18,14 @@ elastic + gravitational) is compared with the largest value it had in the
 first interval; more than 100 times that, or anything non-finite, stops the
 run with ``UnstableError`` naming the step and the option that would help.
 The frames written so far stay.
+
+No silent wrong answers: two things that are not instabilities but mean the
+answer is wrong are reported once each (``warnings``, and the ``warn``
+callback, which acme-sim points at stderr) and the run goes on: particles of
+two objects closer than a quarter of a lattice spacing (a contact overrun),
+and a total energy more than 5% above its start (no force of the model adds
+energy: springs and bumpers are conservative or dissipative, gravity is
+counted in the total).
 """
 
 import math
@@ -33,11 +41,13 @@ from .observer import NULL
 
 RUNAWAY = 100.0
 SHRUNK = 1e-10     # an interval this much shorter than the first: particles are meeting
+OVERRUN = 0.25     # particles of two objects closer than this many spacings: warn
+GAIN = 1.05        # total energy above this many times its start: warn
 
 
 class Simulation:
     def __init__(self, scene, engine="numpy", classic=False, methods=None,
-                 frames=None, interval=None, frame_time=None, observer=NULL):
+                 frames=None, interval=None, frame_time=None, observer=NULL, warn=None):
         self.scene = scene
         self.methods = scene.methods(classic, methods)
         self.frames = frames if frames is not None else scene.frames
@@ -55,6 +65,8 @@ class Simulation:
         self.state = self.engine.state          # time, step, dt, broken, dented
         self.energy_start = self.engine.energy()
         self.energy_ref = abs(self.energy_start)
+        self.warnings = {}          # kind -> message, each said once
+        self.warn = warn
         self.t_next = self.frame_time if self.frame_time else 1.0
 
     # -- stepping ------------------------------------------------------------
@@ -89,14 +101,37 @@ class Simulation:
             raise UnstableError(w.step, w.time,
                                 f"total energy {energy:.4g} is more than {RUNAWAY:g}x its first-interval value "
                                 f"{self.energy_ref:.4g}; " + self._remedy())
+        closest = self.engine.summary.closest
+        if closest is not None and closest[0] < OVERRUN:
+            self._warn("overrun", f"particles of '{closest[1]}' and '{closest[2]}' {closest[0]:.2f} l apart "
+                       f"at step {w.step}", "under a quarter of a lattice spacing: the contact is overrun; "
+                       + self._contact_remedy())
+        if self.energy_start > 0 and energy > GAIN * self.energy_start:
+            self._warn("energy", f"total energy {energy / self.energy_start:.3g}x its start at step {w.step}",
+                       "nothing in the model adds energy; " + self._remedy(contact=True))
 
-    def _remedy(self):
+    def _warn(self, kind, short, detail):
+        """Say ``short: detail`` once (``warn``); ``warnings[kind]`` keeps ``short`` for the summary."""
+        if kind not in self.warnings:
+            self.warnings[kind] = short
+            if self.warn:
+                self.warn(f"{short}: {detail}")
+
+    def _contact_remedy(self):
+        if self.methods["contact"] == "peripheral":
+            return "the thesis's contact between peripheral particles lets particles through: use --contact all"
+        return "give the objects more cells or lower the impact speed"
+
+    def _remedy(self, contact=False):
         m = self.methods
         tips = []
         if m["timestep"] == "thesis":
             tips.append("the thesis timestep rule ignores stiffness: use --timestep stable")
         if m["integrator"] == "thesis":
             tips.append("the thesis integrator gains energy every step: use --integrator verlet")
+        if contact and m["contact"] == "peripheral":
+            tips.append("the thesis's contact lets particles through and pieces meet inside each other: "
+                        "use --contact all")
         if not tips:
             tips.append(f"lower 'fraction' (now {self.world.fraction:g}) or give the objects more cells")
         return "; ".join(tips)

@@ -2,7 +2,8 @@
 
 ``RunState`` holds the counters of a run: the simulated time, the number of
 intervals stepped, the last interval's t, and the springs broken and dented
-since the start (SPEC §3 ``broken``, ``dented``).  Each engine owns one; the
+since the start (SPEC §3 ``broken``, ``dented``), and which of the scene's
+objects (bodies, with all their pieces) have cracked.  Each engine owns one; the
 per-particle state (positions, velocities, accelerations, classes) lives in
 the engine's own form: the particle nodes for the linked engine, arrays for
 the numpy engine.  ``Activity`` is what the chapter 4 timestep needs to know
@@ -10,7 +11,7 @@ of each object's motion: how many of its particles are affected, and
 whether it is in a collision.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 
 @dataclass
@@ -20,6 +21,7 @@ class RunState:
     dt: float = 0.0
     broken: int = 0
     dented: int = 0
+    cracked: set = field(default_factory=set)      # bodies (scene objects) that have lost a spring
 
 
 @dataclass

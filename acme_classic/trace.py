@@ -27,9 +27,9 @@ reaches into the engine's work except to read.
 import math
 import sys
 
-from . import creation, laws, timestep
+from . import contact, creation, laws, timestep
 from .classes import NAME, affected
-from .forces import bumper_constants
+from .forces import bonded, bumper_constants
 from .objects import count_springs
 from .observer import Observer
 from .scene import TYPE_NAMES
@@ -173,12 +173,14 @@ class Tracer(Observer):
         if not self.on("collisions"):
             return
         elements = list(collisions)
+        which = "" if world.contact_all else " peripheral"
+        reach = "2*d_t" if world.contact_all else "(1+p)*d_t"
         if elements:
             near = ""
         elif collisions.gap < world.voxels.clip:
-            near = f"; the nearest peripheral pair of two objects is {_g(collisions.gap)} apart"
+            near = f"; the nearest{which} pair of two objects is {_g(collisions.gap)} apart"
         else:
-            near = f"; no peripheral pair of two objects within (1+p)*d_t = {_g(world.voxels.clip)}"
+            near = f"; no{which} pair of two objects within {reach} = {_g(world.voxels.clip)}"
         self.say(f"collision list at step {self.step}: {len(elements)} element(s), d_t = {_g(world.d_t)}{near}")
         for el in elements:
             self.say(f"  '{el.obj_a.name}' x '{el.obj_b.name}': {len(el.pairs)} pair(s)")
@@ -302,21 +304,116 @@ def force_terms(world, engine, p):
         f = [t / dist * (b - a) for a, b in zip(p.pos, q.pos)] if dist else zero
         terms.append((f"spring {label:<6} to {q.id:<5} d = {dist:<10.6g} rest {s.rest:<8.6g} "
                       f"d-l = {_g4(delta):<10} T = {_g4(t):<10} f = {_vec(f)}", f))
-    for el in engine.collisions or ():
-        kc, ke = bumper_constants(el.obj_a.material, el.obj_b.material)
-        for a, b, dist in el.pairs:
-            if p is not a and p is not b:
-                continue
-            other = b if p is a else a
-            delta = dist - world.d_t
-            t = laws.tension(delta, engine.bumper_state.get((a.id, b.id), 0.0), kc, ke, hysteretic)[0]
-            f = [t / dist * (y - x) for x, y in zip(p.pos, other.pos)] if dist else zero
-            terms.append((f"bumper with {other.id:<4} ('{other.obj.name}') d = {dist:<10.6g} d_t {_g(world.d_t)}  "
-                          f"k_new = {_g(kc)} T = {_g4(t):<10} f = {_vec(f)}", f))
+    if world.contact_all:
+        terms += smooth_terms(world, engine, p)
+    else:
+        for el in engine.collisions or ():
+            kc, ke = bumper_constants(el.obj_a.material, el.obj_b.material)
+            for a, b, dist in el.pairs:
+                if p is not a and p is not b:
+                    continue
+                other = b if p is a else a
+                key = (a.id, b.id) if a.id < b.id else (b.id, a.id)
+                rest = engine.young.get(key, world.d_t)
+                t = laws.tension(dist - rest, engine.bumper_state.get(key, 0.0), kc, ke, hysteretic)[0]
+                f = [t / dist * (y - x) for x, y in zip(p.pos, other.pos)] if dist else zero
+                young = f" (young, rest {_g(rest)})" if rest < world.d_t else ""
+                terms.append((f"bumper with {other.id:<4} ('{other.obj.name}') d = {dist:<10.6g} d_t {_g(world.d_t)}{young}  "
+                              f"k_new = {_g(kc)} T = {_g4(t):<10} f = {_vec(f)}", f))
     if any(world.gravity):
         g = [p.mass * x for x in world.gravity]
         terms.append((f"gravity m*g = {_vec(g)}", g))
     return terms
+
+
+def smooth_field(world, cracked):
+    """Every smoothed bumper's field (``contact``), recomputed pair by pair
+    over all particles: {(pid, body): [φ, the body's object, [(q, d, ds/dr)]]}."""
+    ps = list(world.particles())
+    slot_of = {off: d for d, off in enumerate(world.objects.head.directions)}
+    field = {}
+    for i, a in enumerate(ps):
+        for b in ps[i + 1:]:
+            if a.obj is b.obj and a.obj.body not in cracked:
+                continue
+            if a.obj.body == b.obj.body and bonded(a, b, slot_of):
+                continue
+            d = math.dist(a.pos, b.pos)
+            for x, y in ((a, b), (b, a)):
+                if d < contact.SUPPORT * y.obj.spacing:
+                    w, w1, _ = contact.weights(d, y.obj.spacing, world.dim)
+                    entry = field.setdefault((x.id, y.obj.body), [0.0, y.obj, []])
+                    entry[0] += w
+                    entry[2].append((y, d, w1))
+    return field
+
+
+def smooth_terms(world, engine, p):
+    """Figure 5's bumper terms under ``contact all``: p's own smoothed bumpers
+    (pressed by another body, or its own when cracked), its share of the
+    bumpers it presses, and its core bumpers."""
+    cracked = engine.state.cracked
+    if getattr(engine, "_trace_field", (None,))[0] != engine.state.step:
+        engine._trace_field = (engine.state.step, smooth_field(world, cracked))
+    field = engine._trace_field[1]
+    hysteretic = engine.hysteretic
+    terms = []
+
+    def tension_of(key, x, body_obj, phi):
+        s = contact.depth(phi, body_obj.spacing, world.dim)
+        dm, offset = engine.keys.get(key, (0.0, 0.0))
+        c = s - offset
+        if c <= 0.0:
+            return None, s, offset
+        kc, ke = bumper_constants(x.obj.material, body_obj.material)
+        return laws.tension(-c, dm, 0.5 * kc, 0.5 * ke, hysteretic)[0], s, offset
+
+    for (pid, body), (phi, body_obj, contrib) in sorted(field.items(), key=lambda kv: kv[0][1]):
+        if pid != p.id:
+            continue
+        t, s, offset = tension_of((pid, body), p, body_obj, phi)
+        if t is None:
+            continue
+        f = [0.0] * world.dim
+        for q, d, w1 in contrib:
+            tp = contact.pair_tension(t, w1)
+            f = [x + tp / d * (y - z) for x, y, z in zip(f, q.pos, p.pos)]
+        terms.append((f"bumper in the field of '{body_obj.name}': phi = {_g4(phi)}, depth s = {_g4(s)}, "
+                      f"offset {_g4(offset)}, T = {_g4(t)}, through {len(contrib)} pairs: f = {_vec(f)}", f))
+    shares = {}
+    for (qid, body), (phi, body_obj, contrib) in field.items():
+        if qid == p.id:
+            continue
+        for q_, d, w1 in contrib:
+            if q_ is not p:
+                continue
+            owner = _particle(world, qid)
+            t, _, _ = tension_of((qid, body), owner, body_obj, phi)
+            if t is None:
+                continue
+            tp = contact.pair_tension(t, w1)
+            entry = shares.setdefault(owner.obj.name, [0, [0.0] * world.dim])
+            entry[0] += 1
+            entry[1] = [a + tp / d * (y - z) for a, y, z in zip(entry[1], owner.pos, p.pos)]
+    for name, (n, f) in sorted(shares.items()):
+        terms.append((f"pressing {n} bumper(s) of '{name}': f = {_vec(f)}", f))
+    for (ia, ib), (dm, rest) in sorted(engine.cores.items()):
+        if p.id not in (ia, ib):
+            continue
+        q = _particle(world, ib if ia == p.id else ia)
+        d = math.dist(p.pos, q.pos)
+        kc, ke = bumper_constants(p.obj.material, q.obj.material)
+        t = laws.tension(d - rest, dm, kc, ke, hysteretic)[0]
+        f = [t / d * (y - z) for y, z in zip(q.pos, p.pos)] if d else [0.0] * world.dim
+        terms.append((f"core bumper with {q.id} d = {_g(d)} rest {_g(rest)} T = {_g4(t)} f = {_vec(f)}", f))
+    return terms
+
+
+def _particle(world, pid):
+    for p in world.particles():
+        if p.id == pid:
+            return p
+    raise KeyError(pid)
 
 
 def sum_forces(world, engine, p):

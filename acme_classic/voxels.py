@@ -16,6 +16,14 @@ peripheral lists, and the collision list with its collision pair lists.
 * Every pair within d_t goes on the collision pair list of the collision-list
   element for its two objects, and both particles become ``COLLIDING``.
 
+Deviation (``contact all``, the default): the lists hold every particle,
+interior ones included, because once a surface is pressed hard a particle
+can meet the other object's interior, and the smoothed bumpers (``contact``)
+need the particles of the other body within two spacings of each one
+(``find_pairs``); a cracked body's own particles are compared with each
+other too.  The collision list then holds the pairs through which a bumper
+pushes.
+
 Deviation: when a voxel is narrower than d_t the thesis's 26 neighbours would
 miss pairs, so the neighbourhood is widened to r = ceil((1 + p)·d_t / voxel
 size) voxels each way (r = 1, the thesis's case, whenever voxels are at least
@@ -35,10 +43,12 @@ from .classes import AFFECTED_PERIPHERAL, COLLIDING
 
 class VoxelGrid:
     """``n`` voxels per axis over the scene box; ``lists[voxel][object id]`` is
-    the head of that voxel's list of the object's peripheral particles."""
+    the head of that voxel's list of the object's peripheral particles (every
+    particle when ``all_particles``)."""
 
-    def __init__(self, lo, hi, n, d_t, clip=None):
+    def __init__(self, lo, hi, n, d_t, clip=None, all_particles=False):
         self.lo, self.hi, self.n = lo, hi, n
+        self.all_particles = all_particles
         self.dim = len(lo)
         self.size = tuple((h - l) / n for l, h in zip(lo, hi))
         # Pairs closer than ``clip`` (≥ d_t) are always compared, so the
@@ -83,16 +93,20 @@ class VoxelGrid:
                 p.vnext.vprev = p.vprev
         p.vprev = p.vnext = p.voxel = None
 
+    def members(self, obj):
+        """The particles of ``obj`` the lists hold."""
+        return obj.particles() if self.all_particles else obj.peripherals()
+
     def update(self, obj):
-        """Re-file every peripheral particle of ``obj`` whose voxel changed."""
-        for p in obj.peripherals():
+        """Re-file every listed particle of ``obj`` whose voxel changed."""
+        for p in self.members(obj):
             v = self.voxel_of(p.pos)
             if v != p.voxel:
                 self.remove(p)
                 self.insert(p)
 
     def remove_object(self, obj):
-        for p in obj.peripherals():
+        for p in self.members(obj):
             self.remove(p)
 
     def walk(self, head):
@@ -154,12 +168,10 @@ class CollisionList:
         return {obj.id for el in self for obj in (el.obj_a, el.obj_b)}
 
 
-def detect_collisions(voxels, objects, d_t, separated=None):
+def detect_collisions(voxels, objects, d_t):
     """Build the collision list (ch. 3) from the voxel lists.
 
-    ``separated`` is a set of particle-id pairs that must not get a bumper
-    spring yet (a spring between them just broke; SPEC §5).  Returns the
-    collision list; pair particles are marked ``COLLIDING`` (its
+    Returns the collision list; pair particles are marked ``COLLIDING`` (its
     ``object_ids`` are the colliding objects).  Particles colliding in the
     last interval but not in this one fall back to ``AFFECTED_PERIPHERAL``.
     """
@@ -185,7 +197,7 @@ def detect_collisions(voxels, objects, d_t, separated=None):
                 for idb, head_b in there.items():
                     if ida == idb or (there is here and idb < ida):
                         continue
-                    gap2 = _compare(voxels, collisions, head_a, head_b, d_t2, separated, gap2)
+                    gap2 = _compare(voxels, collisions, head_a, head_b, d_t2, gap2)
     collisions.gap = math.sqrt(gap2)
     for el in collisions:
         for a, b, _ in el.pairs:
@@ -193,7 +205,7 @@ def detect_collisions(voxels, objects, d_t, separated=None):
     return collisions
 
 
-def _compare(voxels, collisions, head_a, head_b, d_t2, separated, gap2):
+def _compare(voxels, collisions, head_a, head_b, d_t2, gap2):
     """Compare every particle of one voxel list with every one of another.
     Returns the smallest squared distance seen (and ``gap2``)."""
     el = None
@@ -211,9 +223,41 @@ def _compare(voxels, collisions, head_a, head_b, d_t2, separated, gap2):
                     first, second = b, a
                 else:
                     first, second = a, b
-                if separated and (first.id, second.id) in separated:
-                    continue
                 if el is None:
                     el = collisions.element(first.obj, second.obj)
                 el.pairs.append((first, second, math.sqrt(d2)))
     return gap2
+
+
+def find_pairs(voxels, radius, cracked):
+    """``contact all``: every pair (a, b, d) of listed particles closer than
+    ``radius``: of different objects, or of one object whose body is in
+    ``cracked``; walked voxel by voxel, each pair once."""
+    r2 = radius * radius
+    lists = voxels.lists
+    origin = (0,) * voxels.dim
+    pairs = []
+    for v, here in lists.items():
+        for off in voxels.forward:
+            w = tuple(a + b for a, b in zip(v, off))
+            there = here if off == origin else lists.get(w)
+            if not there:
+                continue
+            for ida, head_a in here.items():
+                for idb, head_b in there.items():
+                    if there is here and idb < ida:
+                        continue
+                    if ida == idb and head_a.obj.body not in cracked:
+                        continue                  # an intact object cannot touch itself
+                    same_list = there is here and ida == idb
+                    for i, a in enumerate(voxels.walk(head_a)):
+                        pa = a.pos
+                        for j, b in enumerate(voxels.walk(head_b)):
+                            if same_list and j <= i:
+                                continue
+                            d2 = 0.0
+                            for x, y in zip(pa, b.pos):
+                                d2 += (x - y) * (x - y)
+                            if d2 < r2:
+                                pairs.append((a, b, math.sqrt(d2)))
+    return pairs

@@ -24,14 +24,17 @@ def test_build_world_defines_every_object_in_order():
     assert not world.has_nodes and world.voxels is None            # what it is, not what it does
 
 
-def test_make_nodes_files_every_peripheral_particle_once():
-    world = build_world(parse(TWO), {"springs": "axial"})
+@pytest.mark.parametrize("contact", ["peripheral", "all"])
+def test_make_nodes_files_the_particles_that_can_touch_once(contact):
+    """The voxel lists hold the peripheral particles (the thesis), or every
+    particle under ``contact all``."""
+    world = build_world(parse(TWO), {"springs": "axial", "contact": contact})
     world.make_nodes()
     ids = [p.id for p in world.particles()]
     assert ids == list(range(world.particle_count()))
     counts = world.voxels.count()
     for p in world.particles():
-        assert counts.get(p.id, 0) == (1 if peripheral(p.cls) else 0)
+        assert counts.get(p.id, 0) == (1 if peripheral(p.cls) or contact == "all" else 0)
     assert all(len(p.neighbours) == 4 for p in world.particles())
 
 

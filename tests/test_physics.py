@@ -27,10 +27,12 @@ def max_strain(obj):
 
 
 def check_voxel_lists(world):
+    """Every particle the lists hold (peripheral ones; all under contact all)
+    is in exactly one list, its own voxel's; no other particle is in one."""
     counts = world.voxels.count()
     for obj in world.objects:
         for p in obj.particles():
-            if peripheral(p.cls):
+            if peripheral(p.cls) or world.voxels.all_particles:
                 assert counts.get(p.id) == 1, f"particle {p.id} in {counts.get(p.id)} voxel lists"
                 assert p.voxel == world.voxels.voxel_of(p.pos)
             else:

@@ -3,6 +3,7 @@
 
 import pytest
 
+from acme_classic import methods
 from acme_classic.cli import sim_main
 from acme_classic.scene import parse_scene_text
 
@@ -125,10 +126,12 @@ def test_keywords_are_case_insensitive_and_comments_ignored():
 
 def test_methods_precedence():
     scene = parse_scene_text(insert(insert(GOOD, 2, "classic yes"), 3, "integrator verlet"), "s")
-    assert scene.methods() == {"integrator": "verlet", "damping": "thesis", "timestep": "thesis", "springs": "axial"}
+    assert scene.methods() == dict(methods.classic(), integrator="verlet")
+    assert methods.classic() == {"integrator": "thesis", "damping": "thesis", "timestep": "thesis", "springs": "axial",
+                                 "contact": "peripheral"}
     plain = parse_scene_text(GOOD, "s")
     assert plain.methods() == {"integrator": "verlet", "damping": "hysteretic", "timestep": "stable",
-                               "springs": "diagonal"}
+                               "springs": "diagonal", "contact": "all"}
     assert plain.methods(classic_flag=True, overrides={"springs": "diagonal"})["springs"] == "diagonal"
     assert plain.methods(classic_flag=True)["damping"] == "thesis"
 

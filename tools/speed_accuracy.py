@@ -28,16 +28,17 @@ import time
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
 
+from acme_classic import methods as _methods            # noqa: E402
 from acme_classic.errors import UnstableError          # noqa: E402
 from acme_classic.scene import parse_scene_text        # noqa: E402
 from acme_classic.simulation import Simulation         # noqa: E402
 from helpers import contact_time, rod_wave_speed, rods_scene   # noqa: E402
 
 METHODS = {
-    "classic (1991)": {"integrator": "thesis", "damping": "thesis", "timestep": "thesis", "springs": "axial"},
-    "verlet+stable, axial": {"integrator": "verlet", "damping": "hysteretic", "timestep": "stable", "springs": "axial"},
-    "default (verlet+stable, diagonal)": {"integrator": "verlet", "damping": "hysteretic", "timestep": "stable",
-                                          "springs": "diagonal"},
+    "classic (1991)": _methods.classic(),
+    # the thesis's lattice and contact with the fixed integrator, damping and timestep
+    "verlet+stable, axial": dict(_methods.defaults(), springs="axial", contact="peripheral"),
+    "default (verlet+stable, diagonal)": _methods.defaults(),
 }
 COLOURS = [(220, 60, 50), (60, 140, 220), (40, 170, 90), (200, 150, 30)]
 

@@ -32,12 +32,14 @@ interval: symplectic, second order, energy bounded.
 """
 
 
-from .. import forces, timestep
-from ..classes import AFFECTED_OF, COLLIDING, INTERIOR, PERIPHERAL, SETTLED_OF, TEMPORARY_OF, affected
+from .. import contact, forces, timestep
+from ..classes import (AFFECTED_OF, INTERIOR, PERIPHERAL, RELEASED_OF, SETTLED_OF, TEMPORARY_OF, affected,
+                       colliding, colliding_of, peripheral)
 from ..fracture import SpringCheck, separate_broken_objects
+from ..objects import count_springs
 from ..observer import NULL
 from ..state import Activity
-from ..voxels import detect_collisions
+from ..voxels import CollisionList, detect_collisions, find_pairs
 from .base import Engine, Measure
 
 
@@ -51,7 +53,10 @@ class LinkedEngine(Engine):
         super().__init__(world, observer)
         if not world.has_nodes:
             world.make_nodes()
-        self.bumper_state = {}          # (id_a, id_b) -> δ_m of a bumper spring
+        self.bumper_state = {}          # (id_a, id_b) -> δ_m of a bumper spring (contact peripheral)
+        self.young = {}                 # (id_a, id_b) -> rest length of a young bumper (contact peripheral)
+        self.keys = {}                  # (id, body) -> (δ_m, offset) of a smoothed bumper (contact all)
+        self.cores = {}                 # (id_a, id_b) -> (δ_m, rest) of a core bumper (contact all)
         self.wall_state = {}            # (id, axis, side) -> δ_m of a wall bumper
         self.spring_check = SpringCheck(world, self.state)
         self.collisions = None
@@ -59,16 +64,21 @@ class LinkedEngine(Engine):
         self.kinetic = 0.0
         self.s_max = 0.0
         self._activity = {}             # object id -> Activity
+        present = {}
         for obj in world.objects:
             self._count(obj)
+            present[obj.body] = present.get(obj.body, 0) + sum(1 for _ in obj.springs())
+        for obj in world.objects:       # a world handed over with springs already broken
+            if present[obj.body] < count_springs(obj.grid, obj.directions):
+                self.state.cracked.add(obj.body)
         self._measure_motion()
         self.evaluate()
 
-    def _count(self, obj, colliding=False):
+    def _count(self, obj, hit=False):
         """An object's activity from its particles' classes."""
         n = sum(1 for p in obj.particles() if affected(p.cls))
-        colliding = colliding or any(p.cls == COLLIDING for p in obj.particles())
-        self._activity[obj.id] = Activity(n, colliding)
+        hit = hit or any(colliding(p.cls) for p in obj.particles())
+        self._activity[obj.id] = Activity(n, hit)
 
     def activity(self):
         return [(obj, self._activity[obj.id]) for obj in self.world.objects]
@@ -85,14 +95,20 @@ class LinkedEngine(Engine):
                 p.acc = list(g)
         for obj in w.objects:
             w.voxels.update(obj)
-        self.spring_check.forget_separated(w.d_t)
-        self.collisions = detect_collisions(w.voxels, w.objects, w.d_t, self.spring_check.separated)
-        colliding = self.collisions.object_ids()
-        self.observer.voxels(w)
-        self.observer.collisions(w, self.collisions)
+        broken, freed, newly_cracked = self.spring_check.take_events()
         summary = forces.ForceSummary()
-        summary.contact_gap = self.collisions.gap - w.d_t
-        forces.bumper_forces(self.collisions, w.d_t, self.hysteretic, self.bumper_state, summary)
+        if w.contact_all:
+            self.collisions = self._smooth_contacts(summary, broken, newly_cracked)
+            self.observer.voxels(w)
+            self.observer.collisions(w, self.collisions)
+        else:
+            self.collisions = detect_collisions(w.voxels, w.objects, w.d_t)
+            self._young_pairs(freed)
+            self.observer.voxels(w)
+            self.observer.collisions(w, self.collisions)
+            summary.contact_gap = self.collisions.gap - w.d_t
+            forces.bumper_forces(self.collisions, w.d_t, self.hysteretic, self.bumper_state, self.young, summary)
+        colliding = self.collisions.object_ids()
         if w.boundary == "wall":
             colliding |= forces.wall_forces(w.objects, w.lo, w.hi, w.d_t, self.hysteretic, self.wall_state, summary)
         for obj in w.objects:
@@ -107,6 +123,41 @@ class LinkedEngine(Engine):
         if self.spring_check.pending:
             for piece in separate_broken_objects(w, self.spring_check, self.observer):
                 self._count(piece)
+
+    def _smooth_contacts(self, summary, broken, newly_cracked):
+        """``contact all``: the smoothed bumpers (``forces.smooth_bumper_forces``)
+        and the collision list of the pairs they push through."""
+        w = self.world
+        for p in w.particles():
+            if colliding(p.cls):
+                p.cls = RELEASED_OF[p.cls]
+        pairs = find_pairs(w.voxels, w.voxels.clip, self.state.cracked)
+        elements = forces.smooth_bumper_forces(pairs, w, self.keys, self.cores, (broken, newly_cracked),
+                                               self.state.cracked, self.hysteretic, summary)
+        collisions = CollisionList()
+        collisions.gap = min((d for a, b, d in pairs if a.obj.id != b.obj.id), default=w.voxels.clip)
+        for (ida, idb), (oa, ob, found) in sorted(elements.items()):
+            el = collisions.element(oa, ob)
+            el.pairs.extend(found)
+            for a, b, _ in found:
+                for p in (a, b):
+                    if not colliding(p.cls):
+                        p.cls = colliding_of(peripheral(p.cls))
+        return collisions
+
+    def _young_pairs(self, freed):
+        """``contact peripheral``: pairs an event (an exposed particle, a
+        redefinition) let touch while closer than d_t get a young bumper
+        whose rest length is their distance (``contact.young_rest``)."""
+        if not freed:
+            return
+        for el in self.collisions:
+            for a, b, d in el.pairs:
+                if a.id not in freed and b.id not in freed:
+                    continue
+                (oa, pa), (ob, pb) = (freed.get(p.id, (p.obj.id, True)) for p in (a, b))
+                if not (oa != ob and pa and pb):              # it could not touch before
+                    self.young.setdefault((a.id, b.id) if a.id < b.id else (b.id, a.id), d)
 
     # -- step 2: the update (5.5)-(5.6) ------------------------------------
     def _update(self, dt, kick):

@@ -25,21 +25,6 @@ class Bridge:
             w.make_nodes()          # the literal fracture code walks them
         self.nodes = {p.id: p for p in w.particles()} if w.has_nodes else None
 
-    def separated(self):
-        """Particle pairs whose spring broke and that have not been d_t apart since."""
-        return self.check.separated
-
-    def forget_separated(self):
-        eng = self.eng
-        sep = self.check.separated
-        if not sep:
-            return
-        pairs = np.array(sorted(sep), dtype=np.int64)
-        ga, gb = eng.g_of_pid[pairs[:, 0]], eng.g_of_pid[pairs[:, 1]]
-        diff = eng.q[:, gb] - eng.q[:, ga]
-        near = np.einsum("ij,ij->j", diff, diff) <= eng.world.d_t ** 2
-        self.check.separated = {(int(x), int(y)) for (x, y), k in zip(pairs, near) if k}
-
     def break_springs(self, broken):
         """Remove broken springs in the linked engine's order (particle, slot),
         through ``SpringCheck.break_spring``; the arrays follow."""

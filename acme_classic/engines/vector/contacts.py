@@ -13,8 +13,9 @@ Contact state kept from interval to interval (``Contacts``):
 
     per_g          (P,) int64   nodes of peripheral particles
     pairs          (a, b, d)    this evaluation's collision pairs: nodes, nodes, distances
-    bumper_keys    (B,) int64   pid_a·N + pid_b of the bumper springs in contact, sorted
+    bumper_keys    (B,) int64   min(pid)·N + max(pid) of the bumper springs in contact, sorted
     bumper_dm      (B,) float64 their hysteretic δ_m
+    young_keys     (Y,) int64   the same code for young bumpers, sorted; young_rest (Y,) their rest lengths
     wall_state     {(pid, axis, side): δ_m}
 """
 
@@ -22,7 +23,7 @@ import math
 
 import numpy as np
 
-from ... import laws
+from ... import contact, laws
 from ...classes import COLLIDING, peripheral
 
 EMPTY = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
@@ -33,6 +34,8 @@ class Contacts:
         self.eng = eng
         self.bumper_keys = np.zeros(0, dtype=np.int64)
         self.bumper_dm = np.zeros(0)
+        self.young_keys = np.zeros(0, dtype=np.int64)
+        self.young_rest = np.zeros(0)
         self.wall_state = {}
         self.pairs = EMPTY
         self.peripherals_changed()
@@ -81,13 +84,35 @@ class Contacts:
         gap = math.sqrt(min(float(d2.min()), clip * clip)) if len(d2) else clip
         close = d2 < d_t * d_t
         a, b, d = a[close], b[close], np.sqrt(d2[close])
-        separated = eng.bridge.separated()
-        if separated and len(a):
-            pa, pb = eng.pid_of[a], eng.pid_of[b]
-            ok = np.array([(int(x), int(y)) not in separated for x, y in zip(pa, pb)], dtype=bool)
-            a, b, d = a[ok], b[ok], d[ok]
         order = np.lexsort((eng.pid_of[b], eng.pid_of[a]))
         return (a[order], b[order], d[order]), gap
+
+    def code(self, a, b):
+        """min(pid)·N + max(pid) of node pairs: a pair's key whatever its order."""
+        pa, pb = self.eng.pid_of[a], self.eng.pid_of[b]
+        return np.minimum(pa, pb) * len(self.eng.g_of_pid) + np.maximum(pa, pb)
+
+    def young_pairs(self, pa, pb, pd, freed):
+        """Pairs an event let touch while closer than d_t: a young bumper with
+        their distance as rest length (``contact.young_rest``)."""
+        if not freed or not len(pa):
+            return
+        eng = self.eng
+        ids = np.fromiter(freed, dtype=np.int64, count=len(freed))
+        near = np.isin(eng.pid_of[pa], ids) | np.isin(eng.pid_of[pb], ids)
+        codes, rests = [], []
+        for a, b, d in zip(pa[near], pb[near], pd[near]):
+            (oa, per_a), (ob, per_b) = (freed.get(int(eng.pid_of[g]), (eng.objs[eng.obj_of[g]].id, True))
+                                        for g in (a, b))
+            if not (oa != ob and per_a and per_b):              # it could not touch before
+                codes.append(int(self.code(a, b)))
+                rests.append(float(d))
+        if codes:
+            old = ~np.isin(codes, self.young_keys)
+            keys = np.concatenate([self.young_keys, np.array(codes)[old]])
+            rest = np.concatenate([self.young_rest, np.array(rests)[old]])
+            order = np.argsort(keys)
+            self.young_keys, self.young_rest = keys[order], rest[order]
 
     def _near_other_objects(self, clip):
         """The peripheral nodes that could be within ``clip`` of another
@@ -133,14 +158,26 @@ class Contacts:
         w = eng.world
         if len(pa) == 0:
             self.bumper_keys, self.bumper_dm = np.zeros(0, np.int64), np.zeros(0)
+            self.young_keys, self.young_rest = np.zeros(0, np.int64), np.zeros(0)
             return
         sa, sb = eng.obj_of[pa], eng.obj_of[pb]
         kc = laws.series(eng.obj_kc[sa], eng.obj_kc[sb])                  # (5.2)
         ke = laws.series(eng.obj_ke[sa], eng.obj_ke[sb])
         summary.d_min = min(summary.d_min, float(pd.min()))
-        delta = pd - w.d_t                                                # (5.3)
+        ratio = pd / np.minimum(eng.obj_spacing[sa], eng.obj_spacing[sb])
+        i = int(np.argmin(ratio))
+        summary.closest = (float(ratio[i]), eng.objs[sa[i]].name, eng.objs[sb[i]].name)
+        keys = self.code(pa, pb)
+        rest = np.full(len(pd), w.d_t)
+        if len(self.young_keys):
+            pos = np.minimum(np.searchsorted(self.young_keys, keys), len(self.young_keys) - 1)
+            hit = self.young_keys[pos] == keys
+            rest[hit] = contact.young_rest_array(self.young_rest[pos[hit]], pd[hit], w.d_t)
+            young = rest[hit] < w.d_t        # a young pair not in the list has been d_t apart: grown up
+            order = np.argsort(keys[hit][young])
+            self.young_keys, self.young_rest = keys[hit][young][order], rest[hit][young][order]
+        delta = pd - rest                                                 # (5.3)
         if eng.hysteretic:
-            keys = eng.pid_of[pa] * len(eng.g_of_pid) + eng.pid_of[pb]
             dm = np.zeros(len(keys))
             if len(self.bumper_keys):
                 pos = np.searchsorted(self.bumper_keys, keys)
@@ -153,13 +190,9 @@ class Contacts:
         else:
             t, energy = laws.tension_thesis_array(delta, kc, ke)
         summary.energy += float(energy.sum())
+        eng.push_pairs(pa, pb, pd, t)                                     # (5.4)
         nz = pd != 0.0
-        scale = np.where(nz, t / np.where(nz, pd, 1.0), 0.0)
-        diff = eng.q[:, pb] - eng.q[:, pa]
         ma, mb = ~eng.obj_fixed[sa] & nz, ~eng.obj_fixed[sb] & nz
-        for axis in range(eng.dim):                                       # (5.4)
-            np.add.at(eng.a[axis], pa[ma], (scale / eng.mass_g[pa])[ma] * diff[axis, ma])
-            np.subtract.at(eng.a[axis], pb[mb], (scale / eng.mass_g[pb])[mb] * diff[axis, mb])
         ids = np.concatenate([pa[ma], pb[mb]])
         if len(ids):
             uniq, inv = np.unique(ids, return_inverse=True)

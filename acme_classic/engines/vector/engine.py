@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from ...classes import (AFFECTED_INTERIOR, AFFECTED_OF, AFFECTED_PERIPHERAL, COLLIDING, INTERIOR,
-                        PERIPHERAL, affected)
+                        PERIPHERAL, affected, colliding)
 from ...forces import ForceSummary
 from ...objects import directions
 from ...observer import NULL
@@ -34,6 +34,7 @@ from ..base import Engine, Measure
 from . import layout
 from .bridge import Bridge
 from .contacts import Contacts
+from .field import SmoothContacts
 from .springs import SpringPass
 
 
@@ -59,6 +60,7 @@ class VectorEngine(Engine):
         else:
             layout.fill_from_nodes(self, nodes)
         layout.link_springs(self)
+        expected = [sum(int(self.alive[d][lat.segment].sum()) for d in range(len(self.half))) for lat in self.lattices]
         nd = len(self.half)
         self.dm = [np.zeros(self.G) for _ in range(nd)] if self.hysteretic else None
         self.rest = None
@@ -69,10 +71,14 @@ class VectorEngine(Engine):
                     self.rest[d][lat.segment] = lat.rest0[d]
         if nodes is not None:
             layout.springs_from_nodes(self, nodes)
+            for lat, n in zip(self.lattices, expected):   # a world handed over with springs already broken
+                if sum(int(self.alive[d][lat.segment].sum()) for d in range(nd)) < n:
+                    self.state.cracked.add(lat.obj.body)
         self.gravity = np.array(world.gravity, dtype=np.float64)
         self.springs = SpringPass(self)
         self.objects_changed()
         self.contacts = Contacts(self)
+        self.field = SmoothContacts(self) if world.contact_all else None
         self._measure_motion()
         self.evaluate()
 
@@ -95,15 +101,18 @@ class VectorEngine(Engine):
         self.obj_fixed = np.array([o.fixed for o in objs], dtype=bool)
         self.obj_kc = np.array([o.material.bumper_comp for o in objs], dtype=np.float64)
         self.obj_ke = np.array([o.material.bumper_extn for o in objs], dtype=np.float64)
+        self.obj_spacing = np.array([o.spacing for o in objs], dtype=np.float64)
         self.obj_uid = np.array([o.id for o in objs], dtype=np.int64)
         self.mov_g = np.sort(np.concatenate([self.g_of_pid[p] for p, o in zip(self.obj_pids, objs)
                                              if not o.fixed] or [np.zeros(0, np.int64)]))
         self.mov_mass = self.mass_g[self.mov_g]
-        self.obj_colliding = np.array([np.any(self.cls[self.g_of_pid[p]] == COLLIDING) for p in self.obj_pids],
+        self.obj_colliding = np.array([np.any(colliding(self.cls[self.g_of_pid[p]])) for p in self.obj_pids],
                                       dtype=bool)
         self._count_affected()
         if hasattr(self, "contacts"):
             self.contacts.objects_changed()
+        if getattr(self, "field", None) is not None:
+            self.field.objects_changed()
 
     def _count_affected(self):
         aff = affected(self.cls)
@@ -121,20 +130,24 @@ class VectorEngine(Engine):
         for axis in range(self.dim):
             if self.gravity[axis]:
                 self.a[axis, self.mov_g] = self.gravity[axis]
-        self.bridge.forget_separated()
-        (pa, pb, pd), gap = self.contacts.detect()
+        broken, freed, newly_cracked = self.bridge.check.take_events()
         summary = ForceSummary()
-        summary.contact_gap = gap - w.d_t
-        # classification: last interval's colliding fall back; the new pairs collide
-        self.cls[self.cls == COLLIDING] = AFFECTED_PERIPHERAL
-        colliding_objs = np.zeros(len(self.objs), dtype=bool)
-        if len(pa):
-            self.cls[pa] = COLLIDING
-            self.cls[pb] = COLLIDING
-            colliding_objs[self.obj_of[pa]] = True
-            colliding_objs[self.obj_of[pb]] = True
-        self.contacts.pairs = (pa, pb, pd)
-        self.contacts.bumpers(pa, pb, pd, summary)
+        if self.field is not None:                # contact all: the smoothed bumpers
+            colliding_objs = self.field.evaluate(summary, broken, newly_cracked, self.state.cracked)
+        else:                                     # contact peripheral: (5.3) as written
+            (pa, pb, pd), gap = self.contacts.detect()
+            summary.contact_gap = gap - w.d_t
+            # classification: last interval's colliding fall back; the new pairs collide
+            self.cls[self.cls == COLLIDING] = AFFECTED_PERIPHERAL
+            colliding_objs = np.zeros(len(self.objs), dtype=bool)
+            if len(pa):
+                self.cls[pa] = COLLIDING
+                self.cls[pb] = COLLIDING
+                colliding_objs[self.obj_of[pa]] = True
+                colliding_objs[self.obj_of[pb]] = True
+            self.contacts.pairs = (pa, pb, pd)
+            self.contacts.young_pairs(pa, pb, pd, freed)
+            self.contacts.bumpers(pa, pb, pd, summary)
         if w.boundary == "wall":
             self.contacts.walls(summary, colliding_objs)
         self.obj_colliding = colliding_objs
@@ -144,6 +157,22 @@ class VectorEngine(Engine):
         self.summary = summary
         if self.bridge.check.pending:
             self.bridge.separate()
+
+    @property
+    def pairs(self):
+        """This evaluation's collision pairs (nodes a, nodes b, distances)."""
+        return self.field.pairs if self.field is not None else self.contacts.pairs
+
+    def push_pairs(self, pa, pb, pd, t):
+        """(5.4) pair forces of tension t along the lines a -> b, on both ends
+        (``forces.push`` on arrays); coincident pairs and fixed objects get none."""
+        nz = pd != 0.0
+        scale = np.where(nz, t / np.where(nz, pd, 1.0), 0.0)
+        diff = self.q[:, pb] - self.q[:, pa]
+        ma, mb = ~self.obj_fixed[self.obj_of[pa]] & nz, ~self.obj_fixed[self.obj_of[pb]] & nz
+        for axis in range(self.dim):
+            np.add.at(self.a[axis], pa[ma], (scale / self.mass_g[pa])[ma] * diff[axis, ma])
+            np.subtract.at(self.a[axis], pb[mb], (scale / self.mass_g[pb])[mb] * diff[axis, mb])
 
     # -- the interval ------------------------------------------------------------
     def _update(self, dt, kick):
@@ -221,7 +250,7 @@ class VectorEngine(Engine):
         return Measure(kinetic=self.kinetic, potential=self.summary.energy, gravitational=self._gravitational(),
                        momentum=tuple(float(x) for x in mom), objects=len(self.objs),
                        particles=len(self.g_of_pid), springs=springs,
-                       colliding_pairs=len(self.contacts.pairs[0]), affected=int(affected(self.cls).sum()))
+                       colliding_pairs=len(self.pairs[0]), affected=int(affected(self.cls).sum()))
 
     def frame_objects(self):
         """(name, colour, positions) per object in the list, from the arrays."""
@@ -233,7 +262,7 @@ class VectorEngine(Engine):
         self.sync()
         nodes = self.bridge.nodes
         elements = {}
-        for a, b, d in zip(*self.contacts.pairs):
+        for a, b, d in zip(*self.pairs):
             pa, pb = nodes[int(self.pid_of[a])], nodes[int(self.pid_of[b])]
             key = (pa.obj.id, pb.obj.id)
             if key not in elements:
