@@ -23,5 +23,9 @@ def test_speed_accuracy_quick(tmp_path, capsys):
     classic = [float(r["contact_time_error"]) for r in rows if r["method"].startswith("classic")
                and r["status"] == "ok"]
     assert max(default) < 0.07 and min(classic) > 0.1
-    assert Image.open(tmp_path / "speed_accuracy.png").size == (760, 520)
+    assert Image.open(tmp_path / "speed_accuracy.png").size == (1280, 520)
+    with open(tmp_path / "speed_accuracy_spheres.csv") as handle:
+        spheres = list(csv.DictReader(handle))
+    assert {r["method"] for r in spheres} == set(speed_accuracy.SPHERE_METHODS)
+    assert all(r["parted"] == "True" for r in spheres)          # at 12 and 16 cells even the thesis's contact parts
     assert "5% contact-time error" in capsys.readouterr().out

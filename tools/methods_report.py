@@ -1,11 +1,14 @@
-"""The four 1991 failures, measured (the figures in the README).
+"""The 1991 failures, measured (the figures in the README).
 
-    python tools/methods_report.py
+    python tools/methods_report.py [integrator damping timestep lattice contact]
 
-Runs the same small experiments as tests/test_methods.py and prints the
-numbers: the thesis integrator's per-step energy factor, restitution of the
-two damping rules, the thesis timestep against the stability bound on a
-stiff slow impact, and the shear modes of the two lattices.
+Runs the same small experiments as tests/test_methods.py and
+tests/test_contact.py and prints the numbers: the thesis integrator's
+per-step energy factor, restitution of the two damping rules, the thesis
+timestep against the stability bound on a stiff slow impact, the shear modes
+of the two lattices, and the contact: the hollows point bumpers leave, the
+issue's sphere pair at 16-40 cells and brittle circles under both contacts.
+``contact`` takes several minutes (the 40-cell spheres).
 """
 
 import math
@@ -79,8 +82,54 @@ def lattice():
           f"diagonal comes back to {min(abs(s) for s in diagonal):.4f}")
 
 
+def contact_report():
+    import test_contact as tc
+    for dim, hollow in ((2, (0.5,)), (3, (0.5, 0.5))):
+        top = (0.0,) * (dim - 1)
+        point = tc.rest_height(dim, top, tc.point_bumpers) - tc.rest_height(dim, hollow, tc.point_bumpers)
+        smooth = tc.rest_height(dim, top, tc.smoothed) - tc.rest_height(dim, hollow, tc.smoothed)
+        print(f"contact, {dim}D face at light load: a particle over a hollow sinks {point:.3f} l deeper than over a "
+              f"particle with point bumpers, {abs(smooth):.3f} l with the smoothed surface")
+    for method in ("peripheral", "all"):
+        for cells in (16, 24, 32, 40):
+            for e in (1.0, 0.8):
+                text, l = tc.sphere_pair(cells, e=e, contact_method=method)
+                sim = Simulation(parse(text), engine="numpy")
+                e0, closest, touched, start = sim.engine.energy(), math.inf, False, time.perf_counter()
+                while sim.state.time < 0.6:
+                    sim.step()
+                    pairs = sim.engine.measure().colliding_pairs
+                    touched = touched or pairs > 0
+                    if touched and sim.state.step % 5 == 0:
+                        closest = min(closest, tc.closest_particles(sim.engine, l))
+                    if touched and not pairs:
+                        break
+                eng = sim.engine
+                va, vb = (float(np.average(eng.qd[0, eng.g_of_pid[p]])) for p in eng.obj_pids)
+                parted = touched and not pairs
+                print(f"contact {method:10} spheres {cells} cells e = {e}: {'parted' if parted else 'LOCKED'} at "
+                      f"t = {sim.state.time:.3f}, restitution {(vb - va) / 52:.4f}, kinetic energy after "
+                      f"{eng.measure().kinetic / e0:.3f}, closest approach {closest:.3f} l "
+                      f"({time.perf_counter() - start:.0f} s)", flush=True)
+    for method in ("peripheral", "all"):
+        for v in (12, 20, 30):
+            sim = Simulation(tc.brittle_pair(2, v, 14).scene, engine="numpy", methods={"contact": method})
+            e0, worst, note = sim.engine.energy(), 0.0, ""
+            try:
+                while sim.state.time < 0.4:
+                    sim.step()
+                    worst = max(worst, sim.engine.energy() / e0)
+            except UnstableError as exc:
+                note = f"; exit 3 at step {exc.step} ({str(exc.message).split(':')[0]})"
+            sizes = [o.n_particles for o in sim.world.objects]
+            print(f"contact {method:10} brittle circles ±{v}: largest energy / start {worst:.4f}, "
+                  f"{len(sizes)} objects, {sum(n for n in sizes if n < 5)} particles in pieces under 5{note}")
+
+
 if __name__ == "__main__":
-    integrator()
-    damping()
-    timestep()
-    lattice()
+    import numpy as np
+    import time
+    chosen = sys.argv[1:] or ["integrator", "damping", "timestep", "lattice", "contact"]
+    for name in chosen:
+        {"integrator": integrator, "damping": damping, "timestep": timestep, "lattice": lattice,
+         "contact": contact_report}[name]()

@@ -5,7 +5,11 @@ an analytic answer.
 
 Two identical elastic rods (e = 1) hit end on; they stay in contact for
 2L/c, c = l·√(k/m) (L counted as (cells + 1)·l, the length the particles
-represent).  For every method × cells × fraction p the script runs the
+represent).  Beside them, the issue's 3D sphere pair (radius 30, Y = 10^4,
+±26: 5% of the wave speed, e = 0.8) on 12-40 cells with the default contact
+and the thesis's (``contact peripheral``): restitution and contact time
+against the finest default run, in ``DIR/speed_accuracy_spheres.csv``; a run
+that locks is marked.  For every method × cells × fraction p the script runs the
 collision, times it, and writes ``DIR/speed_accuracy.csv`` with
 
     method, cells, fraction, wall_s, steps, contact_time_error, energy_drift, status
@@ -60,57 +64,118 @@ def one_run(method, cells, fraction, engine):
             "steps": sim.state.step, "contact_time_error": error, "energy_drift": drift, "status": status}
 
 
-def chart(rows, path, size=(760, 520)):
+SPHERE_METHODS = {"default (contact all)": {}, "contact peripheral (1991)": {"contact": "peripheral"}}
+
+
+def sphere_run(method, cells, engine="numpy"):
+    """The issue's sphere pair (radius 30, Y = 10^4, ±26: 5% of c, e = 0.8):
+    restitution, contact time, closest approach, or LOCKED."""
+    from test_contact import closest_particles, sphere_pair
+    text, l = sphere_pair(cells, e=0.8)
+    sim = Simulation(parse_scene_text(text, "<spheres>"), engine=engine, methods=SPHERE_METHODS[method])
+    start, touched, t_on, closest, pairs = time.perf_counter(), False, None, math.inf, 0
+    while sim.state.time < 0.6:
+        sim.step()
+        pairs = sim.engine.measure().colliding_pairs
+        if pairs and not touched:
+            touched, t_on = True, sim.state.time
+        if touched and sim.state.step % 5 == 0:
+            closest = min(closest, closest_particles(sim.engine, l))
+        if touched and not pairs:
+            break
+    eng = sim.engine
+    va, vb = (sum(eng.qd[0, eng.g_of_pid[p]]) / len(p) for p in eng.obj_pids)
+    parted = touched and not pairs
+    return {"method": method, "cells": cells, "wall_s": time.perf_counter() - start, "steps": sim.state.step,
+            "parted": parted, "restitution": float(vb - va) / 52.0,
+            "contact_time": sim.state.time - t_on if parted else math.nan, "closest": closest}
+
+
+class Panel:
+    """One log-log panel: error against wall time."""
+
+    def __init__(self, draw, box, xs, ys, title, ylabel):
+        self.draw, (self.left, self.top, self.right, self.bottom) = draw, box
+        self.x0, self.x1 = math.floor(min(xs)), max(math.ceil(max(xs)), math.floor(min(xs)) + 1)
+        self.y0, self.y1 = math.floor(min(ys)), max(math.ceil(max(ys)), math.floor(min(ys)) + 1)
+        d, (left, top, right, bottom) = draw, box
+        d.rectangle([left, top, right, bottom], outline=(0, 0, 0))
+        for k in range(self.x0, self.x1 + 1):
+            x, _ = self.px(k, self.y0)
+            d.line([(x, bottom), (x, bottom + 5)], fill=(0, 0, 0))
+            d.text((x - 12, bottom + 8), f"1e{k}", fill=(0, 0, 0))
+        for k in range(self.y0, self.y1 + 1):
+            _, y = self.px(self.x0, k)
+            d.line([(left - 5, y), (left, y)], fill=(0, 0, 0))
+            d.text((left - 40, y - 6), f"1e{k}", fill=(0, 0, 0))
+        _, y5 = self.px(self.x0, math.log10(0.05))
+        if top <= y5 <= bottom:
+            d.line([(left, y5), (right, y5)], fill=(180, 180, 180))
+            d.text((right - 70, y5 - 14), "5% error", fill=(120, 120, 120))
+        d.text((left, top - 28), title, fill=(0, 0, 0))
+        d.text(((left + right) // 2 - 40, bottom + 24), "wall time [s]", fill=(0, 0, 0))
+        d.text((left - 72, top - 14), ylabel, fill=(0, 0, 0))
+
+    def px(self, x, y):
+        return (self.left + (x - self.x0) / (self.x1 - self.x0) * (self.right - self.left),
+                self.bottom - (y - self.y0) / (self.y1 - self.y0) * (self.bottom - self.top))
+
+    def series(self, points, colour, hollow=False):
+        pts = [self.px(x, y) for x, y in points]
+        if len(pts) > 1 and not hollow:
+            self.draw.line(pts, fill=colour, width=2)
+        for x, y in pts:
+            box = [x - 3, y - 3, x + 3, y + 3]
+            self.draw.ellipse(box, outline=colour, fill=None if hollow else colour, width=2)
+
+    def legend(self, i, colour, text):
+        ly = self.bottom + 48 + 18 * i
+        self.draw.rectangle([self.left, ly, self.left + 14, ly + 10], fill=colour)
+        self.draw.text((self.left + 22, ly - 2), text, fill=(0, 0, 0))
+
+
+def chart(rows, spheres, path, size=(1280, 520)):
+    """The rods' contact-time error and the spheres' bounce and contact time,
+    each against wall time, side by side."""
     from PIL import Image, ImageDraw
-    ok = [r for r in rows if r["status"] == "ok" and r["contact_time_error"] > 0]
     img = Image.new("RGB", size, (255, 255, 255))
     draw = ImageDraw.Draw(img)
-    left, top, right, bottom = 80, 40, size[0] - 20, size[1] - 130
-    if not ok:
-        draw.text((left, top), "no stable runs", fill=(0, 0, 0))
-        img.save(path)
-        return
-    xs = [math.log10(r["wall_s"]) for r in ok]
-    ys = [math.log10(r["contact_time_error"]) for r in ok]
-    x0, x1 = math.floor(min(xs)), math.ceil(max(xs))
-    y0, y1 = math.floor(min(ys)), math.ceil(max(ys))
-    x1, y1 = max(x1, x0 + 1), max(y1, y0 + 1)
-
-    def px(x, y):
-        return (left + (x - x0) / (x1 - x0) * (right - left), bottom - (y - y0) / (y1 - y0) * (bottom - top))
-
-    draw.rectangle([left, top, right, bottom], outline=(0, 0, 0))
-    for d in range(x0, x1 + 1):
-        x, _ = px(d, y0)
-        draw.line([(x, bottom), (x, bottom + 5)], fill=(0, 0, 0))
-        draw.text((x - 12, bottom + 8), f"1e{d}", fill=(0, 0, 0))
-    for d in range(y0, y1 + 1):
-        _, y = px(x0, d)
-        draw.line([(left - 5, y), (left, y)], fill=(0, 0, 0))
-        draw.text((left - 40, y - 6), f"1e{d}", fill=(0, 0, 0))
-    _, y5 = px(x0, math.log10(0.05))
-    if top <= y5 <= bottom:
-        draw.line([(left, y5), (right, y5)], fill=(180, 180, 180))
-        draw.text((right - 70, y5 - 14), "5% error", fill=(120, 120, 120))
-    draw.text((left, 12), "Two rods end on: contact-time error vs wall time (log-log)", fill=(0, 0, 0))
-    draw.text(((left + right) // 2 - 40, bottom + 24), "wall time [s]", fill=(0, 0, 0))
-    draw.text((8, top - 20), "|T/(2L/c) - 1|", fill=(0, 0, 0))
-    for i, method in enumerate(METHODS):
-        colour = COLOURS[i % len(COLOURS)]
-        series = [r for r in ok if r["method"] == method]
-        for fraction in sorted({r["fraction"] for r in series}):
-            line = sorted((r for r in series if r["fraction"] == fraction), key=lambda r: r["cells"])
-            pts = [px(math.log10(r["wall_s"]), math.log10(r["contact_time_error"])) for r in line]
-            if len(pts) > 1:
-                draw.line(pts, fill=colour, width=2)
-            for x, y in pts:
-                draw.ellipse([x - 3, y - 3, x + 3, y + 3], fill=colour)
-        unstable = sum(1 for r in rows if r["method"] == method and r["status"] != "ok")
-        ly = bottom + 48 + 18 * i
-        draw.rectangle([left, ly, left + 14, ly + 10], fill=colour)
-        note = f"  ({unstable} unstable runs not shown)" if unstable else ""
-        draw.text((left + 22, ly - 2), f"{method}{note}", fill=(0, 0, 0))
-    draw.text((left, size[1] - 20), "one line per fraction p, points: cells along the rod", fill=(90, 90, 90))
+    ok = [r for r in rows if r["status"] == "ok" and r["contact_time_error"] > 0]
+    half = size[0] // 2
+    if ok:
+        panel = Panel(draw, (80, 50, half - 20, size[1] - 130), [math.log10(r["wall_s"]) for r in ok],
+                      [math.log10(r["contact_time_error"]) for r in ok],
+                      "Two rods end on: contact-time error vs wall time", "|T/(2L/c) - 1|")
+        for i, method in enumerate(METHODS):
+            colour = COLOURS[i % len(COLOURS)]
+            series = [r for r in ok if r["method"] == method]
+            for fraction in sorted({r["fraction"] for r in series}):
+                line = sorted((r for r in series if r["fraction"] == fraction), key=lambda r: r["cells"])
+                panel.series([(math.log10(r["wall_s"]), math.log10(r["contact_time_error"])) for r in line], colour)
+            unstable = sum(1 for r in rows if r["method"] == method and r["status"] != "ok")
+            panel.legend(i, colour, method + (f"  ({unstable} unstable runs not shown)" if unstable else ""))
+        draw.text((80, size[1] - 20), "one line per fraction p, points: cells along the rod", fill=(90, 90, 90))
+    errors = [r for r in spheres if r["parted"] and r.get("bounce_error", 0) > 0]
+    if errors:
+        ys = [math.log10(v) for r in errors for v in (r["bounce_error"], r["contact_time_error"]) if v > 0]
+        panel = Panel(draw, (half + 80, 50, size[0] - 20, size[1] - 130),
+                      [math.log10(r["wall_s"]) for r in spheres], ys + [math.log10(0.3)],
+                      "Two spheres at 5% of c, e = 0.8: against the finest default run", "rel. error")
+        for i, method in enumerate(SPHERE_METHODS):
+            colour = COLOURS[(i + 2) % len(COLOURS)]
+            line = sorted((r for r in errors if r["method"] == method), key=lambda r: r["cells"])
+            panel.series([(math.log10(r["wall_s"]), math.log10(r["bounce_error"])) for r in line], colour)
+            panel.series([(math.log10(r["wall_s"]), math.log10(r["contact_time_error"])) for r in line
+                          if r["contact_time_error"] > 0], colour, hollow=True)
+            for r in spheres:
+                if r["method"] == method and not r["parted"]:
+                    x, y = panel.px(math.log10(r["wall_s"]), panel.y1)
+                    draw.line([(x - 5, y - 5), (x + 5, y + 5)], fill=colour, width=3)
+                    draw.line([(x - 5, y + 5), (x + 5, y - 5)], fill=colour, width=3)
+                    draw.text((x - 20, y + 8), f"locked {r['cells']}", fill=colour)
+            panel.legend(i, colour, method)
+        draw.text((half + 80, size[1] - 20), "filled: restitution, hollow: contact time; points: cells 12-40; "
+                  "x: the spheres lock", fill=(90, 90, 90))
     img.save(path)
 
 
@@ -137,7 +202,24 @@ def main(argv=None):
         writer = csv.DictWriter(handle, fieldnames=list(rows[0]))
         writer.writeheader()
         writer.writerows(rows)
-    chart(rows, os.path.join(args.out, "speed_accuracy.png"))
+    spheres = []
+    for method in SPHERE_METHODS:
+        for cells in ((12, 16) if args.quick else (12, 16, 20, 24, 32, 40)):
+            row = sphere_run(method, cells)
+            spheres.append(row)
+            print(f"spheres {method:28s} cells {cells:3d} {'parted' if row['parted'] else 'LOCKED':7s} "
+                  f"wall {row['wall_s']:7.2f} s  restitution {row['restitution']:.4f}  "
+                  f"contact time {row['contact_time']:.4f}  closest {row['closest']:.3f} l", flush=True)
+    ref = max((r for r in spheres if r["method"] == next(iter(SPHERE_METHODS)) and r["parted"]),
+              key=lambda r: r["cells"])
+    for r in spheres:
+        r["bounce_error"] = abs(r["restitution"] / ref["restitution"] - 1) if r["parted"] else math.nan
+        r["contact_time_error"] = abs(r["contact_time"] / ref["contact_time"] - 1) if r["parted"] else math.nan
+    with open(os.path.join(args.out, "speed_accuracy_spheres.csv"), "w", newline="") as handle:
+        writer = csv.DictWriter(handle, fieldnames=list(spheres[0]))
+        writer.writeheader()
+        writer.writerows(spheres)
+    chart(rows, spheres, os.path.join(args.out, "speed_accuracy.png"))
     print("\nfor a 5% contact-time error, least wall time:")
     for method in METHODS:
         good = [r for r in rows if r["method"] == method and r["status"] == "ok" and r["contact_time_error"] <= 0.05]

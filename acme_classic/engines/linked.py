@@ -71,6 +71,7 @@ class LinkedEngine(Engine):
         for obj in world.objects:       # a world handed over with springs already broken
             if present[obj.body] < count_springs(obj.grid, obj.directions):
                 self.state.cracked.add(obj.body)
+                self.spring_check.newly_cracked.add(obj.body)     # its overlaps store nothing
         self._measure_motion()
         self.evaluate()
 

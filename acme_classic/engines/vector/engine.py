@@ -74,6 +74,7 @@ class VectorEngine(Engine):
             for lat, n in zip(self.lattices, expected):   # a world handed over with springs already broken
                 if sum(int(self.alive[d][lat.segment].sum()) for d in range(nd)) < n:
                     self.state.cracked.add(lat.obj.body)
+                    self.bridge.check.newly_cracked.add(lat.obj.body)   # its overlaps store nothing
         self.gravity = np.array(world.gravity, dtype=np.float64)
         self.springs = SpringPass(self)
         self.objects_changed()
