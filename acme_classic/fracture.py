@@ -2,9 +2,12 @@
 for separation (the chain algorithm of Figure 6) and redefining an object.
 
 * **Dents and stretches.**  When a spring's length d leaves its rest length l
-  by more than the dent threshold, |d − l| > dent·l, the rest length becomes
-  d: a group of shortened springs looks like a dent, of lengthened ones like a
-  stretch.  (A hysteretic spring re-rested this way starts unloaded.)
+  by more than the dent threshold, the rest length moves (``laws.dented``):
+  a group of shortened springs looks like a dent, of lengthened ones like a
+  stretch.  ``dents thesis``: past dent·l, l becomes d (the spring starts
+  unloaded).  Deviation, ``dents plastic`` (the default): past dent·l0, l
+  moves just far enough to keep the spring at its yield force, since the
+  thesis's rule crushes a spring under any sustained compression.
 * **Fractures** (checked first).  When |d − l0| > fracture·l0, l0 the
   spring's length when the object was created, the spring is removed: the
   two particles drop each other as neighbours.  A particle that has lost an
@@ -57,6 +60,7 @@ class SpringCheck:
     def __init__(self, world, state):
         self.world = world
         self.state = state
+        self.plastic = world.methods["dents"] == "plastic"
         self.active = any(obj.material.dent > 0 or obj.material.fracture > 0 for obj in world.objects)
         self.pending = []
         self._pending_ids = set()
@@ -69,9 +73,8 @@ class SpringCheck:
         if mat.fracture > 0 and laws.breaks(d, spring.rest0, mat.fracture):
             self.break_spring(spring)
             return False
-        if mat.dent > 0 and laws.dents(d, spring.rest, mat.dent):
-            spring.rest = d
-            spring.dm = 0.0
+        if mat.dent > 0 and laws.dents(d, spring.rest, spring.rest0, mat.dent, self.plastic):
+            spring.rest, spring.dm = laws.dented(d, spring.rest, spring.rest0, mat.dent, self.plastic)
             self.state.dented += 1
         return True
 

@@ -26,8 +26,24 @@ bumpers alike; (5.2) puts two objects' constants in series for a bumper.
 Thresholds (checked as each spring's length is measured; fracture first)
 
 * fracture: |d − l0| > fracture·l0, l0 the spring's length at creation;
-* dent (thesis): |d − l| > dent·l, and then l becomes d.
+* ``dents thesis``: |d − l| > dent·l, and then l becomes d.  A dented spring
+  has no force left and its yield force k·dent·l shrinks with l, so a spring
+  under sustained compression is crushed towards zero length;
+* ``dents plastic`` (the default, elastic–perfectly plastic): |d − l| > dent·l0,
+  and then l moves just far enough that |d − l| = dent·l0: the spring stays at
+  its yield force k·dent·l0 while it flows.  A hysteretic spring re-rested so
+  is at its yield point on its loading line, so its turning point becomes
+  δ_m = d − l: unloading from there follows the unloading line, reloading
+  climbs back to the yield point and flows on.  Deviation: the flow is bounded,
+  l within (1 ± ``FLOW_LIMIT``)·l0, beyond which the spring is elastic again.
+  A lattice of perfectly plastic central springs yields under pressure alone
+  (a real metal keeps its bulk stiffness): where a contact confines it, every
+  spring yields, nothing is stiff any more, and the region flows into zero
+  volume (measured: a 24-cell ball with ``yield`` thrown at a plate crushed an
+  axial spring to 2% of its length, exit 3).
 """
+
+import math
 
 import numpy as np
 
@@ -138,10 +154,38 @@ def breaks_array(d, rest0, fracture):
     return np.abs(d - rest0) > fracture * rest0
 
 
-def dents(d, rest, dent):
-    """Dent or stretch (thesis): |d − l| > dent·l; the new rest length is d."""
-    return abs(d - rest) > dent * rest
+FLOW_LIMIT = 0.5     # ``dents plastic``: a rest length stays within (1 ± FLOW_LIMIT)·l0
 
 
-def dents_array(d, rest, dent):
-    return np.abs(d - rest) > dent * rest
+def dents(d, rest, rest0, dent, plastic):
+    """Dent or stretch: |d − l| > dent·l (thesis); plastic: |d − l| > dent·l0
+    and the rest length can still flow that way (within (1 ± FLOW_LIMIT)·l0)."""
+    if not plastic:
+        return abs(d - rest) > dent * rest
+    if d < rest:
+        return rest - d > dent * rest0 and rest > (1.0 - FLOW_LIMIT) * rest0
+    return d - rest > dent * rest0 and rest < (1.0 + FLOW_LIMIT) * rest0
+
+
+def dents_array(d, rest, rest0, dent, plastic):
+    if not plastic:
+        return np.abs(d - rest) > dent * rest
+    return (((rest - d > dent * rest0) & (rest > (1.0 - FLOW_LIMIT) * rest0))
+            | ((d - rest > dent * rest0) & (rest < (1.0 + FLOW_LIMIT) * rest0)))
+
+
+def dented(d, rest, rest0, dent, plastic):
+    """(new rest length, new δ_m) of a spring that dents at length d."""
+    if not plastic:
+        return d, 0.0
+    new = min(max(d - math.copysign(dent * rest0, d - rest), (1.0 - FLOW_LIMIT) * rest0),
+              (1.0 + FLOW_LIMIT) * rest0)
+    return new, d - new
+
+
+def dented_array(d, rest, rest0, dent, plastic):
+    if not plastic:
+        return d.copy(), np.zeros_like(d)
+    new = np.minimum(np.maximum(d - np.copysign(dent * rest0, d - rest), (1.0 - FLOW_LIMIT) * rest0),
+                     (1.0 + FLOW_LIMIT) * rest0)
+    return new, d - new

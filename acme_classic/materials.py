@@ -10,9 +10,15 @@ attributes, made once per object (``material_of``) and read by everyone.
 * ``springs diagonal`` (the default): the face and body diagonals get
   springs too, with constants chosen by ``lattice_constants`` so that
   Young's modulus along the axes is still Y.
-* The dent and fracture thresholds, fractions of a spring's length.
+* The dent and fracture thresholds, fractions of a spring's length, given
+  as such or from material properties (thesis ch. 7: "it would be more useful
+  to derive the thresholds from some material property"): ``yield`` Y_s gives
+  dent = Y_s / Y, ``strength`` S gives fracture = S / Y, and ``toughness`` G
+  the breaking stretch that makes a crack cost G per unit area at any
+  ``cells`` (``breaking_stretch``).
 """
 
+import math
 from dataclasses import dataclass
 
 
@@ -46,6 +52,37 @@ def lattice_constants(youngs, spacing, dim, diagonal):
     return {1: 22.0 / 35.0 * k, 2: 6.0 / 35.0 * k, 3: 6.0 / 35.0 * k}
 
 
+def crossing_springs(dim, order):
+    """How many spring directions of neighbour ``order`` cross a lattice plane
+    (normal along an axis): of the C(dim, k)·2^(k−1) directions of order k,
+    the share k/dim that has a component along the normal.  3D: 1 axial, 4 face
+    and 4 body diagonals; 2D: 1 axial, 2 diagonals."""
+    return math.comb(dim, order) * 2 ** (order - 1) * order // dim
+
+
+def breaking_stretch(toughness, k_comp, spacing, dim):
+    """The fracture threshold f (a stretch |d − l0|/l0) for which opening a
+    crack costs ``toughness`` G per unit area (per unit length in 2D).
+
+    A crack along a lattice plane is crossed, per unit area, by one spring per
+    l^(dim−1) in each direction with a component along its normal
+    (``crossing_springs``), each of rest length L = l·√k and constant k_k.  A
+    spring breaks when stretched by f·L, having taken the work ½·k_k·(f·L)²
+    (it loads with k_comp).  So
+
+        G = f² / (2·l^(dim−1)) · Σ_k n_k · k_k · k·l²,   f = √(2·G·l^(dim−1) / Σ_k n_k·k_k·k·l²)
+
+    With the diagonal lattice's constants (3D: k_a = 22/35·Y·l, k_f = k_b = 6/35·Y·l)
+    Σ = (22 + 48 + 72)/35·Y·l³ and f = √(35·G / (71·Y·l)); with the axial lattice
+    f = √(2·G / (Y·l)).  f grows as 1/√l: a finer lattice's springs must
+    stretch further to take the same energy per area.  (In 2D the sheet is one
+    spacing thick, k = Y·l, and f = √(8·G/(9·Y·l²)) with diagonals.)  A crack
+    at an angle to the lattice planes crosses springs differently; the
+    derivation is for the planes."""
+    total = sum(crossing_springs(dim, order) * k * order * spacing ** 2 for order, k in k_comp.items())
+    return math.sqrt(2.0 * toughness * spacing ** (dim - 1) / total)
+
+
 @dataclass(frozen=True)
 class Material:
     """The spring constants and thresholds of one object (all read-only).
@@ -54,7 +91,7 @@ class Material:
     (1 axial, 2 face diagonal, 3 body diagonal); ``bumper_comp``,
     ``bumper_extn``: k = Y·l and k/e² of the object's bumper springs;
     ``k_max``: the stiffest constant in use (k_max of (4.4));
-    ``dent``, ``fracture``: thresholds (0: never).
+    ``dent``, ``fracture``: thresholds (0: never), as given or derived.
     """
 
     youngs: float
@@ -78,7 +115,13 @@ def material_of(spec, spacing, dim, diagonal):
     consts = lattice_constants(spec.youngs, spacing, dim, diagonal)
     e2 = spec.restitution ** 2
     k = spec.youngs * spacing                               # (5.1)
+    dent = spec.dent if spec.yield_stress is None else spec.yield_stress / spec.youngs
+    fracture = spec.fracture
+    if spec.strength is not None:
+        fracture = spec.strength / spec.youngs
+    elif spec.toughness is not None:
+        fracture = breaking_stretch(spec.toughness, consts, spacing, dim)
     return Material(youngs=spec.youngs, restitution=spec.restitution, spacing=spacing,
                     k_comp=consts, k_extn={order: c / e2 for order, c in consts.items()},   # (5.9)
                     bumper_comp=k, bumper_extn=k / e2,
-                    k_max=max(consts.values()) / e2, dent=spec.dent, fracture=spec.fracture)
+                    k_max=max(consts.values()) / e2, dent=dent, fracture=fracture)

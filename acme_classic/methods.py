@@ -15,6 +15,7 @@ METHODS = {
     "timestep": (("thesis", "stable"), "stable", "thesis"),
     "springs": (("axial", "diagonal"), "diagonal", "axial"),
     "contact": (("peripheral", "all"), "all", "peripheral"),
+    "dents": (("thesis", "plastic"), "plastic", "thesis"),
 }
 
 

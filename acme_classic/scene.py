@@ -48,10 +48,20 @@ GLOBAL_KEYWORDS = {
     "extents", "frames", "interval", "fraction", "voxels", "frame_time",
     "gravity", "boundary", "classic", *METHODS,
 }
-OBJECT_KEYWORDS = {
-    "type", "velocity", "spin", "color", "colour", "mass", "youngs",
-    "restitution", "dent", "fracture", "cells", "fixed",
+# Object attributes that are one number: (attribute on ObjectSpec, the test, what it must be).
+NUMBER_ATTRIBUTES = {
+    "mass": ("mass", lambda v: v > 0, "must be > 0"),
+    "youngs": ("youngs", lambda v: v > 0, "must be > 0"),
+    "restitution": ("restitution", lambda v: 0 < v <= 1, "must be in (0, 1]"),
+    "dent": ("dent", lambda v: 0 <= v < 1, "must be in [0, 1) (a fraction of the rest length)"),
+    "fracture": ("fracture", lambda v: v >= 0, "must be >= 0 (a fraction of the creation length)"),
+    "yield": ("yield_stress", lambda v: v > 0, "must be > 0 (a stress, in the units of youngs)"),
+    "strength": ("strength", lambda v: v > 0, "must be > 0 (a stress, in the units of youngs)"),
+    "toughness": ("toughness", lambda v: v > 0, "must be > 0 (an energy per unit area of crack; per unit length in 2D)"),
 }
+# At most one of each group: the threshold as a fraction, or the material property it comes from.
+EXCLUSIVE = (("dent", "yield"), ("fracture", "strength", "toughness"))
+OBJECT_KEYWORDS = {"type", "velocity", "spin", "color", "colour", "cells", "fixed", *NUMBER_ATTRIBUTES}
 # Shape data keywords, by the object type they belong to.
 SHAPE_KEYWORDS = {
     0: {"center", "radius"},
@@ -96,6 +106,9 @@ class ObjectSpec:
     restitution: float = None
     dent: float = 0.0
     fracture: float = 0.0
+    yield_stress: float = None       # ``yield``: dent = yield / youngs
+    strength: float = None           # fracture = strength / youngs
+    toughness: float = None          # fracture from the energy per unit crack area (materials)
     cells: int = None
     fixed: bool = False
     shapes: list = field(default_factory=list)
@@ -339,19 +352,14 @@ def _object_attribute(rd, scene, obj, key, args, line):
         if any(not 0 <= c <= 255 for c in rgb):
             rd.fail(line, f"color values must be in 0..255, got {' '.join(args)}")
         obj.color = rgb
-    elif key in ("mass", "youngs", "restitution", "dent", "fracture"):
+    elif key in NUMBER_ATTRIBUTES:
+        name, ok, must = NUMBER_ATTRIBUTES[key]
         if len(args) != 1:
             rd.fail(line, f"{key} needs one number")
         value = rd.number(args[0], line, key)
-        if key in ("mass", "youngs") and value <= 0:
-            rd.fail(line, f"{key} must be > 0, got {args[0]}")
-        if key == "restitution" and not 0 < value <= 1:
-            rd.fail(line, f"restitution must be in (0, 1], got {args[0]}")
-        if key == "dent" and not 0 <= value < 1:
-            rd.fail(line, f"dent must be in [0, 1) (a fraction of the rest length), got {args[0]}")
-        if key == "fracture" and value < 0:
-            rd.fail(line, f"fracture must be >= 0 (a fraction of the creation length), got {args[0]}")
-        setattr(obj, key, value)
+        if not ok(value):
+            rd.fail(line, f"{key} {must}, got {args[0]}")
+        setattr(obj, name, value)
     elif key == "cells":
         if len(args) != 1:
             rd.fail(line, "cells needs one whole number")
@@ -377,6 +385,12 @@ def _validate(rd, scene):
         for attr in ("type", "mass", "youngs", "restitution", "cells"):
             if getattr(obj, attr) is None:
                 rd.fail(obj.line, f"object '{obj.name}' is missing '{attr}'")
+        for group in EXCLUSIVE:
+            given = sorted((obj.lines[k], k) for k in group if k in obj.lines)
+            if len(given) > 1:
+                (first_line, first), (line, key) = given[0], given[1]
+                rd.fail(line, f"object '{obj.name}': give one of {', '.join(group)}, not {first} (line "
+                        f"{first_line}) and {key}")
         tname = TYPE_NAMES[obj.type]
         if TYPE_DIM[obj.type] != dim:
             rd.fail(obj.lines["type"], f"object '{obj.name}': a {tname} (type {obj.type}) needs a {TYPE_DIM[obj.type]}D scene, but extents make this one {dim}D")

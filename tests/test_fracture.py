@@ -96,17 +96,21 @@ def test_split_through_the_interior_only():
     assert sorted(o.n_particles for o in world.objects) == [9, 112]
 
 
-def test_fracture_is_measured_from_the_creation_length():
-    """A dent threshold below the fracture threshold still lets a spring break."""
-    world = nodes(parse(scene_text([rectangle(cells=4, dent=0.01, fracture=0.1)])), METHODS)
+@pytest.mark.parametrize("rule,rest_after", [("thesis", 1.08), ("plastic", 1.07)])
+def test_fracture_is_measured_from_the_creation_length(rule, rest_after):
+    """A dent threshold below the fracture threshold still lets a spring break.
+    The thesis's rule re-rests the spring at d; the plastic one keeps it at its
+    yield stretch, dent·l0 short of d, with its turning point there."""
+    world = nodes(parse(scene_text([rectangle(cells=4, dent=0.01, fracture=0.1)])), dict(METHODS, dents=rule))
     state = RunState()
     check = SpringCheck(world, state)
     s = next(world.objects.head.springs())
     l0 = s.rest0
     for d in (1.02 * l0, 1.04 * l0, 1.06 * l0, 1.08 * l0):
-        assert check(s, d)                    # each step dents (|d - l| > 1% of l) and re-rests
-    assert s.rest == pytest.approx(1.08 * l0) and state.dented == 4
-    assert not check(s, 1.105 * l0)           # 2.3% past the rest length, 10.5% past l0: breaks
+        assert check(s, d)                    # each step dents (|d - l| > 1% of l or l0) and re-rests
+    assert s.rest == pytest.approx(rest_after * l0) and state.dented == 4
+    assert s.dm == (0.0 if rule == "thesis" else pytest.approx(0.01 * l0))
+    assert not check(s, 1.105 * l0)           # 10.5% past l0: breaks
     assert state.broken == 1
 
 

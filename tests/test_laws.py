@@ -51,12 +51,20 @@ def test_thresholds_and_series_arrays_equal_the_scalar_ones():
     rest0 = rng.uniform(0.5, 2.0, 3000)
     d = rest0 * rng.uniform(0.7, 1.3, 3000)
     d[:4] = rest0[:4] * np.array([1.1, 0.9, 1.1000000001, 1.0])      # on and just past the threshold
+    rest = rest0 * rng.uniform(0.9, 1.1, 3000)
     for fraction in (0.1, 0.05):
         br = laws.breaks_array(d, rest0, fraction)
-        dn = laws.dents_array(d, rest0, fraction)
         for i in range(len(d)):
             assert br[i] == laws.breaks(float(d[i]), float(rest0[i]), fraction)
-            assert dn[i] == laws.dents(float(d[i]), float(rest0[i]), fraction)
+        for plastic in (False, True):
+            dn = laws.dents_array(d, rest, rest0, fraction, plastic)
+            new_rest, new_dm = laws.dented_array(d, rest, rest0, fraction, plastic)
+            for i in range(len(d)):
+                assert dn[i] == laws.dents(float(d[i]), float(rest[i]), float(rest0[i]), fraction, plastic)
+                assert (new_rest[i], new_dm[i]) == laws.dented(float(d[i]), float(rest[i]), float(rest0[i]),
+                                                               fraction, plastic)
+            if plastic:      # the plastic spring stays at its yield stretch, pulled either way
+                assert np.allclose(np.abs(d - new_rest), fraction * rest0)
     ka, kb = rng.uniform(1, 100, 100), rng.uniform(1, 100, 100)
     s = laws.series(ka, kb)
     assert all(s[i] == laws.series(float(ka[i]), float(kb[i])) for i in range(100))

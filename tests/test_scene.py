@@ -90,6 +90,13 @@ BAD = [
     ("restitution zero", with_line(GOOD, 9, "  restitution 0"), 9, "restitution must be in (0, 1]"),
     ("dent out of range", insert(GOOD, 10, "  dent 1.5"), 10, "dent must be in [0, 1)"),
     ("not finite", with_line(GOOD, 8, "  youngs inf"), 8, "not a finite number"),
+    ("yield not positive", insert(GOOD, 10, "  yield 0"), 10, "yield must be > 0"),
+    ("strength negative", insert(GOOD, 10, "  strength -3"), 10, "strength must be > 0"),
+    ("toughness not positive", insert(GOOD, 10, "  toughness 0"), 10, "toughness must be > 0"),
+    ("dent and yield", insert(insert(GOOD, 10, "  dent 0.1"), 11, "  yield 20"), 11,
+     "give one of dent, yield, not dent (line 10) and yield"),
+    ("strength and toughness", insert(insert(GOOD, 10, "  toughness 0.2"), 11, "  strength 20"), 11,
+     "give one of fracture, strength, toughness, not toughness (line 10) and strength"),
     ("bad name", with_line(GOOD, 3, "object a/b"), 3, "object name"),
 ]
 
@@ -128,10 +135,10 @@ def test_methods_precedence():
     scene = parse_scene_text(insert(insert(GOOD, 2, "classic yes"), 3, "integrator verlet"), "s")
     assert scene.methods() == dict(methods.classic(), integrator="verlet")
     assert methods.classic() == {"integrator": "thesis", "damping": "thesis", "timestep": "thesis", "springs": "axial",
-                                 "contact": "peripheral"}
+                                 "contact": "peripheral", "dents": "thesis"}
     plain = parse_scene_text(GOOD, "s")
     assert plain.methods() == {"integrator": "verlet", "damping": "hysteretic", "timestep": "stable",
-                               "springs": "diagonal", "contact": "all"}
+                               "springs": "diagonal", "contact": "all", "dents": "plastic"}
     assert plain.methods(classic_flag=True, overrides={"springs": "diagonal"})["springs"] == "diagonal"
     assert plain.methods(classic_flag=True)["damping"] == "thesis"
 
@@ -140,3 +147,21 @@ def test_missing_file_is_a_clear_error(tmp_path, capsys):
     rc = sim_main([str(tmp_path / "nope.dat"), "-o", str(tmp_path / "o"), "--quiet"])
     err = capsys.readouterr().err
     assert rc == 2 and "cannot read scene file" in err and "Traceback" not in err
+
+
+def test_material_properties_give_the_thresholds_they_stand_for():
+    """yield / youngs and strength / youngs are the dent and fracture
+    thresholds exactly; toughness gives a breaking stretch that grows as the
+    spacing shrinks (1/√l in 3D)."""
+    from acme_classic.model import build_world
+    text = insert(insert(GOOD, 10, "  yield 6"), 11, "  strength 45")
+    world = build_world(parse_scene_text(text, "s"), {})
+    mat = world.objects.head.material
+    assert mat.dent == 6 / 300 and mat.fracture == 45 / 300
+    sphere = """extents 0 0 0 40 40 40\nobject b\n type sphere\n center 20 20 20\n radius 5\n mass 1\n youngs 300
+ restitution 1\n toughness 0.5\n cells CELLS\nend\n"""
+    f8, f16 = (build_world(parse_scene_text(sphere.replace("CELLS", str(n)), "s"), {}).objects.head.material.fracture
+               for n in (8, 16))
+    l8 = 10 / 8
+    assert f8 == pytest.approx((35 * 0.5 / (71 * 300 * l8)) ** 0.5, rel=1e-12)   # the diagonal lattice's f
+    assert f16 / f8 == pytest.approx(2 ** 0.5, rel=1e-12)

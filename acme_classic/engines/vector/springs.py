@@ -163,11 +163,9 @@ class SpringPass:
                     block = Block(kc=lat.kc[d], ke=lat.ke[d], rest0=lat.rest0[d], axial=lat.axial[d],
                                   dm=eng.dm[d][sl] if eng.dm is not None else None,
                                   rest=eng.rest[d][sl] if eng.rest is not None else lat.rest0[d], act=a_)
-                    f, brk, dnt = self._kernel(lat, diffs, block, buf, worker, totals)
+                    f, brk, _ = self._kernel(lat, diffs, block, buf, worker, totals)
                     for j in brk:
                         totals.broken.append((lo + int(j), d))
-                    if len(dnt) and eng.dm is not None:
-                        eng.dm[d][lo + dnt] = 0.0
                     for c in range(dim):
                         acc[c, lo - base:hi - base] += f[c]
                         acc[c, lo + s - base:hi + s - base] -= f[c]
@@ -240,12 +238,14 @@ class SpringPass:
                     broken = np.flatnonzero(br)
                     act = act & ~br                   # (``act`` may be a view of ``alive``)
             if lat.dent > 0:
-                dn = act & laws.dents_array(dist, rest, lat.dent)
+                plastic = self.eng.bridge.check.plastic
+                dn = act & laws.dents_array(dist, rest, rest0, lat.dent, plastic)
                 if dn.any():
                     dented = np.flatnonzero(dn)
-                    rest[dented] = dist[dented]
+                    r0 = rest0[dented] if np.ndim(rest0) else rest0
+                    rest[dented], new_dm = laws.dented_array(dist[dented], rest[dented], r0, lat.dent, plastic)
                     if dm is not None:
-                        dm[dented] = 0.0
+                        dm[dented] = new_dm
                     totals.dented += len(dented)
         np.subtract(dist, rest, out=delta)
         if act is not None:
