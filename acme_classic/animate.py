@@ -13,6 +13,12 @@ Frames are streamed: one frame file is read, drawn into a numpy image buffer
 (vectorised, no per-particle Python loop), reduced to a palette image and
 handed on; only the small palette images are kept for the GIF.
 
+Colours (``--colour-by``): ``thesis`` (the default) draws every particle in
+its object's colour, pieces in their parent's (ch. 6: "the appropriate object
+color"); ``piece`` gives every object of a frame its own hue, so the pieces
+the chain algorithm found stand apart; ``class`` colours each particle by its
+classification (frames made with ``acme-sim --frame-data full``).
+
 This is the only module that imports Pillow; the simulator core never does.
 """
 
@@ -30,6 +36,12 @@ try:
     from PIL import Image, ImageDraw
 except ImportError:  # pragma: no cover - pillow is a dependency
     Image = ImageDraw = None
+
+# --colour-by class: (name, colour) per class code (``classes``).
+CLASS_COLOURS = {1: ("peripheral", (90, 140, 220)), 2: ("interior", (120, 120, 130)),
+                 5: ("colliding peripheral", (235, 60, 50)), 6: ("affected interior", (230, 200, 60)),
+                 7: ("affected peripheral", (240, 140, 40)), 8: ("colliding interior", (220, 60, 200))}
+COLOUR_BY = ("thesis", "piece", "class")
 
 BACKGROUND = (16, 16, 20)
 BOX = (110, 110, 120)
@@ -119,10 +131,23 @@ def _spacing(points, dim):
     return float(np.sqrt(np.median(finite))) if len(finite) else 1.0
 
 
-class Renderer:
-    """Draws frames of one run with a fixed view, size and dot sizes."""
+def piece_colour(index):
+    """A distinct bright hue for the index-th object of a frame (golden-angle steps)."""
+    h = (index * 0.618033988749895) % 1.0
+    i, f = int(h * 6), h * 6 - int(h * 6)
+    v, s = 235, 0.75
+    p, q, t = v * (1 - s), v * (1 - s * f), v * (1 - s * (1 - f))
+    return [(v, t, p), (q, v, p), (p, v, t), (p, q, v), (t, p, v), (v, p, q)][i % 6]
 
-    def __init__(self, first, size, view):
+
+class Renderer:
+    """Draws frames of one run with a fixed view, size, dot sizes and colouring."""
+
+    def __init__(self, first, size, view, colour_by="thesis"):
+        if colour_by == "class" and not first.full:
+            raise FrameError(first.path, None, "--colour-by class needs the particles' classes: make the frames "
+                             "with acme-sim --frame-data full")
+        self.colour_by = colour_by
         self.size = size
         self.view = view if first.dim == 3 else "xy"
         self.proj = Projector(first.lo, first.hi, size, self.view)
@@ -143,9 +168,16 @@ class Renderer:
         width, height = self.size
         proj = self.proj
         keys, depths, colors = [], [], []
-        for name, color, pts in frame.objects:
+        for index, (name, color, pts) in enumerate(frame.objects):
             if len(pts) == 0:
                 continue
+            if self.colour_by == "piece":
+                color = piece_colour(index)
+            elif self.colour_by == "class":
+                table = np.zeros((9, 3))
+                for code, (_, rgb) in CLASS_COLOURS.items():
+                    table[code] = rgb
+                color = table[frame.classes[index]]           # one colour per particle
             x, y = proj.pixels(pts)
             depth = proj.depth(pts)
             radius = 0.5 * self.spacing_of(name, pts, frame.dim) * proj.scale
@@ -162,7 +194,10 @@ class Renderer:
                 shade = 0.25 + 0.75 * (dep - d_lo) / d_span
             else:
                 shade = np.ones_like(dep)
-            rgb = np.clip(np.asarray(color, float)[None, :] * shade[:, None], 0, 255)
+            base = np.asarray(color, float)
+            if base.ndim == 2:                                # per particle: spread over its pixels
+                base = np.broadcast_to(base[:, None, :], px.shape + (3,))[inside]
+            rgb = np.clip(base.reshape(-1, 3) * shade[:, None], 0, 255)
             keys.append(key)
             depths.append(dep)
             colors.append(rgb)
@@ -225,6 +260,9 @@ def parser():
                     help="frames per second (default: real time from the frames' simulated times, 2-50 fps)")
     ap.add_argument("--view", choices=["xy", "xz", "yz", "iso"], default="xy", help="projection of a 3D scene")
     ap.add_argument("--png", action="store_true", help="also write DIR/frameNNNN.png for every frame")
+    ap.add_argument("--colour-by", "--color-by", choices=COLOUR_BY, default="thesis",
+                    help="thesis: each object's colour, pieces their parent's (default); piece: every object its "
+                    "own hue; class: each particle by its classification (frames from --frame-data full)")
     ap.add_argument("--quiet", action="store_true", help="no progress on stderr")
     return ap
 
@@ -239,7 +277,7 @@ def _durations(times, fps):
     return [ms] * len(times)
 
 
-def animate(folder, output=None, size=(512, 512), fps=None, view="xy", png=False, progress=None):
+def animate(folder, output=None, size=(512, 512), fps=None, view="xy", png=False, progress=None, colour_by="thesis"):
     """Animate ``folder``; returns (output path, frame count)."""
     paths = list_frames(folder)
     if not paths:
@@ -252,7 +290,7 @@ def animate(folder, output=None, size=(512, 512), fps=None, view="xy", png=False
     for count, path in enumerate(paths, start=1):
         frame = read_frame(path)
         if renderer is None:
-            renderer = Renderer(frame, size, view)
+            renderer = Renderer(frame, size, view, colour_by)
         image = renderer.draw(frame)
         if png:
             image.save(os.path.splitext(path)[0] + ".png")
@@ -282,7 +320,7 @@ def main(argv=None):
         sys.stderr.write(f"acme-animate: {done}/{total} frames  {rate:.3g} frames/s  {left:.0f} s left\n")
 
     try:
-        out, n = animate(args.folder, args.output, args.size, args.fps, args.view, args.png, progress)
+        out, n = animate(args.folder, args.output, args.size, args.fps, args.view, args.png, progress, args.colour_by)
     except FrameError as exc:
         sys.stderr.write(f"acme-animate: {exc}\n")
         return 2

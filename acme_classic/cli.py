@@ -11,8 +11,9 @@ import os
 import re
 import sys
 
-from .errors import SceneError, UnstableError
+from .errors import OptionError, SceneError, UnstableError
 from .frames import STATS_NAME, list_frames
+from . import methods
 from .methods import METHODS
 from .scene import parse_scene
 
@@ -24,9 +25,9 @@ examples:
   acme-sim input/ball_drop.dat -o out/drop --classic --force
   acme-sim input/figure7_circles.dat --frames 20 --frame-time 0.05
 
-Flags override the scene's directives.  --classic restores all four 1991
-method choices (integrator, damping, timestep, springs); a single method flag
-after it still wins for that method.
+Flags override the scene's directives.  --classic restores every 1991 method
+choice (the methods above); a single method flag given with it still wins for
+that method.  Scene, frame and stats formats: docs/FORMATS.md.
 """
 
 
@@ -68,8 +69,9 @@ def sim_parser():
     ap.add_argument("--frames", type=_positive_int, metavar="N", help="frames to store, frame 0 included")
     ap.add_argument("--interval", type=_positive_int, metavar="K", help="store a frame every K time intervals")
     ap.add_argument("--frame-time", type=_positive_float, metavar="T", help="store a frame every T of simulated time")
-    ap.add_argument("--classic", action="store_true", help="every 1991 method choice (thesis integrator, damping, "
-                    "timestep rule, axial springs)")
+    ap.add_argument("--classic", action="store_true", help="every 1991 method choice at once: "
+                    + ", ".join(f"{k} {c}" for k, (_, _, c) in METHODS.items())
+                    + " (README: 'Where the 1991 methods fail', and what --classic does not restore)")
     for key, (choices, default, classic) in METHODS.items():
         ap.add_argument(f"--{key}", choices=choices, help=f"default {default}; 1991: {classic}")
     ap.add_argument("--trace", metavar="WHAT", type=_trace_option("parse_kinds"),
@@ -79,6 +81,9 @@ def sim_parser():
                     help="trace the evaluations of these steps only (0 = before the first interval)")
     ap.add_argument("--particle", metavar="ID", type=int,
                     help="the particle whose forces --trace forces prints (default: the first colliding one)")
+    ap.add_argument("--frame-data", choices=["positions", "full"], default="positions",
+                    help="positions (the thesis's frame, the default) or full: each particle's velocity and class too, after "
+                    "a '#' on its line (for acme-animate --colour-by class; docs/FORMATS.md)")
     ap.add_argument("--force", action="store_true", help="replace frames already in the output folder (their "
                     "stats.csv, and the animation.gif and frameNNNN.png acme-animate made from them, go too)")
     ap.add_argument("--quiet", action="store_true", help="no progress line on stderr")
@@ -128,9 +133,13 @@ def _sim_main(argv):
         sim = Simulation(scene, engine=args.engine, classic=args.classic,
                          methods={key: getattr(args, key) for key in METHODS},
                          frames=args.frames, interval=args.interval, frame_time=args.frame_time,
+                         frame_data=args.frame_data,
                          **({"observer": tracer} if tracer else {}))
     except SceneError as exc:
         sys.stderr.write(f"{exc}\n")
+        return 2
+    except OptionError as exc:          # an option that the scene makes wrong (--particle)
+        _err(str(exc))
         return 2
     folder = args.output
     existing = list_frames(folder)
@@ -168,7 +177,7 @@ def _sim_main(argv):
         said = f"  (warning: {'; '.join(sim.warnings.values())})" if sim.warnings else ""
         print(f"{stored} frames, {sim.state.step} steps, t = {sim.state.time:.6g}, "
               f"{sim.world.particle_count()} particles, energy {sim.energy_start:.6g} -> {sim.engine.energy():.6g} "
-              f"-> {folder}  [{', '.join(m.values())}]{said}")
+              f"-> {folder}  [{methods.describe(m)}]{said}")
     except BrokenPipeError:
         pass
     return 0

@@ -24,6 +24,10 @@ class SceneError(Exception):
         return f"{self.path}:{self.line}: {self.message}"
 
 
+class OptionError(ValueError):
+    """A command-line option the scene makes wrong (``--particle 999``): exit status 2."""
+
+
 class UnstableError(Exception):
     """The run became unstable at ``step``; ``message`` names the remedy."""
 

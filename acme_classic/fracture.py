@@ -23,7 +23,17 @@ for separation (the chain algorithm of Figure 6) and redefining an object.
   peripheral particle; a pointer walks the queue and appends each current
   particle's neighbours that were never queued; a running count of the
   peripheral particles queued is compared with the object's number of
-  peripheral particles.  Fewer: the object is in pieces.
+  peripheral particles.  Fewer: the object is in pieces.  ``separation
+  thesis`` queues peripheral neighbours only, as Figure 6 is drawn (its
+  queue is of peripheral particles).  Deviation, ``separation full`` (the
+  default): the queue takes every neighbour, interior ones included, and
+  still counts peripheral ones.  On a curved object the peripheral particles
+  are joined to each other through diagonals or interior particles, so the
+  thesis's walk stops early and declares an intact object broken (measured:
+  7 of the 68 peripheral particles of an intact Figure 7 circle reached with
+  axial springs); the redefinition walk then finds one piece, and the object
+  is redefined as one piece of itself (``NAME.1``), which is what the 1991
+  program would do.
 * **Redefining an object.**  The same walk, interior particles included:
   every time the queue is exhausted it holds one piece; the next queue
   starts from another particle of the old object.  The old object leaves the
@@ -31,10 +41,13 @@ for separation (the chain algorithm of Figure 6) and redefining an object.
   named ``NAME.1``, ``NAME.2``, … in the order found, keeping the colour and
   material.
 
-Deviation: the thesis reclassifies two disconnected interior particles as
-peripheral "if both ... are attached to peripheral particles"; here the rule
-is the definition of ch. 5 itself: a particle lacking a spring in one of its
-axial directions is peripheral.  Deviation: a piece's particles keep the
+Deviation (``separation full``, the default): the thesis reclassifies two
+disconnected interior particles as peripheral "if both ... are attached to
+peripheral particles" (``separation thesis`` does so); here the rule is the
+definition of ch. 5 itself: a particle lacking a spring in one of its axial
+directions is peripheral.  (The thesis's rule leaves a particle deep in a
+crack interior although it lost a neighbour, and the chain count then misses
+it.)  Deviation: a piece's particles keep the
 order they had in the old object's particle list (the queue decides only
 which piece a particle joins), so both engines list them alike.
 """
@@ -61,6 +74,7 @@ class SpringCheck:
         self.world = world
         self.state = state
         self.plastic = world.methods["dents"] == "plastic"
+        self.thesis_exposure = world.methods["separation"] == "thesis"
         self.active = any(obj.material.dent > 0 or obj.material.fracture > 0 for obj in world.objects)
         self.pending = []
         self._pending_ids = set()
@@ -90,10 +104,18 @@ class SpringCheck:
         if a.obj.body not in self.state.cracked:
             self.state.cracked.add(a.obj.body)
             self.newly_cracked.add(a.obj.body)
-        for p in (a, b):
-            if not peripheral(p.cls) and spring.axial:
-                self.freed.setdefault(p.id, (p.obj.id, False))
-                expose(self.world, p)
+        if self.thesis_exposure:
+            # "If two interior particles are disconnected in this way, they may need
+            # to be reclassified as peripheral. This is true if both interior
+            # particles are attached to peripheral particles."
+            exposed = [] if peripheral(a.cls) or peripheral(b.cls) else \
+                [p for p in (a, b) if any(q is not None and peripheral(q.cls) for q in p.neighbours)]
+            exposed = exposed if len(exposed) == 2 else []
+        else:
+            exposed = [p for p in (a, b) if not peripheral(p.cls) and spring.axial]
+        for p in exposed:
+            self.freed.setdefault(p.id, (p.obj.id, False))
+            expose(self.world, p)
         obj = a.obj
         if obj.id not in self._pending_ids:
             self._pending_ids.add(obj.id)
@@ -121,9 +143,10 @@ def expose(world, p):
         world.voxels.insert(p)
 
 
-def chain_count(obj, log=None):
+def chain_count(obj, log=None, thesis=False):
     """Figure 6: the number of peripheral particles reachable from one.
 
+    ``thesis``: only peripheral neighbours go on the queue (Figure 6 as drawn).
     Returns (count, queue) so callers and traces can see the walk;
     ``log(pointer, current, appended, count)`` (a trace) is told every move
     of the pointer, and ``log(None, seed, [], 1)`` the seed.
@@ -141,7 +164,7 @@ def chain_count(obj, log=None):
         current = queue[pointer]
         appended = []
         for q in current.neighbours:
-            if q is not None and q.id not in queued:
+            if q is not None and q.id not in queued and (not thesis or peripheral(q.cls)):
                 queued.add(q.id)
                 queue.append(q)
                 appended.append(q)
@@ -153,9 +176,9 @@ def chain_count(obj, log=None):
     return count, queue
 
 
-def is_broken(obj):
+def is_broken(obj, thesis=False):
     """The separation test: fewer peripheral particles reached than exist."""
-    count, _ = chain_count(obj)
+    count, _ = chain_count(obj, thesis=thesis)
     return count < obj.n_peripheral
 
 
@@ -223,10 +246,13 @@ def separate_broken_objects(world, check, observer=NULL):
     """Test every flagged object for separation and redefine those that broke.
     Returns the pieces made (new objects), in object-list order."""
     made = []
+    thesis = world.methods["separation"] == "thesis"
     for obj in check.take_pending():
         if not obj.n_particles:
             continue
-        count, _ = chain_count(obj, observer.chain_start(obj))
+        mine = {p.id for p in obj.particles()}
+        broken = [(a, b) for a, b in check.broken_pairs if a in mine]
+        count, _ = chain_count(obj, observer.chain_start(obj, broken), thesis)
         pieces = None
         if count < obj.n_peripheral:          # fewer reached than exist: broken
             pieces = redefine(world, obj, find_pieces(obj), check.freed)

@@ -20,6 +20,18 @@ Files are ``frame0000.txt``, ``frame0001.txt``, … (at least 4 digits).  Every
 file, ``stats.csv`` included, is written to a temporary name in the same
 folder and renamed, so a file on disk is always whole.
 
+Extension, ``acme-sim --frame-data full``: each particle line also carries
+its velocity and its class (``classes``: 1 peripheral, 2 interior, 5
+colliding, 6 affected interior, 7 affected peripheral, 8 colliding interior),
+after a ``#``, and the first line announces them:
+
+    ACME-FRAME 1 # columns x y z # vx vy vz class
+    ...
+    4.25 3.5 2.0 # -1.5 0 0.25 7
+
+A reader of SPEC §2 that drops what follows a ``#`` (as scene files do), or
+reads the first 2 or 3 numbers of a line, reads the positions unchanged.
+
 ``read_frame`` parses a frame back (for the animator and the tests) and
 raises ``FrameError`` naming the file and line of anything malformed.
 """
@@ -63,29 +75,45 @@ def _atomic(path):
     os.replace(tmp, path)
 
 
-def format_positions(positions):
-    """Positions (n × dim, array or nested lists) as text lines."""
+def format_positions(positions, extra=None):
+    """Positions (n × dim, array or nested lists) as text lines; with
+    ``extra`` (n × k: velocities then the class), those after a ``#``."""
     arr = np.asarray(positions, dtype=np.float64)
     if arr.size == 0:
         return ""
     if arr.ndim == 1:
         arr = arr[None, :]
-    line = " ".join(["%.10g"] * arr.shape[1]) + "\n"       # one %-format per block: fast
+    line = " ".join(["%.10g"] * arr.shape[1])
+    if extra is not None:
+        extra = np.asarray(extra, dtype=np.float64)
+        line += " # " + " ".join(["%.10g"] * (extra.shape[1] - 1) + ["%d"])
+        arr = np.concatenate([arr, extra], axis=1)
+    line += "\n"                                         # one %-format per block: fast
     return (line * arr.shape[0]) % tuple(arr.ravel().tolist())
 
 
-def write_frame(path, number, step, time, lo, hi, objects):
-    """``objects``: iterable of (name, (r, g, b), positions)."""
+def write_frame(path, number, step, time, lo, hi, objects, full=False):
+    """``objects``: iterable of (name, (r, g, b), positions[, velocities, classes])."""
     objects = list(objects)
+    dim = len(lo)
+    magic = MAGIC
+    if full:
+        axes = "xyz"[:dim]
+        magic += " # columns " + " ".join(axes) + " # " + " ".join("v" + a for a in axes) + " class"
     with _atomic(path) as handle:
-        handle.write(f"{MAGIC}\nframe {number}\nstep {step}\ntime {time:.12g}\n"
+        handle.write(f"{magic}\nframe {number}\nstep {step}\ntime {time:.12g}\n"
                      + "extents " + " ".join(f"{x:.12g}" for x in (*lo, *hi)) + "\n"
                      + f"objects {len(objects)}\n")
-        for name, color, positions in objects:
+        for name, color, positions, *more in objects:
             count = len(positions)
             handle.write(f"object {name} {color[0]} {color[1]} {color[2]} {count}\n")
+            extra = None
+            if full:
+                extra = np.concatenate([np.asarray(more[0], float).reshape(count, dim),
+                                        np.asarray(more[1], float).reshape(count, 1)], axis=1)
             for start in range(0, count, BLOCK):       # a block at a time: big frames stay small in memory
-                handle.write(format_positions(positions[start:start + BLOCK]))
+                handle.write(format_positions(positions[start:start + BLOCK],
+                                              None if extra is None else extra[start:start + BLOCK]))
 
 
 def list_frames(folder):
@@ -128,11 +156,18 @@ def read_stats(folder):
 
 
 class Frame:
-    """A frame read back: header values and per-object (name, colour, positions)."""
+    """A frame read back: header values and per-object (name, colour,
+    positions); with ``--frame-data full``, ``velocities`` and ``classes``
+    (lists in object order), else None."""
 
-    def __init__(self, path, number, step, time, lo, hi, objects):
+    def __init__(self, path, number, step, time, lo, hi, objects, velocities=None, classes=None):
         self.path, self.number, self.step, self.time = path, number, step, time
         self.lo, self.hi, self.objects = lo, hi, objects
+        self.velocities, self.classes = velocities, classes
+
+    @property
+    def full(self):
+        return self.velocities is not None
 
     @property
     def dim(self):
@@ -165,8 +200,10 @@ def read_frame(path):
         except ValueError:
             raise FrameError(path, pos, f"bad number in '{line[:60]}'") from None
 
-    if next_line("the header 'ACME-FRAME 1'").strip() != MAGIC:
+    first = next_line("the header 'ACME-FRAME 1'")
+    if first.split("#")[0].strip() != MAGIC:
         raise FrameError(path, 1, f"not an ACME frame file (first line must be '{MAGIC}')")
+    full = "#" in first
     (number,) = keyed("frame", 1, int)
     (step,) = keyed("step", 1, int)
     (time,) = keyed("time", 1, float)
@@ -174,8 +211,11 @@ def read_frame(path):
     if len(ext) not in (4, 6):
         raise FrameError(path, pos, f"extents needs 4 or 6 numbers, got {len(ext)}")
     dim = len(ext) // 2
+    if full and first.split("#", 1)[1].split() != ["columns", *"xyz"[:dim], "#", *("v" + a for a in "xyz"[:dim]),
+                                                   "class"]:
+        raise FrameError(path, 1, f"unknown columns announced: '{first[:80]}'")
     (count,) = keyed("objects", 1, int)
-    objects = []
+    objects, velocities, classes = [], [], []
     for _ in range(count):
         line = next_line("an 'object NAME R G B N' line")
         words = line.split()
@@ -190,10 +230,17 @@ def read_frame(path):
         block = lines[start:start + n]
         if len(block) < n or (n and block[-1] == "" and start + n == len(lines)):
             raise FrameError(path, len(lines), f"file ends early: object '{words[1]}' needs {n} particle lines")
-        arr = _parse_block(path, block, start, n, dim)
+        if full:
+            arr = _parse_block(path, [row.replace("#", " ") for row in block], start, n, 2 * dim + 1)
+            velocities.append(arr[:, dim:2 * dim])
+            classes.append(arr[:, 2 * dim].astype(np.int8))
+            arr = arr[:, :dim]
+        else:
+            arr = _parse_block(path, block, start, n, dim)
         pos = start + n
         objects.append((words[1], color, arr))
-    return Frame(path, number, step, time, tuple(ext[:dim]), tuple(ext[dim:]), objects)
+    return Frame(path, number, step, time, tuple(ext[:dim]), tuple(ext[dim:]), objects,
+                 velocities if full else None, classes if full else None)
 
 
 def _parse_block(path, block, start, n, dim):

@@ -90,7 +90,9 @@ class Material:
     ``k_comp[order]``, ``k_extn[order]``: internal springs by neighbour order
     (1 axial, 2 face diagonal, 3 body diagonal); ``bumper_comp``,
     ``bumper_extn``: k = Y·l and k/e² of the object's bumper springs;
-    ``k_max``: the stiffest constant in use (k_max of (4.4));
+    ``k_max``: the stiffest constant in use (k_max of (4.4) under ``timestep
+    stable``; ``timestep thesis`` reads it as the thesis does, the object's
+    spring constant k = Y·l, ``bumper_comp``);
     ``dent``, ``fracture``: thresholds (0: never), as given or derived.
     """
 

@@ -16,6 +16,7 @@ METHODS = {
     "springs": (("axial", "diagonal"), "diagonal", "axial"),
     "contact": (("peripheral", "all"), "all", "peripheral"),
     "dents": (("thesis", "plastic"), "plastic", "thesis"),
+    "separation": (("thesis", "full"), "full", "thesis"),
 }
 
 
@@ -47,3 +48,14 @@ def complete(partial):
     if unknown:
         raise KeyError(f"unknown method(s): {', '.join(sorted(unknown))}")
     return dict(defaults(), **partial)
+
+
+def describe(chosen):
+    """``default methods``, ``1991 methods``, or what differs from the defaults."""
+    if chosen == defaults():
+        return "default methods"
+    if chosen == classic():
+        return "1991 methods"
+    base, name = (classic(), "1991 methods") if sum(chosen[k] == v for k, v in classic().items()) > \
+        sum(chosen[k] == v for k, v in defaults().items()) else (defaults(), "default methods")
+    return name + " but " + ", ".join(f"{k} {v}" for k, v in chosen.items() if base[k] != v)

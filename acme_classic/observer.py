@@ -17,8 +17,9 @@ class Observer:
     def step_started(self, step):
         """Interval ``step`` (1, 2, …) begins; step 0 is the evaluation before the first."""
 
-    def timestep(self, world, inputs, t_start, dt, trials, stable, t_left):
-        """Chapter 4 chose ``dt`` from ``inputs`` (the halving ``trials``)."""
+    def timestep(self, world, inputs, dt, trials, why):
+        """Chapter 4 chose ``dt`` from ``inputs``: ``trials`` and ``why`` as
+        ``timestep.choose_timestep`` returns them."""
 
     def voxels(self, world):
         """The voxel lists are up to date for this evaluation (ch. 3)."""
@@ -29,8 +30,9 @@ class Observer:
     def forces(self, world, engine):
         """Every acceleration of this evaluation is found (ch. 5)."""
 
-    def chain_start(self, obj):
-        """A separation test of ``obj`` begins (Figure 6); return a
+    def chain_start(self, obj, broken=()):
+        """A separation test of ``obj`` begins (Figure 6), after the springs
+        ``broken`` (particle-id pairs) broke; return a
         ``log(pointer, current, appended, count)`` to follow its queue, or None."""
         return None
 

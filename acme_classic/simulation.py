@@ -47,7 +47,7 @@ GAIN = 1.05        # total energy above this many times its start: warn
 
 class Simulation:
     def __init__(self, scene, engine="numpy", classic=False, methods=None,
-                 frames=None, interval=None, frame_time=None, observer=NULL, warn=None):
+                 frames=None, interval=None, frame_time=None, observer=NULL, warn=None, frame_data="positions"):
         self.scene = scene
         self.methods = scene.methods(classic, methods)
         self.frames = frames if frames is not None else scene.frames
@@ -67,6 +67,7 @@ class Simulation:
         self.energy_ref = abs(self.energy_start)
         self.warnings = {}          # kind -> message, each said once
         self.warn = warn
+        self.full_frames = frame_data == "full"
         self.t_next = self.frame_time if self.frame_time else 1.0
 
     # -- stepping ------------------------------------------------------------
@@ -152,7 +153,7 @@ class Simulation:
 
     # -- frames and stats ------------------------------------------------------
     def frame_objects(self):
-        return self.engine.frame_objects()
+        return self.engine.frame_objects(self.full_frames)
 
     def stats_row(self, number):
         m = self.engine.measure()
@@ -168,7 +169,7 @@ class Simulation:
     def write(self, folder, number, stats):
         w, state = self.world, self.state
         write_frame(os.path.join(folder, frame_name(number, self.frames)), number, state.step, state.time,
-                    w.lo, w.hi, self.frame_objects())
+                    w.lo, w.hi, self.frame_objects(), full=self.full_frames)
         stats.add(self.stats_row(number))
 
     def run(self, folder, progress=None):

@@ -25,8 +25,10 @@ Which reading of the open points is implemented, and why:
   motion).  Relative speeds between objects must count, or approaching
   objects with unstrained springs would get an unbounded t.  Fixed objects
   and, under ``boundary wall``, the walls count as particles at rest.
-* **k_max** is the largest spring constant in use, k_extn = k_comp/e² (the
-  stiffer of the two); **m_min** the smallest particle mass.
+* **k_max**: ``timestep thesis`` takes it as written, "the spring constants of
+  the objects (an attribute for each object)", k = Y·l; ``timestep stable``
+  the largest constant in use, k_extn = k_comp/e² (the stiffer of the two,
+  diagonals included).  **m_min** the smallest particle mass.
 * **a_max** also includes |g| under ``gravity`` (a falling object approaches
   a fixed floor with that relative acceleration; Deviation: gravity is an
   extension).
@@ -107,10 +109,19 @@ class TimestepInputs:
         return self.k_max * max(0.0, self.d_max - self.d_min) / self.m_min + self.gravity
 
 
+# What each trial of t was judged, and why the interval's t is what it is (for traces).
+HALVE, FITS = "halve: l >= p*d_min", "keep: l < p*d_min"
+NEAR, CLEAR, AT_CAP = "halve: a contact could begin", "keep: no contact can begin", "keep: t is under the stable cap"
+BY_RULE, BY_CAP, BY_FRAME, WAITING = "rule", "cap", "frame", "waiting"
+
+
 def choose_timestep(inputs, t_start, fraction, stable, t_left=math.inf):
     """One interval's t: the halving rule, the stable cap, the frame boundary.
 
-    Returns (t, trials) where trials lists the halving sequence.
+    Returns (t, trials, why): ``trials`` lists every t tried with its ℓ and
+    its own verdict (``HALVE``/``FITS`` by (4.5); ``NEAR``/``CLEAR``/``AT_CAP``
+    while no spring acts), ``why`` what chose the t returned (``BY_RULE``,
+    ``BY_CAP``, ``BY_FRAME``, ``WAITING``).
 
     The cap matters only where a spring can act.  When no movable particle is
     affected, every object moves rigidly and only a contact beginning during
@@ -119,14 +130,29 @@ def choose_timestep(inputs, t_start, fraction, stable, t_left=math.inf):
     still above the cap.  An approach then runs at the thesis's t, and the
     interval in which a contact can begin is stable.
     """
-    t, trials = halving_rule(t_start, inputs.s_max, inputs.a_max(), inputs.d_min, fraction)
+    a_max = inputs.a_max()
+    t, rule = halving_rule(t_start, inputs.s_max, a_max, inputs.d_min, fraction)
+    trials = [[t_, ell, HALVE] for t_, ell in rule]
+    trials[-1][2] = FITS
+    why = BY_RULE
     if stable:
         cap = stability_cap(inputs.omega2_max)
         if inputs.springs_act:
-            t = min(t, cap)
+            if cap < t:
+                t, why = cap, BY_CAP
         else:
-            a_max = inputs.a_max()
-            while t > cap and inputs.s_max * t + 0.5 * a_max * t * t >= inputs.contact_gap:
+            why = WAITING
+            while True:
+                ell = inputs.s_max * t + 0.5 * a_max * t * t
+                if ell < inputs.contact_gap:
+                    trials[-1][2] = CLEAR
+                    break
+                if t <= cap:
+                    trials[-1][2] = AT_CAP
+                    break
+                trials[-1][2] = NEAR
                 t *= 0.5
-                trials.append((t, inputs.s_max * t + 0.5 * a_max * t * t))
-    return min(t, t_left), trials
+                trials.append([t, inputs.s_max * t + 0.5 * a_max * t * t, CLEAR])
+    if t_left < t:
+        t, why = t_left, BY_FRAME
+    return t, [tuple(x) for x in trials], why

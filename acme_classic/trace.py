@@ -25,10 +25,12 @@ reaches into the engine's work except to read.
 """
 
 import math
+import os
 import sys
 
 from . import contact, creation, laws, timestep
 from .classes import NAME, affected
+from .errors import OptionError
 from .forces import bonded, bumper_constants
 from .objects import count_springs
 from .observer import Observer
@@ -101,10 +103,27 @@ class Tracer(Observer):
         return kind in self.kinds and (kind == "grid" or self.first <= self.step <= self.last)
 
     def say(self, text=""):
-        self.out.write(text + "\n")
+        if self.out is None:
+            return
+        try:
+            self.out.write(text + "\n")
+        except BrokenPipeError:         # `acme-sim ... --trace grid | head`: the reader has gone
+            self.closed()
+
+    def closed(self):
+        """Stop tracing, and point stdout at /dev/null so nothing else fails on it."""
+        self.out = None
+        try:
+            devnull = os.open(os.devnull, os.O_WRONLY)
+            os.dup2(devnull, sys.stdout.fileno())
+        except (OSError, ValueError):
+            pass
 
     # -- ch. 2 ----------------------------------------------------------------
     def built(self, world):
+        count = world.particle_count()
+        if self.particle is not None and not 0 <= self.particle < count:
+            raise OptionError(f"--particle {self.particle}: no such particle (the scene has particles 0..{count - 1})")
         if "grid" not in self.kinds:
             return
         for obj in world.objects:
@@ -131,9 +150,14 @@ class Tracer(Observer):
             n_int = int((cell == creation.INTERIOR).sum())
             self.say(f"  {n_per} peripheral + {n_int} interior = {n_per + n_int} particles; "
                      f"flood-fill seeds {sorted(s for shape_seeds in grid.seeds for s in shape_seeds)}")
-            self.say(f"  defined: {obj.n_particles} particles (ids {obj.first_pid}..{obj.first_pid + obj.n_particles - 1}), "
-                     f"{count_springs(grid, obj.directions)} springs, k = Y*l = {_g(obj.material.bumper_comp)}, "
+            mat = obj.material
+            names = {1: "axial", 2: "face diagonal" if grid.dim == 3 else "diagonal", 3: "body diagonal"}
+            ks = ", ".join(f"{names[order]} k = {_g(k)} (k_extn = k/e^2 = {_g(mat.k_extn[order])})"
+                           for order, k in sorted(mat.k_comp.items()))
+            self.say(f"  defined: {obj.n_particles} particles (ids {obj.first_pid}..{obj.first_pid + obj.n_particles - 1} "
+                     f"in the grid's order, x slowest), {count_springs(grid, obj.directions)} springs, "
                      f"m = {_g(obj.mass / obj.n_particles)} each")
+            self.say(f"  springs: {ks}; bumper k = Y*l = {_g(mat.bumper_comp)}")
 
     def _scanline(self, spec, grid):
         module = MODULES[spec.type]
@@ -182,6 +206,10 @@ class Tracer(Observer):
         else:
             near = f"; no{which} pair of two objects within {reach} = {_g(world.voxels.clip)}"
         self.say(f"collision list at step {self.step}: {len(elements)} element(s), d_t = {_g(world.d_t)}{near}")
+        if not world.contact_all:
+            objs = list(world.objects)
+            brute = sum(a.n_peripheral * b.n_peripheral for i, a in enumerate(objs) for b in objs[i + 1:])
+            self.say(f"  {collisions.compared} pairs of peripheral particles compared (all pairs of two objects: {brute})")
         for el in elements:
             self.say(f"  '{el.obj_a.name}' x '{el.obj_b.name}': {len(el.pairs)} pair(s)")
             for a, b, d in el.pairs[:MAX_PAIRS]:
@@ -190,35 +218,31 @@ class Tracer(Observer):
                 self.say(f"    ... and {len(el.pairs) - MAX_PAIRS} more")
 
     # -- ch. 4 ----------------------------------------------------------------
-    def timestep(self, world, inputs, t_start, dt, trials, stable, t_left):
+    def timestep(self, world, inputs, dt, trials, why):
         if not self.on("timestep"):
             return
         limit = world.fraction * inputs.d_min
         a_max = inputs.a_max()
+        cap = timestep.stability_cap(inputs.omega2_max)
         self.say(f"timestep for step {self.step}: d_min {_g(inputs.d_min)}, d_max {_g(inputs.d_max)}, "
                  f"s_max {_g(inputs.s_max)}, k_max {_g(inputs.k_max)}, m_min {_g(inputs.m_min)} "
                  f"-> a_max {_g(a_max)}; p*d_min = {_g(limit)}")
-        met = False
-        for t, ell in trials:
-            if not met:
-                verdict = "< p*d_min: keep" if ell < limit else ">= p*d_min: halve"
-                met = ell < limit
+        for t, ell, verdict in trials:
+            if verdict in (timestep.NEAR, timestep.CLEAR, timestep.AT_CAP):
+                side = ">=" if ell >= inputs.contact_gap else "<"
+                verdict = f"{side} gap to the nearest contact {_g(inputs.contact_gap)}: {verdict.split(': ')[0]}" \
+                    + (" (stable: t is under the cap)" if verdict == timestep.AT_CAP else " (stable)")
             else:
-                verdict = f">= gap to the nearest contact {_g(inputs.contact_gap)}: halve (stable)"
+                verdict = ("< p*d_min: keep" if verdict == timestep.FITS else ">= p*d_min: halve")
             self.say(f"  t = {t:<12.6g} ell = {ell:<12.6g} {verdict}")
-        t_rule = trials[-1][0]
-        if stable and inputs.springs_act and dt < t_rule and dt < t_left:
-            self.say(f"  stable cap 0.5*2/w_max = {_g(timestep.stability_cap(inputs.omega2_max))} "
-                     f"< {_g(t_rule)}: t = {_g(dt)}")
-        elif dt < t_rule:
-            self.say(f"  the next frame is {_g(t_left)} away: t = {_g(dt)}")
+        if why == timestep.BY_CAP:
+            self.say(f"  springs act: the stable cap 0.5*2/w_max = {_g(cap)} < {_g(trials[-1][0])}: t = {_g(dt)}")
+        elif why == timestep.BY_FRAME:
+            self.say(f"  the next frame is {_g(dt)} away: t = {_g(dt)}")
+        elif why == timestep.WAITING:
+            self.say(f"  t = {_g(dt)} (no spring acts yet; the stable cap {_g(cap)} applies once one does)")
         else:
-            cap = timestep.stability_cap(inputs.omega2_max)
-            note = ""
-            if stable and math.isfinite(cap) and not inputs.springs_act:
-                note = f" (no spring acts yet: the stable cap {_g(cap)} waits for a contact)"
-            elif stable and math.isfinite(cap):
-                note = f" (under the stable cap {_g(cap)})"
+            note = f" (under the stable cap {_g(cap)})" if math.isfinite(cap) and world.methods["timestep"] == "stable" else ""
             self.say(f"  t = {_g(dt)}{note}")
 
     # -- ch. 5 ----------------------------------------------------------------
@@ -255,10 +279,12 @@ class Tracer(Observer):
                 return a if not a.obj.fixed else b
         return None
 
-    def chain_start(self, obj):
+    def chain_start(self, obj, broken=()):
         if self.on("chain"):
             self.say(f"separation test of '{obj.name}' at step {self.step}: {obj.n_particles} particles, "
                      f"{obj.n_peripheral} peripheral")
+            if broken:
+                self.say("  springs broken in this interval (Figure 6a): " + " ".join(f"{a}-{b}" for a, b in broken))
             return self._chain_log
         return None
 

@@ -144,6 +144,7 @@ class CollisionList:
         self.head = None
         self._by_objects = {}
         self.gap = math.inf        # smallest distance of the pairs compared
+        self.compared = 0          # particle pairs whose distance was computed
 
     def element(self, obj_a, obj_b):
         key = (obj_a.id, obj_b.id)
@@ -212,6 +213,7 @@ def _compare(voxels, collisions, head_a, head_b, d_t2, gap2):
     for a in voxels.walk(head_a):
         pa = a.pos
         for b in voxels.walk(head_b):
+            collisions.compared += 1
             pb = b.pos
             d2 = 0.0
             for x, y in zip(pa, pb):

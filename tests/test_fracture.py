@@ -1,6 +1,7 @@
 """fracture.py (ch. 5): dents, fractures, the chain algorithm of Figure 6 and
 redefinition into pieces."""
 
+import os
 import random
 
 import pytest
@@ -8,6 +9,7 @@ import pytest
 from acme_classic.engines import make_engine
 from acme_classic.fracture import SpringCheck, chain_count, find_pieces, is_broken, separate_broken_objects
 from acme_classic.model import build_world
+from acme_classic.scene import parse_scene
 from acme_classic.classes import peripheral
 from acme_classic.state import RunState
 from acme_classic.simulation import Simulation
@@ -182,3 +184,65 @@ def test_pieces_of_one_parent_collide(engine):
                 met = bool(colliding & exposed)
                 break
     assert met
+
+
+FIGURE7 = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "input", "figure7_circles.dat")
+
+
+@pytest.mark.parametrize("separation", ["thesis", "full"])
+def test_the_thesis_walk_declares_an_intact_figure7_circle_broken(separation):
+    """Figure 6 as drawn queues peripheral particles only.  On the thesis's own
+    circle with its own (axial) lattice the peripheral particles are joined
+    through interior ones, so the walk reaches 7 of 68 and the intact circle
+    is "broken"; the full walk reaches all 68.  With diagonal springs the rim
+    is joined along itself and both walks see one piece."""
+    for springs, thesis_reaches in (("axial", 7), ("diagonal", 68)):
+        world = nodes(parse_scene(FIGURE7), dict(METHODS, springs=springs, separation=separation))
+        check = SpringCheck(world, RunState())
+        for obj in world.objects:
+            assert obj.n_peripheral == 68
+            reached, _ = chain_count(obj, thesis=separation == "thesis")
+            assert reached == (thesis_reaches if separation == "thesis" else 68)
+            assert len(find_pieces(obj)) == 1
+            check.pending.append(obj)
+        separate_broken_objects(world, check)             # two intact circles flagged for a test
+        falsely_broken = separation == "thesis" and springs == "axial"
+        assert [o.name for o in world.objects] == (["left.1", "right.1"] if falsely_broken else ["left", "right"])
+        assert [o.n_particles for o in world.objects] == [489, 489]
+
+
+@pytest.mark.parametrize("separation", ["thesis", "full"])
+@pytest.mark.parametrize("springs", ["axial", "diagonal"])
+def test_both_walks_find_the_pieces_of_a_real_fracture(separation, springs):
+    """A beam cut through at x = 17 and x = 23: both walks say broken, and the
+    redefinition makes the three pieces, whatever the walk."""
+    world = nodes(parse(scene_text([rectangle(cells=20)])), dict(METHODS, springs=springs, separation=separation))
+    obj = world.objects.head
+    check = SpringCheck(world, RunState())
+    assert chain_count(obj, thesis=separation == "thesis")[0] == obj.n_peripheral   # straight edges: intact
+    for cut in (17.0, 23.0):
+        for s in list(obj.springs()):
+            if (s.a.pos[0] < cut - 1e-9) != (s.b.pos[0] < cut - 1e-9):
+                check.break_spring(s)
+    reached, _ = chain_count(obj, thesis=separation == "thesis")
+    assert reached < obj.n_peripheral
+    separate_broken_objects(world, check)
+    assert [o.name for o in world.objects] == ["beam.1", "beam.2", "beam.3"]
+    # 21 columns x 5 rows, l = 1 from x = 10: 7 columns left of 17, 6 up to 23, 8 after
+    assert sorted(o.n_particles for o in world.objects) == [6 * 5, 7 * 5, 8 * 5]
+
+
+@pytest.mark.parametrize("engine_name", ["linked", "numpy"])
+def test_a_false_break_in_a_run_under_classic(engine_name):
+    """``input/walk_crack.dat`` under the 1991 methods: at step 7 three springs
+    inside each circle break, neither comes apart, and the thesis walk
+    redefines each as one piece of itself; with ``separation full`` they stay."""
+    scene = parse_scene(os.path.join(os.path.dirname(FIGURE7), "walk_crack.dat"))
+    for separation, names in (("thesis", ["left.1", "right.1"]), ("full", ["left", "right"])):
+        sim = Simulation(scene, engine=engine_name, classic=True, methods={"separation": separation})
+        while sim.state.step < 7:
+            sim.step()
+        sim.engine.sync()
+        assert sim.state.broken == 6
+        assert [o.name for o in sim.world.objects] == names
+        assert [o.n_particles for o in sim.world.objects] == [61, 61]

@@ -5,6 +5,7 @@ import math
 import pytest
 
 from acme_classic.simulation import Simulation
+from acme_classic import timestep
 from acme_classic.timestep import SAFETY, TimestepInputs, choose_timestep, halving_rule, velocity_spread
 
 from helpers import circle, parse, scene_text
@@ -21,24 +22,31 @@ def test_halving_rule_returns_the_first_t_that_fits():
 def test_stable_cap_and_where_it_applies():
     inputs = TimestepInputs(d_min=1.0, d_max=1.0, s_max=0.1, k_max=1.0, m_min=1.0, gravity=0.0,
                             omega2_max=1e6, springs_act=True)
-    t, _ = choose_timestep(inputs, 1.0, 0.5, stable=True)
-    assert t == pytest.approx(SAFETY * 2 / 1e3)
-    t_thesis, _ = choose_timestep(inputs, 1.0, 0.5, stable=False)
-    assert t_thesis == 1.0                                     # 0.1 < 0.5: the rule alone takes t = 1
+    t, trials, why = choose_timestep(inputs, 1.0, 0.5, stable=True)
+    assert t == pytest.approx(SAFETY * 2 / 1e3) and why == timestep.BY_CAP
+    t_thesis, trials, why = choose_timestep(inputs, 1.0, 0.5, stable=False)
+    assert t_thesis == 1.0 and why == timestep.BY_RULE         # 0.1 < 0.5: the rule alone takes t = 1
+    assert trials == [(1.0, 0.1, timestep.FITS)]
     # Nothing affected and the nearest contact 10 units away: no cap needed.
     far = TimestepInputs(1.0, 1.0, 0.1, 1.0, 1.0, 0.0, 1e6, springs_act=False, contact_gap=10.0)
     assert choose_timestep(far, 1.0, 0.5, stable=True)[0] == 1.0
     # A contact that could begin within the interval: halved until it cannot
     # (gap 0.02: s_max·t < 0.02 first at t = 1/8, above the cap 0.001) ...
     near = TimestepInputs(1.0, 1.0, 0.1, 1.0, 1.0, 0.0, 1e6, springs_act=False, contact_gap=0.02)
-    t, trials = choose_timestep(near, 1.0, 0.5, stable=True)
-    assert t == 0.125 and 0.1 * t < 0.02 <= 0.1 * 2 * t
-    assert [tr[0] for tr in trials] == [1.0, 0.5, 0.25, 0.125]
+    t, trials, why = choose_timestep(near, 1.0, 0.5, stable=True)
+    assert t == 0.125 and 0.1 * t < 0.02 <= 0.1 * 2 * t and why == timestep.WAITING
+    # each trial carries its own verdict: the rule takes t = 1, a contact could begin, ...
+    assert [(tr[0], tr[2]) for tr in trials] == [(1.0, timestep.NEAR), (0.5, timestep.NEAR), (0.25, timestep.NEAR),
+                                                 (0.125, timestep.CLEAR)]
     # ... or, when the gap is tiny, until the cap (the first halving at or under it)
     touching = TimestepInputs(1.0, 1.0, 0.1, 1.0, 1.0, 0.0, 1e6, springs_act=False, contact_gap=1e-9)
-    t, _ = choose_timestep(touching, 1.0, 0.5, stable=True)
+    t, trials, _ = choose_timestep(touching, 1.0, 0.5, stable=True)
     cap = SAFETY * 2 / 1e3
     assert t == 2.0 ** -10 and t <= cap < 2 * t and 0.1 * t >= 1e-9
+    assert trials[-1][2] == timestep.AT_CAP
+    # and the frame boundary, last
+    t, _, why = choose_timestep(far, 1.0, 0.5, stable=True, t_left=0.3)
+    assert (t, why) == (0.3, timestep.BY_FRAME)
 
 
 def test_velocity_spread_bounds_relative_speeds():

@@ -4,6 +4,8 @@ import io
 import math
 import os
 import re
+import subprocess
+import sys
 
 import pytest
 
@@ -77,3 +79,26 @@ def test_trace_options_are_checked(tmp_path, capsys):
     assert not os.path.exists(out)
     assert parse_kinds("all") == set(parse_kinds("grid,voxels,collisions,timestep,forces,chain"))
     assert parse_steps("4") == (4, math.inf) and parse_steps("4:6") == (4, 6)
+
+
+def test_a_closed_pipe_ends_the_trace_without_a_traceback(tmp_path):
+    """``acme-sim … --trace grid | head -2``: the reader goes away; the run
+    finishes quietly (its frames whole, exit 0), no BrokenPipeError."""
+    path = os.path.join(REPO, "input", "walk_circles.dat")
+    env = dict(os.environ, PYTHONUNBUFFERED="1")
+    run = subprocess.Popen([sys.executable, "-m", "acme_classic.cli", path, "-o", str(tmp_path / "o"), "--quiet",
+                            "--frames", "3", "--trace", "all"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    first = run.stdout.readline()
+    run.stdout.close()                                    # the reader has gone
+    err = run.stderr.read().decode()
+    assert run.wait(timeout=120) == 0, err
+    assert first.startswith(b"grid of 'left'")
+    assert "Traceback" not in err and "BrokenPipe" not in err
+    assert len([n for n in os.listdir(tmp_path / "o") if n.startswith("frame")]) == 3
+
+
+def test_particle_out_of_range_says_no_such_particle(tmp_path, capsys):
+    path = os.path.join(REPO, "input", "walk_circles.dat")
+    assert sim_main([path, "-o", str(tmp_path / "o"), "--quiet", "--trace", "forces", "--particle", "999"]) == 2
+    assert "--particle 999: no such particle (the scene has particles 0..121)" in capsys.readouterr().err
+    assert not os.path.exists(tmp_path / "o")

@@ -87,7 +87,9 @@ class Engine:
             if act.n_affected < obj.n_particles:
                 d_min = min(d_min, obj.spacing)     # unaffected springs are at rest
                 d_max = max(d_max, obj.spacing)
-            k_max = max(k_max, obj.material.k_max)
+            # (4.4): the thesis compares "the spring constants of the objects", k = Y·l;
+            # the stable rule the stiffest constant in use.
+            k_max = max(k_max, obj.material.k_max if self.stable else obj.material.bumper_comp)
             if not obj.fixed:
                 m_min = min(m_min, obj.mass / obj.n_particles)
                 springs_act = springs_act or act.springs_act
@@ -109,9 +111,9 @@ class Engine:
         """
         w, state = self.world, self.state
         inputs = self.timestep_inputs()
-        dt, self.last_trials = timestep.choose_timestep(inputs, t_start, w.fraction, self.stable, t_left)
+        dt, trials, why = timestep.choose_timestep(inputs, t_start, w.fraction, self.stable, t_left)
         self.observer.step_started(state.step + 1)
-        self.observer.timestep(w, inputs, t_start, dt, self.last_trials, self.stable, t_left)
+        self.observer.timestep(w, inputs, dt, trials, why)
         kick = 0.5 * dt if self.verlet else dt
         self._update(dt, kick)
         self.evaluate()
@@ -140,8 +142,9 @@ class Engine:
     def measure(self):
         raise NotImplementedError
 
-    def frame_objects(self):
-        """(name, colour, positions) of every object in the list, for a frame."""
+    def frame_objects(self, full=False):
+        """(name, colour, positions) of every object in the list, for a frame;
+        ``full``: (name, colour, positions, velocities, classes)."""
         raise NotImplementedError
 
     def mark_all_affected(self):

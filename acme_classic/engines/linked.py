@@ -249,8 +249,11 @@ class LinkedEngine(Engine):
         """The collision list of the last force evaluation (ch. 3)."""
         return self.collisions
 
-    def frame_objects(self):
-        return [(obj.name, obj.color, [p.pos for p in obj.particles()]) for obj in self.world.objects]
+    def frame_objects(self, full=False):
+        if not full:
+            return [(obj.name, obj.color, [p.pos for p in obj.particles()]) for obj in self.world.objects]
+        return [(obj.name, obj.color, [p.pos for p in obj.particles()], [p.vel for p in obj.particles()],
+                 [p.cls for p in obj.particles()]) for obj in self.world.objects]
 
     def measure(self):
         w = self.world

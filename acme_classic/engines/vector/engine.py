@@ -253,9 +253,13 @@ class VectorEngine(Engine):
                        particles=len(self.g_of_pid), springs=springs,
                        colliding_pairs=len(self.pairs[0]), affected=int(affected(self.cls).sum()))
 
-    def frame_objects(self):
-        """(name, colour, positions) per object in the list, from the arrays."""
-        return [(obj.name, obj.color, self.q[:, self.g_of_pid[pids]].T) for obj, pids in zip(self.objs, self.obj_pids)]
+    def frame_objects(self, full=False):
+        """(name, colour, positions[, velocities, classes]) per object in the list, from the arrays."""
+        out = []
+        for obj, pids in zip(self.objs, self.obj_pids):
+            g = self.g_of_pid[pids]
+            out.append((obj.name, obj.color, self.q[:, g].T) + ((self.qd[:, g].T, self.cls[g]) if full else ()))
+        return out
 
     def collision_list(self):
         """The collision list of the last evaluation, as the linked engine's elements."""
