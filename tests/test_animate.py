@@ -104,3 +104,41 @@ def test_particles_a_pixel_or_two_apart_leave_no_gaps(tmp_path, spacing_px):
     cx, cy, r = int(round(x[0])), int(round(y[0])), int(abs(x[1] - x[0]))
     inner = rgb[cy - r:cy + r, cx - r:cx + r]        # a square well inside the disc
     assert (inner[..., 1] > 100).all(), np.argwhere(inner[..., 1] <= 100)[:5]
+
+
+def colours_at(gif, proj, points):
+    rgb = gif.convert("RGB")
+    x, y = proj.pixels(np.asarray(points, float))
+    return [rgb.getpixel((int(round(a)), int(round(b)))) for a, b in zip(x, y)]
+
+
+def test_colour_by_piece_and_by_class(tmp_path, capsys):
+    """``--colour-by thesis`` draws two pieces of one parent in its colour;
+    ``piece`` in two different colours; ``class`` each particle by its class
+    (frames with velocities and classes, as ``--frame-data full`` writes)."""
+    from acme_classic.animate import CLASS_COLOURS
+    left, right = disc((12, 20), 4, 0.5), disc((28, 20), 4, 0.5)
+    classes = [np.where(np.abs(pts[:, 0] - c) > 3.6, 7, 2).astype(np.int8) for pts, c in ((left, 12), (right, 28))]
+    objects = [("rock.1", (200, 120, 40), left, np.zeros_like(left), classes[0]),
+               ("rock.2", (200, 120, 40), right, np.zeros_like(right), classes[1])]
+    os.makedirs(tmp_path, exist_ok=True)
+    write_frame(os.path.join(tmp_path, "frame0000.txt"), 0, 0, 0.0, (0, 0), (40, 40), objects, full=True)
+    proj = Projector((0, 0), (40, 40), (200, 200), "xy")
+    centres = [(12, 20), (28, 20)]
+    seen = {}
+    for mode in ("thesis", "piece", "class"):
+        out = str(tmp_path / f"{mode}.gif")
+        assert main([str(tmp_path), "-o", out, "--size", "200x200", "--quiet", "--colour-by", mode]) == 0
+        seen[mode] = colours_at(Image.open(out), proj, centres + [(8.0, 20), (32.0, 20)])
+    near = lambda a, b: max(abs(x - y) for x, y in zip(a, b)) <= 12        # GIF palette rounding
+    assert near(seen["thesis"][0], (200, 120, 40)) and near(seen["thesis"][1], (200, 120, 40))
+    assert not near(seen["piece"][0], seen["piece"][1])
+    assert near(seen["class"][0], CLASS_COLOURS[2][1]) and near(seen["class"][1], CLASS_COLOURS[2][1])
+    assert near(seen["class"][2], CLASS_COLOURS[7][1]) and near(seen["class"][3], CLASS_COLOURS[7][1])
+
+
+def test_colour_by_class_needs_full_frames(tmp_path, capsys):
+    write_run(tmp_path, [[("a", (255, 0, 0), disc((10, 20), 4, 0.5))]])
+    assert main([str(tmp_path), "--quiet", "--colour-by", "class"]) == 2
+    assert "--frame-data full" in capsys.readouterr().err
+    assert not os.path.exists(tmp_path / "animation.gif")

@@ -3,6 +3,7 @@ overwrite protection, exit codes."""
 
 import os
 
+import numpy as np
 import pytest
 
 from acme_classic.cli import sim_main
@@ -122,3 +123,40 @@ def test_frame_digits_grow_with_frame_count(tmp_path):
     assert rc == 0
     from acme_classic.frames import frame_name
     assert frame_name(5, 12000) == "frame00005.txt" and frame_name(5, 10) == "frame0005.txt"
+
+
+def test_full_frames_carry_velocities_and_classes_that_agree_with_the_run(tmp_path, engine):
+    """``--frame-data full``: the positions are those of the plain frames to
+    the bit, Σ m·v over the velocities is stats.csv's momentum, the classes are
+    the particles' own (codes of ``classes``), and a plain reader that drops
+    what follows '#' reads the positions unchanged."""
+    from acme_classic.cli import sim_main
+    from acme_classic.classes import COLLIDING, PERIPHERAL
+    scene = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "input", "walk_circles.dat")
+    plain, full = str(tmp_path / "plain"), str(tmp_path / "full")
+    for out, data in ((plain, "positions"), (full, "full")):
+        assert sim_main([scene, "-o", out, "--quiet", "--engine", engine, "--frames", "4", "--frame-data", data]) == 0
+    rows = read_stats(full)
+    assert rows == read_stats(plain)
+    for i, row in enumerate(rows):
+        a, b = read_frame(os.path.join(plain, f"frame{i:04d}.txt")), read_frame(os.path.join(full, f"frame{i:04d}.txt"))
+        assert not a.full and b.full
+        for (na, ca, pa), (nb, cb, pb) in zip(a.objects, b.objects):
+            assert (na, ca) == (nb, cb) and np.array_equal(pa, pb)
+        m = 1.0 / 61                                          # each circle: mass 1 over 61 particles
+        momentum = sum(m * v.sum(axis=0) for v in b.velocities)
+        assert momentum == pytest.approx([row["momentum_x"], row["momentum_y"]], abs=1e-8)
+        codes = np.concatenate(b.classes)
+        assert set(codes) <= {1, 2, 5, 6, 7, 8}
+        assert (np.count_nonzero(codes >= 5) == row["affected"])
+        if i == 0:
+            assert set(codes) == {PERIPHERAL, 2}               # nothing affected before the first interval
+        with open(os.path.join(full, f"frame{i:04d}.txt")) as fh:
+            first, *rest = fh.read().split("\n")
+        assert first == "ACME-FRAME 1 # columns x y # vx vy class"
+        stripped = os.path.join(str(tmp_path), "stripped.txt")
+        with open(stripped, "w") as fh:
+            fh.write("\n".join([first.split("#")[0].strip()] + [r.split("#")[0].rstrip() for r in rest]))
+        c = read_frame(stripped)
+        assert all(np.array_equal(pa, pc) for (_, _, pa), (_, _, pc) in zip(a.objects, c.objects))
+    assert row["colliding_pairs"] > 0 and COLLIDING in codes      # the last frame is in contact
