@@ -1,13 +1,14 @@
 """The 1991 failures, measured (the figures in the README).
 
-    python tools/methods_report.py [integrator damping timestep lattice contact]
+    python tools/methods_report.py [integrator damping timestep lattice contact separation]
 
 Runs the same small experiments as tests/test_methods.py and
 tests/test_contact.py and prints the numbers: the thesis integrator's
 per-step energy factor, restitution of the two damping rules, the thesis
 timestep against the stability bound on a stiff slow impact, the shear modes
 of the two lattices, and the contact: the hollows point bumpers leave, the
-issue's sphere pair at 16-40 cells and brittle circles under both contacts.
+issue's sphere pair at 16-40 cells and brittle circles under both contacts,
+and the separation walks (Figure 6) on the shipped scenes' intact objects.
 ``contact`` takes several minutes (the 40-cell spheres).
 """
 
@@ -126,10 +127,28 @@ def contact_report():
                   f"{len(sizes)} objects, {sum(n for n in sizes if n < 5)} particles in pieces under 5{note}")
 
 
+def separation_report():
+    """Figure 6 on intact objects: how many peripheral particles each walk reaches."""
+    from acme_classic.fracture import chain_count
+    from acme_classic.model import build_world
+    from acme_classic.scene import parse_scene
+    for name in ("figure7_circles", "walk_circles", "polygons", "two_spheres_small"):
+        scene = parse_scene(os.path.join(HERE, "..", "input", name + ".dat"))
+        for springs in ("axial", "diagonal"):
+            world = build_world(scene, {"springs": springs})
+            world.make_nodes()
+            for obj in world.objects:
+                thesis, _ = chain_count(obj, thesis=True)
+                full, _ = chain_count(obj)
+                print(f"separation {name:18} {obj.name:8} {springs:8}: thesis walk {thesis} of "
+                      f"{obj.n_peripheral} peripheral particles ({'one piece' if thesis == obj.n_peripheral else 'BROKEN'}), "
+                      f"full walk {full} of {obj.n_peripheral}")
+
+
 if __name__ == "__main__":
     import numpy as np
     import time
-    chosen = sys.argv[1:] or ["integrator", "damping", "timestep", "lattice", "contact"]
+    chosen = sys.argv[1:] or ["integrator", "damping", "timestep", "lattice", "contact", "separation"]
     for name in chosen:
         {"integrator": integrator, "damping": damping, "timestep": timestep, "lattice": lattice,
-         "contact": contact_report}[name]()
+         "contact": contact_report, "separation": separation_report}[name]()
