@@ -31,6 +31,35 @@ for a whole grid row costs one scan-line's crossings.
 Deviation: the parity ray counts crossings with the shape's boundary itself
 (the same crossings that made the shell) rather than runs of shell cells,
 whose count is ambiguous where the shell runs along the ray.
+
+The steps above are ``cutter thesis``.  Rounding every crossing to the
+nearest node puts the nodes on the outline (and up to half a spacing outside
+it) into the object: every object carries a skin of up to l/2, its particle
+count × l^dim overshoots the area or volume by the skin's share (a 30-cell
+sphere by 9%), and since bumpers act out to d_t = l its contact surface sits
+up to a whole spacing outside the shape.
+
+Deviation (``cutter exact``, the default): the same steps on a grid whose
+nodes are the centres of its cells, so each particle stands for one cell of
+volume l^dim:
+
+1. **Grid.**  ``cells`` cells along the largest extent, exactly covering it;
+   the other axes get as many cells of the same size as cover their extent
+   (centred).  Node (0, 0[, 0]) is the centre of the first cell.
+2. **Shell.**  Along every scan-line each crossing is rounded *inward*, to
+   the nearest node on the inside of the boundary (``inward_node``); a node
+   is on the boundary when it is within ``ON_BOUNDARY``·l of it, and then it
+   counts as inside whichever way the shape is mirrored or shifted.  The
+   shell nodes are then the inside nodes that have an outside neighbour.
+3. **Seed**, 4. **flood fill**, 5. **several shapes**: as above, with the
+   ray parity evaluated for every node (one scan-line's crossings per row).
+
+The particles are then the cell centres inside the shape: count × l^dim
+converges to the area or volume with no outward bias, the outer layer lies
+about l/2 inside the outline, and two objects whose outer layers are d_t = l
+apart touch where their shapes meet (two spheres of radius r when their
+centres are 2r apart).  Spline shapes get a grid sized by their own extents
+(``bounds_exact``), not by their control points' hull.
 """
 
 import bisect
@@ -79,26 +108,35 @@ class Grid:
         return idx, pos
 
 
-def object_bounds(obj):
-    """Extents of all of an object's shapes together."""
+CUTTERS = ("thesis", "exact")
+ON_BOUNDARY = 1e-7      # a node this close to the boundary (per spacing) is on it: inside
+
+
+def object_bounds(obj, cutter="exact"):
+    """Extents of all of an object's shapes together (``cutter exact``: the
+    shapes' own extents; ``thesis``: what bounds them, a spline's control hull)."""
     module = MODULES[obj.type]
-    los, his = zip(*(module.bounds(s) for s in obj.shapes))
+    bounds = getattr(module, "bounds_exact", module.bounds) if cutter == "exact" else module.bounds
+    los, his = zip(*(bounds(s) for s in obj.shapes))
     dim = len(los[0])
     return (tuple(min(lo[a] for lo in los) for a in range(dim)),
             tuple(max(hi[a] for hi in his) for a in range(dim)))
 
 
-def grid_shape(obj):
-    """Nodes per axis, origin and spacing of the object's grid (step 1)."""
-    lo, hi = object_bounds(obj)
+def grid_shape(obj, cutter="exact"):
+    """Nodes per axis, origin and spacing of the object's grid (step 1):
+    ``thesis``, the nodes of n cells (n + 1 a side, the outer ones on the
+    extents); ``exact``, the centres of n cells."""
+    lo, hi = object_bounds(obj, cutter)
     extent = [h - l for l, h in zip(lo, hi)]
     spacing = max(extent) / obj.cells
+    nodes_of = (lambda n: n + 1) if cutter == "thesis" else (lambda n: n)
     counts, origin = [], []
     for axis, ext in enumerate(extent):
         n = obj.cells if ext == max(extent) else max(1, math.ceil(ext / spacing - 1e-9))
         centre = 0.5 * (lo[axis] + hi[axis])
-        counts.append(n + 1)
-        origin.append(centre - 0.5 * n * spacing)
+        counts.append(nodes_of(n))
+        origin.append(centre - 0.5 * (nodes_of(n) - 1) * spacing)
     return tuple(counts), tuple(origin), spacing
 
 
@@ -181,10 +219,86 @@ def fill_shape(module, shape, shell, origin, spacing):
     return filled, seeds
 
 
-def make_grid(obj):
+def inward_node(x, entering, origin, spacing):
+    """``cutter exact``, step 2: the node a scan-line crossing at ``x`` is
+    rounded to, the nearest one on the inside (up the line where the line
+    enters the shape, down it where the line leaves), as an index.  A node
+    within ON_BOUNDARY·l of the crossing is on the boundary and is it."""
+    u = (x - origin) / spacing
+    return math.ceil(u - ON_BOUNDARY) if entering else math.floor(u + ON_BOUNDARY)
+
+
+def ray_crossings(module):
+    """The crossings function ``cutter exact`` uses: a line's crossings with
+    the shape itself (for spline shapes, with its sampled points joined)."""
+    return getattr(module, "ray_crossings", module.crossings)
+
+
+def inside_mask(module, shape, counts, origin, spacing):
+    """``cutter exact``, step 3 for every node: the ray parity along +x, one
+    scan-line's crossings per grid row.  A node on the boundary (within
+    ON_BOUNDARY·l) is inside: the row is looked at just left and just right of
+    each node, and the ray just either side of it on the other axes (at
+    offsets in the irrational ratio 1 : √2, so no ray runs along an edge)."""
+    dim = len(counts)
+    tol = ON_BOUNDARY * spacing
+    xs = origin[0] + np.arange(counts[0]) * spacing
+    inside = np.zeros(counts, dtype=bool)
+    offsets = list(itertools.product(*((-tol * f, tol * f) for f in (1.0, math.sqrt(2.0))[:dim - 1])))
+    crossings = ray_crossings(module)
+    for line in _lines(counts, 0):
+        base = [origin[a] + j * spacing for a, j in zip(range(1, dim), line)]
+        row = np.zeros(counts[0], dtype=bool)
+        for off in offsets:
+            ray = np.sort(np.asarray(crossings(shape, 0, [b + o for b, o in zip(base, off)]), dtype=np.float64))
+            if len(ray) == 0:
+                continue
+            for dx in (-tol, tol):
+                beyond = len(ray) - np.searchsorted(ray, xs + dx, side="right")
+                row |= beyond % 2 == 1
+        inside[(slice(None),) + tuple(line)] = row
+    return inside
+
+
+def scanline_shell(inside):
+    """``cutter exact``, step 2: along every scan-line the first and last node
+    of each run of inside nodes (each crossing rounded inward, to the
+    ``inward_node``), i.e. the inside nodes with an outside neighbour."""
+    shell = np.zeros(inside.shape, dtype=bool)
+    padded = np.pad(inside, 1, constant_values=False)
+    core = tuple(slice(1, -1) for _ in inside.shape)
+    for axis in range(inside.ndim):
+        for step in (-1, 1):
+            shell |= inside & ~np.roll(padded, step, axis=axis)[core]
+    return shell
+
+
+def _exact_grid(obj, module, counts, origin, spacing):
+    """Steps 2-5 of ``cutter exact``: inside by parity (even-odd over the
+    shapes), the shell rounded inward, seeds and flood fills for the rest."""
+    inside = np.zeros(counts, dtype=bool)
+    for shape in obj.shapes:
+        shape.grid_spacing = spacing
+        inside ^= inside_mask(module, shape, counts, origin, spacing)
+    shell = scanline_shell(inside)
+    filled = np.zeros(counts, dtype=bool)
+    seeds = []
+    for idx in zip(*np.nonzero(inside & ~shell)):
+        if not filled[idx]:                       # a region no fill has reached: a seed
+            idx = tuple(int(i) for i in idx)
+            seeds.append(idx)
+            flood_fill(shell | ~inside, idx, filled)
+    cell = np.where(inside, INTERIOR, UNDEFINED).astype(np.int8)
+    cell[shell] = PERIPHERAL
+    return Grid(origin=origin, spacing=spacing, cell=cell, shell_of_shape=[shell], seeds=[seeds])
+
+
+def make_grid(obj, cutter="exact"):
     """Steps 1-5 for an object: the classified cookie-cutter grid."""
     module = MODULES[obj.type]
-    counts, origin, spacing = grid_shape(obj)
+    counts, origin, spacing = grid_shape(obj, cutter)
+    if cutter == "exact":
+        return _exact_grid(obj, module, counts, origin, spacing)
     any_shell = np.zeros(counts, dtype=bool)
     parity = np.zeros(counts, dtype=np.int32)
     shells, all_seeds = [], []
@@ -219,7 +333,7 @@ def make_grid(obj):
     return Grid(origin=origin, spacing=spacing, cell=cell, shell_of_shape=shells, seeds=all_seeds)
 
 
-def estimate_particles(obj):
+def estimate_particles(obj, cutter="exact"):
     """Upper bound on the particle count (grid nodes), without building the grid."""
-    counts, _, _ = grid_shape(obj)
+    counts, _, _ = grid_shape(obj, cutter)
     return int(np.prod(counts, dtype=np.float64))

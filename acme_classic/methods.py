@@ -17,6 +17,7 @@ METHODS = {
     "contact": (("peripheral", "all"), "all", "peripheral"),
     "dents": (("thesis", "plastic"), "plastic", "thesis"),
     "separation": (("thesis", "full"), "full", "thesis"),
+    "cutter": (("thesis", "exact"), "exact", "thesis"),
 }
 
 

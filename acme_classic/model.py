@@ -107,7 +107,7 @@ def check_memory(scene, bytes_per_particle, engine_name):
     limit = 0.8 * _memory_bytes()
     total = 0
     for spec in scene.objects:
-        estimate = creation.estimate_particles(spec)
+        estimate = creation.estimate_particles(spec, "thesis")     # the larger grid: an upper bound
         total += estimate
         if total * bytes_per_particle > limit:
             raise SceneError(scene.path, spec.lines["cells"],
@@ -122,7 +122,7 @@ def build_world(scene, methods):
     world = World(scene, methods)
     path = scene.path
     for spec in scene.objects:
-        lo, hi = creation.object_bounds(spec)
+        lo, hi = creation.object_bounds(spec, world.methods["cutter"])
         for axis in range(scene.dim):
             if lo[axis] < scene.lo[axis] or hi[axis] > scene.hi[axis]:
                 name = "xyz"[axis]
@@ -132,7 +132,7 @@ def build_world(scene, methods):
     first_pid = 0
     for spec in scene.objects:
         try:
-            grid = creation.make_grid(spec)
+            grid = creation.make_grid(spec, world.methods["cutter"])
         except creation.ShellLeak as exc:
             raise SceneError(path, spec.line, f"object '{spec.name}': {exc}") from None
         obj = define_object(spec, grid, world.next_oid, first_pid, world.diagonal)

@@ -121,6 +121,7 @@ class Tracer(Observer):
 
     # -- ch. 2 ----------------------------------------------------------------
     def built(self, world):
+        self.cutter = world.methods["cutter"]
         count = world.particle_count()
         if self.particle is not None and not 0 <= self.particle < count:
             raise OptionError(f"--particle {self.particle}: no such particle (the scene has particles 0..{count - 1})")
@@ -166,13 +167,19 @@ class Tracer(Observer):
         fixed = [grid.origin[1] + j * grid.spacing]
         if grid.dim == 3:
             fixed.append(grid.origin[2] + (counts[2] // 2) * grid.spacing)
-        hits = []
+        exact = self.cutter == "exact"
+        hits, nodes = [], []
         for shape in spec.shapes:
-            hits += sorted(module.crossings(shape, 0, fixed))
-        nodes = [int(round((x - grid.origin[0]) / grid.spacing)) for x in hits]
+            mine = sorted((creation.ray_crossings(module) if exact else module.crossings)(shape, 0, fixed))
+            hits += mine
+            if exact:       # rounded inward: up where the line enters, down where it leaves
+                nodes += [creation.inward_node(x, k % 2 == 0, grid.origin[0], grid.spacing) for k, x in enumerate(mine)]
+            else:           # rounded to the nearest node
+                nodes += [int(round((x - grid.origin[0]) / grid.spacing)) for x in mine]
         where = f"y = {_g(fixed[0])}" + (f", z = {_g(fixed[1])}" if grid.dim == 3 else "")
+        how = "the nearest inside" if exact else "the nearest"
         self.say(f"  horizontal scan-line j = {j} ({where}) meets the boundary at x = "
-                 + ", ".join(_g(x) for x in hits) + " -> peripheral nodes i = "
+                 + ", ".join(_g(x) for x in hits) + f" -> {how} nodes, peripheral: i = "
                  + ", ".join(str(n) for n in nodes))
 
     # -- ch. 3 ----------------------------------------------------------------

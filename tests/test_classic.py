@@ -6,6 +6,8 @@ and, with them, the thesis's reading of the details those methods carry.
   k = Y·l, not the stiffest constant in use (k/e²).
 * ``springs axial``: every particle node has the thesis's 4 (3D: 6) pointers.
 * ``contact peripheral``: the voxel lists hold peripheral particles only (ch. 3).
+* ``cutter thesis``: ch. 2's cookie cutter (nodes on the extents, crossings
+  rounded to the nearest node): the 1991 particle counts.
 * ``separation thesis``: the chain walk queues peripheral particles only (so an
   intact curved object flagged for a test is declared broken and redefined as
   one piece of itself), and an exposed pair becomes peripheral only "if both
@@ -80,6 +82,15 @@ def test_classic_uses_the_thesis_reading_on_every_shipped_scene(path):
     for name, declared_broken in expected.items():
         assert (name + ".1" in names) == declared_broken
         assert (name in names) != declared_broken
+
+
+@pytest.mark.parametrize("name,thesis,exact", [("figure7_circles.dat", 978, 896), ("two_spheres_small.dat", 2186, 1824),
+                                                ("walk_circles.dat", 122, 104), ("polygons.dat", 242, 190)])
+def test_classic_builds_the_objects_of_the_thesis_cutter(name, thesis, exact):
+    scene = parse_scene(os.path.join(ROOT, "input", name))
+    assert Simulation(scene, engine="numpy", classic=True).world.particle_count() == thesis
+    assert Simulation(scene, engine="numpy", methods={"cutter": "thesis"}).world.particle_count() == thesis
+    assert Simulation(scene, engine="numpy").world.particle_count() == exact
 
 
 def test_the_thesis_exposure_rule():

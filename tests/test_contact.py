@@ -167,7 +167,8 @@ def test_sphere_restitution_converges_with_cells_and_none_locks():
         parted, e, closest, _ = collide(sphere_pair(cells, e=0.8)[0])
         assert parted and closest > 0.5, cells
         bounces[cells] = e
-    assert max(bounces.values()) - min(bounces.values()) < 0.01, bounces     # the same bounce to 1%
+    assert abs(bounces[32] - bounces[24]) < 0.002, bounces                   # converged to 0.3%
+    assert abs(bounces[32] - bounces[24]) < abs(bounces[24] - bounces[16]), bounces   # and converging
     assert all(0.77 < e < 0.8 for e in bounces.values()), bounces           # e = 0.8, less lattice ringing
 
 
@@ -214,21 +215,23 @@ def shatter_and_check(sim, t_max):
 def test_brittle_circles_put_no_energy_in(v, engine):
     """Circles of radius 7, c ≈ 215: springs first break near ±12; ±21.5 is 20% of c."""
     sim = brittle_pair(2, v, 14, engine=engine)
+    whole = [o.n_particles for o in sim.world.objects]
     sizes = shatter_and_check(sim, 0.25)
     assert sim.state.broken > 0
     if v == 12:
-        assert sizes[:2] == [177, 177]                          # cracked, not dust
+        assert sizes[:2] == whole                               # cracked, not dust
 
 
 @pytest.mark.parametrize("v", [25, 45, 65])
 def test_brittle_spheres_put_no_energy_in(v):
     """Spheres of radius 7 on 8 cells, c ≈ 656: springs first break near ±25; ±65 is 20% of c."""
     sim = brittle_pair(3, v, 8)
+    whole = [o.n_particles for o in sim.world.objects]
     sizes = shatter_and_check(sim, 0.12)
     assert sim.state.broken > 0
     assert sum(sizes[:2]) > 0.8 * sum(sizes)                     # most of the mass in the two big pieces
     if v == 25:
-        assert sizes[:2] == [341, 341]                          # cracked, not dust
+        assert sizes[:2] == whole                               # cracked, not dust
 
 
 @pytest.mark.parametrize("name", ["shatter", "egg_shell", "walk_rod"])
@@ -241,17 +244,34 @@ def test_shipped_brittle_scenes_keep_or_lower_their_energy(name):
     assert sim.state.broken > 0 and worst < 1e-3, worst
 
 
-def test_the_thesis_contact_lets_brittle_pieces_pass_through_each_other():
+def all_particles_closest(eng):
+    """The nearest two particles of the whole scene, any objects or pieces, in spacings."""
+    q = eng.q[:, eng.g_of_pid[np.concatenate(eng.obj_pids)]].T
+    d = np.sqrt(((q[:, None] - q[None]) ** 2).sum(-1))
+    np.fill_diagonal(d, math.inf)
+    return float(d.min())                            # l = 1 in brittle_pair(r=7, cells=14)
+
+
+@pytest.mark.parametrize("contact_method", ["peripheral", "all"])
+def test_the_thesis_contact_lets_brittle_pieces_pass_through_each_other(contact_method):
+    """±20 (19% of c): under (5.3) between peripheral particles only, a particle
+    of one piece reaches another piece's interior, where nothing pushes back,
+    and passes within a few hundredths of a spacing of its particles (or two
+    meet and the run stops); contact between all particles keeps them apart."""
     from acme_classic.errors import UnstableError
-    sim = Simulation(brittle_pair(2, 20, 14).scene, engine="numpy", methods={"contact": "peripheral"})
-    e0, failed = sim.engine.energy(), False
+    sim = Simulation(brittle_pair(2, 20, 14).scene, engine="numpy", methods={"contact": contact_method})
+    closest = math.inf
     try:
-        while sim.state.time < 0.25 and not failed:
+        while sim.state.time < 0.25:
             sim.step()
-            failed = sim.engine.energy() > 1.01 * e0
+            if sim.state.step % 5 == 0:
+                closest = min(closest, all_particles_closest(sim.engine))
     except UnstableError:
-        failed = True                                # two particles met
-    assert failed
+        closest = 0.0                                # two particles met
+    if contact_method == "peripheral":
+        assert closest < 0.1, closest
+    else:
+        assert closest > 0.3, closest
 
 
 # -- events that store nothing ------------------------------------------------------------

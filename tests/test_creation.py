@@ -5,10 +5,13 @@ import math
 
 import pytest
 
+import numpy as np
+
 from acme_classic.classes import INTERIOR, UNDEFINED, peripheral
 from acme_classic.creation import make_grid
 from acme_classic.model import build_world
 
+from cutter_shapes import cutter_shapes, grid_of, measure_text, transform
 from helpers import parse
 
 METHODS = {"integrator": "verlet", "damping": "hysteretic", "timestep": "stable", "springs": "diagonal"}
@@ -21,9 +24,9 @@ def one_object(dim, body, cells):
     return parse(text).objects[0]
 
 
-def measure(dim, body, cells):
+def measure(dim, body, cells, cutter="exact"):
     spec = one_object(dim, body, cells)
-    grid = make_grid(spec)
+    grid = make_grid(spec, cutter)
     n = int((grid.cell != UNDEFINED).sum())
     return n, n * grid.spacing ** dim
 
@@ -39,12 +42,97 @@ NOTCH = ("polygon", "vertex 40 40", "vertex 50 40", "vertex 50 50", "vertex 45 4
     (3, SPHERE, 4 / 3 * math.pi * 1000, (10, 20, 40), 0.07),
     (2, NOTCH, 65.0, (10, 20, 40, 80, 160), 0.03),
 ])
-def test_area_and_volume_converge(dim, body, exact, cells, tolerance):
-    errors = [abs(measure(dim, body, c)[1] / exact - 1) for c in cells]
+def test_thesis_cutter_converges_from_above(dim, body, exact, cells, tolerance):
+    """``cutter thesis``: nodes on the outline are particles, a skin of up to
+    l/2: every resolution overshoots, by less each refinement (as l)."""
+    errors = [measure(dim, body, c, "thesis")[1] / exact - 1 for c in cells]
+    assert all(e > 0 for e in errors), errors                  # always too big: the skin
     for coarse, fine in zip(errors, errors[1:]):
-        assert fine < coarse, errors          # every refinement is better
+        assert fine < coarse, errors
     assert errors[-1] < tolerance, errors
-    assert errors[0] > 2 * errors[-1], errors  # and the convergence is real
+    assert errors[0] > 2 * errors[-1], errors
+
+
+# Every object type at two resolutions (tools/cutter_report.py prints the table):
+# name -> (dim, type, shape lines, exact area or volume, cells, tolerance of cutter exact)
+SHAPES = cutter_shapes()
+
+
+@pytest.mark.parametrize("name", list(SHAPES))
+def test_exact_cutter_has_no_skin(name):
+    """``cutter exact``: the particles are the cell centres inside the shape;
+    count × l^dim is within the tolerance of the true area or volume at both
+    resolutions (the 30-cell circle and sphere within 3%, the egg shell within
+    6% at 40 cells), and nearer than the thesis's cutter, which overshoots."""
+    dim, kind, body, exact, cells_list, tolerance = SHAPES[name]
+    for cells in cells_list:
+        n, v = measure_text(dim, kind, body, cells, "exact")
+        n_thesis, v_thesis = measure_text(dim, kind, body, cells, "thesis")
+        assert abs(v / exact - 1) < tolerance, (cells, v / exact - 1)
+        assert v_thesis / exact - 1 > abs(v / exact - 1), (cells, v / exact - 1, v_thesis / exact - 1)
+        assert n < n_thesis
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_exact_cutter_is_unbiased(dim):
+    """Over circles (spheres) placed at random against the lattice, the
+    exact cutter's mean signed area (volume) error is near zero; the thesis
+    cutter's is its skin, several per cent."""
+    rng = np.random.default_rng(1991)
+    kind = "circle" if dim == 2 else "sphere"
+    errors = {"thesis": [], "exact": []}
+    for _ in range(24 if dim == 2 else 8):
+        r = rng.uniform(6.0, 9.0)
+        centre = " ".join(f"{50 + x:.6f}" for x in rng.uniform(-0.5, 0.5, dim))
+        exact = math.pi * r * r if dim == 2 else 4 / 3 * math.pi * r ** 3
+        for cutter in errors:
+            errors[cutter].append(measure_text(dim, kind, f" center {centre}\n radius {r:.6f}\n", 12, cutter)[1] / exact - 1)
+    mean = {c: float(np.mean(e)) for c, e in errors.items()}
+    assert abs(mean["exact"]) < 0.01, mean
+    assert mean["thesis"] > 0.10 and mean["thesis"] > 10 * abs(mean["exact"]), mean
+
+
+@pytest.mark.parametrize("name", ["notched square", "mesh octahedron", "NURBS circle r=20", "circle r=20"])
+def test_mirror_and_whole_spacing_shift_give_the_same_lattice(name):
+    """Rounding decides no shape: the mirror image and a copy shifted by whole
+    spacings give the same count and the mirrored or shifted particles."""
+    dim, kind, body, _, cells_list, _ = SHAPES[name]
+    cells = cells_list[0]
+    n, grid = grid_of(dim, kind, body, cells)
+    pts = grid.nodes(grid.cell != UNDEFINED)[1]
+    l = grid.spacing
+    mirrored = grid_of(dim, kind, transform(body, lambda x: 100.0 - x), cells)[1]
+    shifted = grid_of(dim, kind, transform(body, lambda x: x + 3 * l), cells)[1]
+    for other, back in ((mirrored, lambda q: np.c_[100.0 - q[:, :1], q[:, 1:]]),
+                        (shifted, lambda q: np.c_[q[:, :1] - 3 * l, q[:, 1:]])):
+        q = back(other.nodes(other.cell != UNDEFINED)[1])
+        assert len(q) == n
+        assert np.allclose(np.array(sorted(map(tuple, q))), np.array(sorted(map(tuple, pts))), atol=1e-9)
+
+
+def test_rounding_decides_no_shape():
+    """A circle of radius 3 on 5 cells: its scan-line crossings fall exactly
+    halfway between nodes, so the thesis's nearest-node rounding goes one way
+    or the other by floating-point noise as the circle moves by fractions of
+    a spacing (24, 28 or 32 particles); the exact cutter gives 21 every time."""
+    counts = {"thesis": set(), "exact": set()}
+    for shift in (0.0, 0.1, 0.25, 0.3, 0.37, 0.5, 0.77, 0.9, 13.7):
+        body = f" center {50 + shift} {50 - 0.7 * shift}\n radius 3\n"
+        for cutter in counts:
+            counts[cutter].add(grid_of(2, "circle", body, 5, cutter)[0])
+    assert len(counts["thesis"]) > 1
+    assert counts["exact"] == {21}
+
+
+def test_two_circles_and_two_spheres_touch_when_their_centres_are_2r_apart():
+    """Approaching slowly, two objects of radius r first touch (a bumper
+    spring acts) at centre distance 2r + 1 l with the thesis's cutter (its
+    skin) and within l/2 of 2r with the exact one, under both contacts."""
+    from cutter_shapes import first_touch
+    for dim in (2, 3):
+        for contact in ("peripheral", "all"):
+            assert first_touch(dim, 16, "thesis", contact) == pytest.approx(1.0, abs=0.05)
+            assert abs(first_touch(dim, 16, "exact", contact)) < 0.5
 
 
 def test_hollow_object_by_even_odd_rule():

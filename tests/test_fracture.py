@@ -95,7 +95,7 @@ def test_split_through_the_interior_only():
     separate_broken_objects(world, check)
     names = [o.name for o in world.objects]
     assert names == ["beam.1", "beam.2"]
-    assert sorted(o.n_particles for o in world.objects) == [9, 112]
+    assert sorted(o.n_particles for o in world.objects) == [9, 91]     # 10 x 10 at the cell centres
 
 
 @pytest.mark.parametrize("rule,rest_after", [("thesis", 1.08), ("plastic", 1.07)])
@@ -195,9 +195,10 @@ def test_the_thesis_walk_declares_an_intact_figure7_circle_broken(separation):
     circle with its own (axial) lattice the peripheral particles are joined
     through interior ones, so the walk reaches 7 of 68 and the intact circle
     is "broken"; the full walk reaches all 68.  With diagonal springs the rim
-    is joined along itself and both walks see one piece."""
+    is joined along itself and both walks see one piece.  (The thesis's
+    circle, so the thesis's cutter.)"""
     for springs, thesis_reaches in (("axial", 7), ("diagonal", 68)):
-        world = nodes(parse_scene(FIGURE7), dict(METHODS, springs=springs, separation=separation))
+        world = nodes(parse_scene(FIGURE7), dict(METHODS, springs=springs, separation=separation, cutter="thesis"))
         check = SpringCheck(world, RunState())
         for obj in world.objects:
             assert obj.n_peripheral == 68
@@ -228,8 +229,8 @@ def test_both_walks_find_the_pieces_of_a_real_fracture(separation, springs):
     assert reached < obj.n_peripheral
     separate_broken_objects(world, check)
     assert [o.name for o in world.objects] == ["beam.1", "beam.2", "beam.3"]
-    # 21 columns x 5 rows, l = 1 from x = 10: 7 columns left of 17, 6 up to 23, 8 after
-    assert sorted(o.n_particles for o in world.objects) == [6 * 5, 7 * 5, 8 * 5]
+    # 20 columns x 4 rows at the cell centres, l = 1 from x = 10.5: 7 columns left of 17, 6 up to 23, 7 after
+    assert sorted(o.n_particles for o in world.objects) == [6 * 4, 7 * 4, 7 * 4]
 
 
 @pytest.mark.parametrize("engine_name", ["linked", "numpy"])

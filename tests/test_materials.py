@@ -65,35 +65,48 @@ def test_a_plastic_spring_unloads_and_reloads_through_its_yield_point():
 
 # -- the tin ------------------------------------------------------------------------
 
-def tin_pair(dents):
+def tin_pair(dents, cutter="exact"):
     """The issue's tin: a disc of radius 7 on 14 cells (Y = 300, e = 0.8,
     ``dent 0.02``) thrown at ±8 against a harder disc."""
     objs = [{"name": name, "type": "circle", "center": f"{x} 14", "radius": 7, "velocity": f"{v} 0", "mass": 1,
              "youngs": 300, "restitution": 0.8, "dent": dent, "cells": 14}
             for name, x, v, dent in (("tin", 17.5, 8, 0.02), ("hard", 33.0, -8, 0.0))]
-    return parse(scene_text(objs, extents=(0, 0, 56, 28), frames=101, frame_time=0.01, dents=dents))
+    return parse(scene_text(objs, extents=(0, 0, 56, 28), frames=101, frame_time=0.01, dents=dents, cutter=cutter))
 
 
-def test_the_thesis_dent_rule_crushes_the_tin():
-    sim = Simulation(tin_pair("thesis"), engine="numpy")
-    with pytest.raises(UnstableError, match="shrunk"):
-        while sim.state.time < 0.44:
-            sim.step()
-
-
-def test_the_plastic_tin_completes_flattened_for_good(engine):
-    sim = Simulation(tin_pair("plastic"), engine=engine)
+def tin_flattening(sim):
+    """Run the tin through its frames: (the tin's loss of width along the
+    impact axis, the largest rise of the total energy)."""
     e0, worst, widths = sim.engine.energy(), 0.0, []
-    for number in range(1, sim.frames):
+    for number in range(0, sim.frames):
         while sim.state.time < number * sim.frame_time - 1e-12:
             sim.step(number * sim.frame_time - sim.state.time)
             worst = max(worst, sim.engine.energy() / e0 - 1)
         name, _, pos = next(o for o in sim.engine.frame_objects() if o[0] == "tin")
         widths.append(float(np.ptp(np.asarray(pos)[:, 0])))
+    return widths[0] - np.asarray(widths), worst
+
+
+def test_the_thesis_dent_rule_crushes_the_tin():
+    """On the thesis's own lattice (its cutter) the rule crushes a spring to
+    nothing and the interval shrinks until the run stops; on the exact
+    cutter's lattice it completes, but the tin keeps yielding at forces that
+    shrink with its springs and ends flattened twice as much as the plastic
+    rule's (2.0 against 0.9: see the next test)."""
+    sim = Simulation(tin_pair("thesis", cutter="thesis"), engine="numpy")
+    with pytest.raises(UnstableError, match="shrunk"):
+        while sim.state.time < 0.44:
+            sim.step()
+    flattening, worst = tin_flattening(Simulation(tin_pair("thesis"), engine="numpy"))
+    assert worst <= 1e-9 and flattening[-1] > 1.7
+
+
+def test_the_plastic_tin_completes_flattened_for_good(engine):
+    sim = Simulation(tin_pair("plastic"), engine=engine)
+    flattening, worst = tin_flattening(sim)
     assert worst <= 1e-9                        # plastic flow and hysteresis only take energy out
-    flattening = 14.0 - widths[-1]
-    assert flattening > 0.5                     # dented along the impact axis (7% of its width)
-    assert np.ptp(widths[-10:]) < 0.01 * flattening       # and it stays so, its ringing died down
+    assert 0.5 < flattening[-1] < 1.2           # dented along the impact axis (0.91: 7% of its width)
+    assert np.ptp(flattening[-10:]) < 0.01 * flattening[-1]   # and it stays so, its ringing died down
     assert sim.state.dented > 1000
 
 
@@ -158,16 +171,24 @@ def notched_strip(cells, toughness=0.05, pull=1.5):
     return world, len(across) - check.state.broken
 
 
-@pytest.mark.parametrize("cells", [40, 80])
-def test_toughness_is_the_energy_per_unit_crack_length(cells, engine):
+def test_toughness_is_the_energy_per_unit_crack_length(engine):
     """Pulled apart, the ligament (2 of the strip's 4 width) breaks along the
     plane of the pre-crack, and the energy that went into it, the drop of the
-    total energy (e = 1: nothing else takes any), is G per unit length."""
-    world, ligament_springs = notched_strip(cells)
-    eng = make_engine(engine, world)
-    e0 = eng.energy()
-    while len(world.objects) == 1 and eng.state.time < 1.0:
-        eng.advance(1.0)
-    assert len(world.objects) == 2
-    assert eng.state.broken == ligament_springs          # a clean crack: just the springs across the ligament
-    assert (e0 - eng.energy()) / 2.0 == pytest.approx(0.05, rel=0.15)
+    total energy (e = 1: nothing else takes any), is G per unit length.  The
+    lattice's two faces bounding the ligament miss the diagonals an infinite
+    lattice would have across them, so the measure converges from below as
+    the spacing shrinks: measured 0.0415, 0.0447, 0.0469 at 40, 80, 160 cells
+    (160 is 8 s on numpy, left out here)."""
+    toughness = {}
+    for cells in (40, 80):
+        world, ligament_springs = notched_strip(cells)
+        eng = make_engine(engine, world)
+        e0 = eng.energy()
+        while len(world.objects) == 1 and eng.state.time < 1.0:
+            eng.advance(1.0)
+        assert len(world.objects) == 2
+        assert eng.state.broken == ligament_springs      # a clean crack: just the springs across the ligament
+        toughness[cells] = (e0 - eng.energy()) / 2.0
+    assert toughness[40] == pytest.approx(0.05, rel=0.2), toughness
+    assert toughness[80] == pytest.approx(0.05, rel=0.12), toughness
+    assert toughness[40] < toughness[80] < 0.05, toughness          # converging from below

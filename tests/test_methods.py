@@ -99,8 +99,8 @@ def test_bumper_restitution_thesis_vs_hysteretic(engine, e):
 
 # -- the timestep rule on a stiff, slow impact --------------------------------
 
-STIFF = scene_text([circle("left", (15.1005, 20), 4, (0.01, 0), cells=8, youngs=1e6),
-                    circle("right", (24.8995, 20), 4, (-0.01, 0), cells=8, youngs=1e6)],
+STIFF = scene_text([circle("left", (15.6005, 20), 4, (0.01, 0), cells=8, youngs=1e6),
+                    circle("right", (24.3995, 20), 4, (-0.01, 0), cells=8, youngs=1e6)],
                    frames=3, frame_time=20.0)
 
 

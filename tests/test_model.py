@@ -39,7 +39,8 @@ def test_make_nodes_files_the_particles_that_can_touch_once(contact):
 
 
 @pytest.mark.parametrize("a,b,words", [
-    ((12, 20), (18.8, 20), "closer than the collision tolerance"),    # 0.8 l apart: compressed bumpers
+    ((12, 20), (17.9, 20), "closer than the collision tolerance"),    # shapes 0.1 l into each other,
+                                                                       # particles 0.9 l apart: compressed bumpers
     ((12, 20), (16, 20), "lies inside"),                               # overlapping shapes
 ])
 def test_objects_that_start_in_contact_are_errors(a, b, words):

@@ -135,10 +135,12 @@ def test_methods_precedence():
     scene = parse_scene_text(insert(insert(GOOD, 2, "classic yes"), 3, "integrator verlet"), "s")
     assert scene.methods() == dict(methods.classic(), integrator="verlet")
     assert methods.classic() == {"integrator": "thesis", "damping": "thesis", "timestep": "thesis", "springs": "axial",
-                                 "contact": "peripheral", "dents": "thesis", "separation": "thesis"}
+                                 "contact": "peripheral", "dents": "thesis", "separation": "thesis",
+                                 "cutter": "thesis"}
     plain = parse_scene_text(GOOD, "s")
     assert plain.methods() == {"integrator": "verlet", "damping": "hysteretic", "timestep": "stable",
-                               "springs": "diagonal", "contact": "all", "dents": "plastic", "separation": "full"}
+                               "springs": "diagonal", "contact": "all", "dents": "plastic", "separation": "full",
+                               "cutter": "exact"}
     assert plain.methods(classic_flag=True, overrides={"springs": "diagonal"})["springs"] == "diagonal"
     assert plain.methods(classic_flag=True)["damping"] == "thesis"
 

@@ -26,8 +26,8 @@ def mesh_text(verts, key, items, cells=10):
     return "\n".join(lines) + "\n"
 
 
-def volume(text):
-    grid = make_grid(parse(text).objects[0])
+def volume(text, cutter="exact"):
+    grid = make_grid(parse(text).objects[0], cutter)
     return (grid.cell != UNDEFINED).sum() * grid.spacing ** 3
 
 
@@ -43,9 +43,16 @@ OCTA_FACES = ["1 3 5", "3 2 5", "2 4 5", "4 1 5", "1 3 6", "3 2 6", "2 4 6", "4 
     (OCTA_VERTS, "edge", OCTA_EDGES, 4 / 3 * A ** 3),
 ], ids=["edge-list cube", "face-list octahedron", "face-list cube", "edge-list octahedron"])
 def test_mesh_volume_converges(verts, key, items, exact):
-    errors = [abs(volume(mesh_text(verts, key, items, cells)) / exact - 1) for cells in (8, 16, 32)]
-    assert errors[0] > errors[1] > errors[2], errors
-    assert errors[2] < 0.12, errors
+    """``cutter thesis`` overshoots by its skin and converges as l; ``exact``
+    (cell centres inside) is within 3% at every resolution (the cube, whose
+    faces are cell faces, exactly)."""
+    thesis = [volume(mesh_text(verts, key, items, cells), "thesis") / exact - 1 for cells in (8, 16, 32)]
+    assert thesis[0] > thesis[1] > thesis[2] > 0.05, thesis
+    errors = [volume(mesh_text(verts, key, items, cells)) / exact - 1 for cells in (8, 16, 32)]
+    assert all(abs(e) < 0.03 for e in errors[1:]) and abs(errors[0]) < 0.07, errors   # octahedron: -6.3, -1.6, -0.4%
+    assert all(abs(e) < t for e, t in zip(errors, thesis)), (errors, thesis)
+    if exact == 1000.0:
+        assert errors == [0.0, 0.0, 0.0]
 
 
 def test_edge_list_builds_the_three_lists():
@@ -99,8 +106,8 @@ def sphere_shape(r):
     return "\n".join(lines) + "\n"
 
 
-def count(text):
-    grid = make_grid(parse(text).objects[0])
+def count(text, cutter="exact"):
+    grid = make_grid(parse(text).objects[0], cutter)
     return int((grid.cell != UNDEFINED).sum()), grid
 
 
@@ -111,16 +118,22 @@ def test_exact_nurbs_circle_matches_a_circle(cells):
     assert n == pytest.approx(m, rel=0.05)
 
 
-def test_exact_nurbs_sphere_matches_a_sphere():
-    """Within a few percent from 16 cells on (measured: +14% at 8, +4.4% at
-    16, +3.2% at 24 cells; the shell of sampled points is a band of nodes
-    within 0.56 l of the samples, a little thicker than a scan-line shell)."""
+@pytest.mark.parametrize("cutter", ["thesis", "exact"])
+def test_exact_nurbs_sphere_matches_a_sphere(cutter):
+    """``cutter thesis``: within a few percent from 16 cells on (measured:
+    +14% at 8, +4.4% at 16, +3.2% at 24 cells; its shell of sampled points is
+    a band of nodes within 0.56 l of the samples, thicker than a scan-line
+    shell).  ``exact``: the sphere's own particles to 1% (the inside test of
+    the sampled surface, no band)."""
     excess = []
     for cells in (8, 16):
-        n, _ = count(base("surface", cells, 3) + sphere_shape(8.0) + "end\n")
-        m, _ = count(base("sphere", cells, 3) + " center 20 20 20\n radius 8\nend\n")
+        n, _ = count(base("surface", cells, 3) + sphere_shape(8.0) + "end\n", cutter)
+        m, _ = count(base("sphere", cells, 3) + " center 20 20 20\n radius 8\nend\n", cutter)
         excess.append(n / m - 1)
-    assert abs(excess[1]) < 0.05 and abs(excess[1]) < abs(excess[0]), excess
+    if cutter == "thesis":
+        assert abs(excess[1]) < 0.05 and abs(excess[1]) < abs(excess[0]), excess
+    else:
+        assert all(abs(e) < 0.01 for e in excess), excess
 
 
 def test_periodic_default_knots_close_the_curve():

@@ -36,7 +36,7 @@ def test_figure5_forces_on_every_particle_sum_to_the_engines_acceleration():
                 assert all(math.isclose(x, y, rel_tol=1e-9, abs_tol=1e-9) for x, y in zip(a, p.acc)), (p.id, a, p.acc)
                 checked += 1
                 colliding += p.cls == COLLIDING
-        assert checked == 12 * 122 and colliding > 0
+        assert checked == 12 * sim.world.particle_count() and colliding > 0
 
 
 def test_grid_map_shows_every_particle_once():
@@ -100,5 +100,5 @@ def test_a_closed_pipe_ends_the_trace_without_a_traceback(tmp_path):
 def test_particle_out_of_range_says_no_such_particle(tmp_path, capsys):
     path = os.path.join(REPO, "input", "walk_circles.dat")
     assert sim_main([path, "-o", str(tmp_path / "o"), "--quiet", "--trace", "forces", "--particle", "999"]) == 2
-    assert "--particle 999: no such particle (the scene has particles 0..121)" in capsys.readouterr().err
+    assert "--particle 999: no such particle (the scene has particles 0..103)" in capsys.readouterr().err
     assert not os.path.exists(tmp_path / "o")

@@ -35,12 +35,13 @@ def test_command_prints_what_the_page_shows(command, expected):
 # that selects the 1991 method and what the console block around it prints.
 FAILURES = {
     "integrator": ("--integrator thesis", "the thesis integrator gains energy every step"),
-    "damping": ("--damping thesis", "energy 4 -> 3.9998"),        # e = 0.8 never acts
-    "timestep": ("--timestep thesis", "unstable at step 2"),
-    "springs": ("--springs axial", "block: 49 particles, extent 6.41 x 1.95, shear dx/dy +1.294"),  # folded flat
+    "damping": ("--damping thesis", "energy 4 -> 4.00038"),       # e = 0.8 never acts
+    "timestep": ("--timestep thesis", "unstable at step 4"),
+    "springs": ("--springs axial", "block: 36 particles, extent 5.23 x 2.29, shear dx/dy +0.807"),  # folded flat
     "contact": ("--contact peripheral", "unstable at step"),
     "dents": ("--dents thesis", "unstable at step"),
     "separation": ("walk_crack.dat", "counted: broken\n  redefined: 'left.1' (61 particles"),
+    "cutter": ("--cutter thesis", "left: 61 particles, extent 6 x 6"),          # 2r across: the skin
 }
 
 
@@ -69,7 +70,7 @@ def test_figures_5_and_6_come_in_the_thesis_form_first():
 
 def test_the_energy_experiment_runs_through_the_bounce(tmp_path):
     """The chapter 5 energy experiment runs 60 frames of walk_circles: the
-    circles meet, part (about frame 28, as the page says) and are apart at
+    circles meet, part (about frame 24, as the page says) and are apart at
     the end, so the energy printed is after the bounce."""
     from acme_classic.frames import read_stats
     from acme_classic.scene import parse_scene
@@ -81,8 +82,8 @@ def test_the_energy_experiment_runs_through_the_bounce(tmp_path):
     pairs = [r["colliding_pairs"] for r in rows]
     first = pairs.index(next(p for p in pairs if p > 0))
     parted = first + pairs[first:].index(0)
-    assert 26 <= parted <= 30 and not any(pairs[parted:])
-    assert "part at about frame 28" in PAGE or "they part at about frame 28" in PAGE
+    assert 22 <= parted <= 26 and not any(pairs[parted:])
+    assert "part at about frame 24" in PAGE or "they part at about frame 24" in PAGE
     energy = [r["kinetic"] + r["potential"] for r in rows]
-    assert energy[-1] == pytest.approx(2.19141, abs=1e-4)
+    assert energy[-1] == pytest.approx(1.97730, abs=1e-4)
     assert 0.5 < energy[parted] / energy[0] < 0.7            # a bounce with e = 0.8 keeps about e² = 0.64

@@ -134,13 +134,13 @@ def separation_report():
     from acme_classic.scene import parse_scene
     for name in ("figure7_circles", "walk_circles", "polygons", "two_spheres_small"):
         scene = parse_scene(os.path.join(HERE, "..", "input", name + ".dat"))
-        for springs in ("axial", "diagonal"):
-            world = build_world(scene, {"springs": springs})
+        for springs, cutter in (("axial", "thesis"), ("diagonal", "thesis"), ("axial", "exact"), ("diagonal", "exact")):
+            world = build_world(scene, {"springs": springs, "cutter": cutter})
             world.make_nodes()
             for obj in world.objects:
                 thesis, _ = chain_count(obj, thesis=True)
                 full, _ = chain_count(obj)
-                print(f"separation {name:18} {obj.name:8} {springs:8}: thesis walk {thesis} of "
+                print(f"separation {name:18} {obj.name:8} {springs:8} cutter {cutter:6}: thesis walk {thesis} of "
                       f"{obj.n_peripheral} peripheral particles ({'one piece' if thesis == obj.n_peripheral else 'BROKEN'}), "
                       f"full walk {full} of {obj.n_peripheral}")
 

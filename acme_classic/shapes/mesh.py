@@ -19,6 +19,7 @@ intersections with the line nudged off every edge and vertex by a tiny
 irrational offset, so a ray through a shared edge is not counted twice.
 """
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -157,16 +158,20 @@ def bounds(shape):
     return tuple(pts.min(axis=0)), tuple(pts.max(axis=0))
 
 
+def _nudged(triangles, axis, fixed):
+    """The line moved off every edge and vertex by a tiny irrational offset."""
+    b, c = [a for a in range(3) if a != axis]
+    scale = max(1e-12, float(np.ptp(triangles[:, :, b])) + float(np.ptp(triangles[:, :, c])))
+    return fixed[0] + 1.234567e-7 * scale * 2 ** 0.5, fixed[1] + 1.234567e-7 * scale * 3 ** 0.5
+
+
 def triangle_crossings(triangles, axis, fixed, nudge=False):
     """Where the line along ``axis`` through ``fixed`` (the other two
     coordinates) meets the triangles; vectorised over triangles."""
     if len(triangles) == 0:
         return []
     b, c = [a for a in range(3) if a != axis]
-    fb, fc = fixed
-    if nudge:
-        scale = max(1e-12, float(np.ptp(triangles[:, :, b])) + float(np.ptp(triangles[:, :, c])))
-        fb, fc = fb + 1.234567e-7 * scale * 2 ** 0.5, fc + 1.234567e-7 * scale * 3 ** 0.5
+    fb, fc = _nudged(triangles, axis, fixed) if nudge else fixed
     p0, p1, p2 = triangles[:, 0], triangles[:, 1], triangles[:, 2]
 
     def edge(pa, pb):
@@ -183,12 +188,64 @@ def triangle_crossings(triangles, axis, fixed, nudge=False):
     return sorted(t.tolist())
 
 
+class TriangleIndex:
+    """Triangles hashed by their extent across each axis, so that a line along
+    the axis is tested against the few triangles near it, not all of them
+    (a sampled spline surface has 10⁵ or more).  The hash cells are as wide
+    as the widest triangle, so each triangle lies in at most 2 × 2 of them and
+    a point's cell holds every triangle whose extent contains the point: the
+    crossings are exactly those of all the triangles."""
+
+    def __init__(self, triangles):
+        self.triangles = triangles
+        self._tables = {}
+
+    def _table(self, axis):
+        if axis not in self._tables:
+            bc = [a for a in range(3) if a != axis]
+            lo = self.triangles[:, :, bc].min(axis=1)
+            hi = self.triangles[:, :, bc].max(axis=1)
+            size = max(float((hi - lo).max()), 1e-12)
+            corner = lo.min(axis=0)
+            ilo = np.floor((lo - corner) / size).astype(np.int64)
+            ihi = np.floor((hi - corner) / size).astype(np.int64)
+            width = int(ihi[:, 1].max()) + 3
+            keys, which = [], []
+            for di in (0, 1):
+                for dj in (0, 1):
+                    ok = (ilo[:, 0] + di <= ihi[:, 0]) & (ilo[:, 1] + dj <= ihi[:, 1])
+                    keys.append((ilo[ok, 0] + di) * width + ilo[ok, 1] + dj)
+                    which.append(np.nonzero(ok)[0])
+            keys, which = np.concatenate(keys), np.concatenate(which)
+            order = np.argsort(keys, kind="stable")
+            self._tables[axis] = (corner, size, width, keys[order], which[order])
+        return self._tables[axis]
+
+    def crossings(self, axis, fixed, nudge=False):
+        tris = self.triangles
+        if len(tris) == 0:
+            return []
+        if nudge:
+            fixed = _nudged(tris, axis, fixed)
+        corner, size, width, keys, which = self._table(axis)
+        i, j = (int(math.floor((f - c) / size)) for f, c in zip(fixed, corner))
+        key = i * width + j
+        near = which[np.searchsorted(keys, key, "left"):np.searchsorted(keys, key, "right")]
+        return triangle_crossings(tris[np.sort(near)], axis, fixed) if len(near) else []
+
+
+def _index(shape):
+    if getattr(shape, "triangle_index", None) is None:
+        shape.triangle_index = TriangleIndex(shape.triangles)
+    return shape.triangle_index
+
+
 def crossings(shape, axis, fixed):
-    return triangle_crossings(shape.triangles, axis, fixed)
+    return _index(shape).crossings(axis, fixed)
 
 
 def parity_crossings(shape, axis, fixed):
-    return triangle_crossings(shape.triangles, axis, fixed, nudge=True)
+    return _index(shape).crossings(axis, fixed, nudge=True)
 
 
 def extra_shell(shape):

@@ -145,6 +145,7 @@ class _Sampled:
             S = sample_surface(shape, spacing)
             self.points = [tuple(p) for p in S.reshape(-1, 3)]
             self.triangles = _triangles(S)
+            self.triangle_index = _mesh.TriangleIndex(self.triangles)
 
 
 def _sampled(shape):
@@ -156,8 +157,23 @@ def _sampled(shape):
 
 
 def bounds(shape):
-    """The convex hull of the control points holds the shape (positive weights)."""
+    """The convex hull of the control points holds the shape (positive weights):
+    ``cutter thesis`` sizes the grid by it."""
     pts = np.asarray(shape.points).reshape(-1, 2 if shape.kind == "curve" else 3)
+    return tuple(pts.min(axis=0)), tuple(pts.max(axis=0))
+
+
+BOUNDS_SAMPLES = 400     # samples per hull extent for the shape's own extents
+
+
+def bounds_exact(shape):
+    """The shape's own extents (``cutter exact``): the extremes of points on
+    it no more than 1/BOUNDS_SAMPLES of the hull's largest extent apart (at a
+    smooth extreme the error is about κ·h²/8, under 1e-5 of the extent)."""
+    lo, hi = bounds(shape)
+    step = max(h - l for l, h in zip(lo, hi)) / BOUNDS_SAMPLES
+    pts = sample_curve(shape, 2 * step) if shape.kind == "curve" else \
+        sample_surface(shape, 2 * step).reshape(-1, 3)
     return tuple(pts.min(axis=0)), tuple(pts.max(axis=0))
 
 
@@ -194,7 +210,16 @@ def parity_crossings(shape, axis, fixed):
     s = _sampled(shape)
     if shape.kind == "curve":
         return _polygon.crossings(s.polygon, axis, fixed)
-    return _mesh.triangle_crossings(s.triangles, axis, fixed, nudge=True)
+    return s.triangle_index.crossings(axis, fixed, nudge=True)
+
+
+def ray_crossings(shape, axis, fixed):
+    """The sampled shape's crossings with a line, not nudged (``cutter exact``
+    moves its rays itself, symmetrically)."""
+    s = _sampled(shape)
+    if shape.kind == "curve":
+        return _polygon.crossings(s.polygon, axis, fixed)
+    return s.triangle_index.crossings(axis, fixed)
 
 
 # -- validation (called by scene.py, with FILE:LINE errors) ------------------------
