@@ -1,0 +1,350 @@
+"""Frames for the tools people already use (beyond the thesis's ch. 6).
+
+The thesis stores each frame in a data file and animates them afterwards;
+this module turns a folder of those frame files into what OVITO, ParaView,
+ASE and VMD open:
+
+* ``xyz`` (the default): one extended-XYZ file holding every frame.  Per
+  frame a count line, then a comment line in the ``key=value`` form those
+  readers parse::
+
+      Lattice="40 0 0 0 40 0 0 0 40" Origin="0 0 0" pbc="F F F" Time=0.12 Step=40 Frame=3
+      Properties=species:S:1:pos:R:3:object:S:1:piece:I:1:color:R:3[:velo:R:3:class:S:1]
+
+  and one line per particle: ``X`` (a placeholder element; the particles are
+  not atoms), its position (z = 0 in 2D), the name of its object (a piece
+  ``ball.2`` is its own object), the object's index in the frame (``piece``),
+  the object's colour as three fractions (OVITO's ``Color``), and from frames
+  made with ``acme-sim --frame-data full`` its velocity and its class
+  (``peripheral``, ``interior``, ``affected``, ``colliding``).  The scene box
+  is the cell (``Origin`` its lower corner; in 2D a slab of depth 1 around
+  z = 0).
+* ``vtk``: one VTK XML PolyData file (``.vtp``) per frame, the particles as
+  vertices with the same point data (``piece``, ``color`` as bytes,
+  ``velocity``, ``class`` as the code of ``acme_classic/classes.py`` and
+  ``class_name``'s index), the object names in the field data, and a ``.pvd``
+  collection with each frame's time, for ParaView.
+
+Frames are read one at a time (``frames.read_frame``) and written as they
+are read, so memory holds one frame.  Everything is written under a
+temporary name and renamed when whole: a malformed frame (reported with its
+file and line) leaves nothing half-written behind.  Plain text and XML, the
+standard library and numpy only.
+"""
+
+import math
+import os
+import shutil
+import sys
+import time
+
+import numpy as np
+
+from .classes import (AFFECTED_INTERIOR, AFFECTED_INTERIOR_TEMP, AFFECTED_PERIPHERAL, AFFECTED_PERIPHERAL_TEMP,
+                      COLLIDING, COLLIDING_INTERIOR, INTERIOR, PERIPHERAL)
+from .frames import FrameError, list_frames, read_frame
+
+FORMATS = ("xyz", "vtk")
+
+#: A frame file's class code -> the four classes a viewer colours by.
+CLASS_NAME = {PERIPHERAL: "peripheral", INTERIOR: "interior", AFFECTED_INTERIOR: "affected",
+              AFFECTED_PERIPHERAL: "affected", AFFECTED_INTERIOR_TEMP: "affected", AFFECTED_PERIPHERAL_TEMP: "affected",
+              COLLIDING: "colliding", COLLIDING_INTERIOR: "colliding"}
+CLASS_INDEX = {"peripheral": 0, "interior": 1, "affected": 2, "colliding": 3}
+
+
+class ExportError(Exception):
+    """A request that cannot be carried out (bad --frames, an output in the way)."""
+
+
+def parse_range(text):
+    """``--frames A:B`` (frame numbers, both ends included, either may be
+    left out) or ``N``: (first, last) with None for an open end."""
+    try:
+        if ":" in text:
+            a, b = text.split(":", 1)
+            first, last = (int(a) if a.strip() else None), (int(b) if b.strip() else None)
+        else:
+            first = last = int(text)
+    except ValueError:
+        raise ExportError(f"--frames must be A:B, A: , :B or N (frame numbers), got '{text}'") from None
+    if (first is not None and first < 0) or (last is not None and last < 0):
+        raise ExportError(f"--frames takes frame numbers >= 0, got '{text}'")
+    if first is not None and last is not None and last < first:
+        raise ExportError(f"--frames {text}: the last frame comes before the first")
+    return first, last
+
+
+def frame_number(path):
+    return int(os.path.basename(path)[5:-4])
+
+
+def select(paths, frames):
+    first, last = frames if frames else (None, None)
+    return [p for p in paths if (first is None or frame_number(p) >= first) and (last is None or frame_number(p) <= last)]
+
+
+def _columns(frame):
+    """The frame's particles as flat arrays: positions (n, 3), names, piece
+    index, colour (n, 3) bytes, and with full data velocities (n, 3) and
+    class codes."""
+    dim = frame.dim
+    n = sum(len(p) for _, _, p in frame.objects)
+    pos = np.zeros((n, 3))
+    piece = np.empty(n, dtype=np.int64)
+    color = np.empty((n, 3), dtype=np.int64)
+    names = []
+    vel = np.zeros((n, 3)) if frame.full else None
+    cls = np.empty(n, dtype=np.int64) if frame.full else None
+    at = 0
+    for index, (name, rgb, pts) in enumerate(frame.objects):
+        k = len(pts)
+        pos[at:at + k, :dim] = pts
+        piece[at:at + k] = index
+        color[at:at + k] = rgb
+        names.extend([name] * k)
+        if frame.full:
+            vel[at:at + k, :dim] = frame.velocities[index]
+            cls[at:at + k] = frame.classes[index]
+        at += k
+    if frame.full:
+        unknown = sorted(set(cls.tolist()) - set(CLASS_NAME))
+        if unknown:
+            raise FrameError(frame.path, None, f"unknown particle class {unknown[0]} (known: {sorted(CLASS_NAME)})")
+    return pos, names, piece, color, vel, cls
+
+
+def _box(frame):
+    """Origin and edge lengths of the scene box, 3D (2D: depth 1 around z = 0)."""
+    lo, hi = list(frame.lo), list(frame.hi)
+    if frame.dim == 2:
+        lo, hi = lo + [-0.5], hi + [0.5]
+    return lo, [b - a for a, b in zip(lo, hi)]
+
+
+def _num(x):
+    return repr(float(x)) if math.isfinite(x) else "nan"
+
+
+def xyz_frame(frame):
+    """One frame as extended-XYZ text (count line, comment line, particles)."""
+    pos, names, piece, color, vel, cls = _columns(frame)
+    lo, size = _box(frame)
+    props = "species:S:1:pos:R:3:object:S:1:piece:I:1:color:R:3"
+    if frame.full:
+        props += ":velo:R:3:class:S:1"
+    lattice = " ".join(_num(v) for v in (size[0], 0, 0, 0, size[1], 0, 0, 0, size[2]))
+    comment = (f'Lattice="{lattice}" Origin="{" ".join(_num(v) for v in lo)}" pbc="F F F" '
+               f"Time={_num(frame.time)} Step={frame.step} Frame={frame.number} Properties={props}")
+    lines = [str(len(names)), comment]
+    pos, piece, frac = pos.tolist(), piece.tolist(), (color / 255.0).tolist()      # Python floats: repr is exact
+    vel, cls = (vel.tolist(), cls.tolist()) if frame.full else (None, None)
+    for i, name in enumerate(names):
+        (x, y, z), (r, g, b) = pos[i], frac[i]
+        row = f"X {x!r} {y!r} {z!r} {name} {piece[i]} {r:.6g} {g:.6g} {b:.6g}"
+        if frame.full:
+            u, v, w = vel[i]
+            row += f" {u!r} {v!r} {w!r} {CLASS_NAME[cls[i]]}"
+        lines.append(row)
+    return "\n".join(lines) + "\n"
+
+
+def _ascii_array(values, fmt="{!r}"):
+    """Numbers as VTK ascii text; floats as their shortest exact repr."""
+    values = values.tolist() if isinstance(values, np.ndarray) else values
+    return " ".join(fmt.format(v) for v in values)
+
+
+def _strings_array(name, strings):
+    """A VTK XML ascii String array: each string's bytes, NUL-terminated."""
+    codes = []
+    for s in strings:
+        codes.extend(s.encode("utf-8"))
+        codes.append(0)
+    return (f'<Array type="String" Name="{name}" NumberOfTuples="{len(strings)}" format="ascii">\n'
+            f"{' '.join(str(c) for c in codes)}\n</Array>\n")
+
+
+def vtp_frame(frame):
+    """One frame as a VTK XML PolyData document (ascii)."""
+    pos, names, piece, color, vel, cls = _columns(frame)
+    n = len(names)
+    out = ['<?xml version="1.0"?>\n',
+           '<VTKFile type="PolyData" version="1.0" byte_order="LittleEndian" header_type="UInt64">\n',
+           "<PolyData>\n<FieldData>\n",
+           f'<DataArray type="Float64" Name="TimeValue" NumberOfTuples="1" format="ascii">{_num(frame.time)}</DataArray>\n',
+           f'<DataArray type="Int64" Name="step" NumberOfTuples="1" format="ascii">{frame.step}</DataArray>\n',
+           f'<DataArray type="Int64" Name="frame" NumberOfTuples="1" format="ascii">{frame.number}</DataArray>\n',
+           _strings_array("object_names", [name for name, _, _ in frame.objects]),
+           "</FieldData>\n",
+           f'<Piece NumberOfPoints="{n}" NumberOfVerts="{n}" NumberOfLines="0" NumberOfStrips="0" NumberOfPolys="0">\n',
+           "<Points>\n",
+           f'<DataArray type="Float64" Name="Points" NumberOfComponents="3" format="ascii">\n'
+           f"{_ascii_array(pos.ravel())}\n</DataArray>\n",
+           "</Points>\n",
+           "<Verts>\n",
+           f'<DataArray type="Int64" Name="connectivity" format="ascii">{_ascii_array(range(n), "{}")}</DataArray>\n',
+           f'<DataArray type="Int64" Name="offsets" format="ascii">{_ascii_array(range(1, n + 1), "{}")}</DataArray>\n',
+           "</Verts>\n",
+           '<PointData Scalars="piece">\n',
+           f'<DataArray type="Int32" Name="piece" format="ascii">{_ascii_array(piece, "{}")}</DataArray>\n',
+           f'<DataArray type="UInt8" Name="color" NumberOfComponents="3" format="ascii">'
+           f'{_ascii_array(color.ravel(), "{}")}</DataArray>\n']
+    if frame.full:
+        out += [f'<DataArray type="Float64" Name="velocity" NumberOfComponents="3" format="ascii">\n'
+                f"{_ascii_array(vel.ravel())}\n</DataArray>\n",
+                f'<DataArray type="Int32" Name="class" format="ascii">{_ascii_array(cls, "{}")}</DataArray>\n',
+                f'<DataArray type="Int32" Name="class_index" format="ascii">'
+                f'{_ascii_array([CLASS_INDEX[CLASS_NAME[int(c)]] for c in cls], "{}")}</DataArray>\n']
+    out += ["</PointData>\n</Piece>\n</PolyData>\n</VTKFile>\n"]
+    return "".join(out)
+
+
+def pvd(entries):
+    """The ``.pvd`` collection: (time, relative file name) per frame."""
+    rows = "".join(f'  <DataSet timestep="{_num(t)}" group="" part="0" file="{name}"/>\n' for t, name in entries)
+    return ('<?xml version="1.0"?>\n<VTKFile type="Collection" version="0.1" byte_order="LittleEndian">\n'
+            f"<Collection>\n{rows}</Collection>\n</VTKFile>\n")
+
+
+def _check_consistent(first, frame):
+    if frame.dim != first.dim:
+        raise FrameError(frame.path, 6, f"a {frame.dim}D frame among {first.dim}D ones ({first.path})")
+    if frame.full != first.full:
+        raise FrameError(frame.path, 1, f"{'with' if frame.full else 'without'} --frame-data full columns, unlike "
+                         f"{os.path.basename(first.path)}: make every frame of the folder in one run")
+
+
+def export(folder, output=None, fmt="xyz", frames=None, progress=None):
+    """Convert ``folder``'s frames; returns (output path, frames written, full)."""
+    if fmt not in FORMATS:
+        raise ExportError(f"unknown format '{fmt}' (xyz or vtk)")
+    paths = list_frames(folder)
+    if not paths:
+        raise FrameError(folder, None, "no frame files (frameNNNN.txt) in this folder" if os.path.isdir(folder)
+                         else "no such folder")
+    chosen = select(paths, frames)
+    if not chosen:
+        raise ExportError(f"--frames selects none of the {len(paths)} frames "
+                          f"({frame_number(paths[0])}..{frame_number(paths[-1])}) in {folder}")
+    if output is None:
+        output = os.path.join(folder, "export.xyz" if fmt == "xyz" else "export.pvd")
+    output = os.path.abspath(output)
+    parent = os.path.dirname(output)
+    if not os.path.isdir(parent):
+        raise ExportError(f"cannot write {output}: no folder {parent}")
+    start = time.monotonic()
+    if fmt == "xyz":
+        return _export_xyz(chosen, output, progress, start)
+    return _export_vtk(chosen, output, progress, start)
+
+
+def _export_xyz(paths, output, progress, start):
+    tmp = os.path.join(os.path.dirname(output), f".{os.path.basename(output)}.tmp")
+    first = None
+    try:
+        with open(tmp, "w", encoding="utf-8") as out:
+            for count, path in enumerate(paths, start=1):
+                frame = read_frame(path)
+                first = first or frame
+                _check_consistent(first, frame)
+                out.write(xyz_frame(frame))
+                if progress:
+                    progress(count, len(paths), time.monotonic() - start)
+        os.replace(tmp, output)
+    finally:
+        if os.path.exists(tmp):
+            os.remove(tmp)
+    return output, len(paths), first.full
+
+
+def _export_vtk(paths, output, progress, start):
+    stem = os.path.splitext(os.path.basename(output))[0]
+    data_dir = os.path.join(os.path.dirname(output), stem)
+    if os.path.exists(data_dir) and (not os.path.isdir(data_dir)
+                                     or any(not n.endswith(".vtp") for n in os.listdir(data_dir))):
+        raise ExportError(f"{data_dir} is in the way: it would hold the .vtp files, and holds other files")
+    tmp_dir = os.path.join(os.path.dirname(output), f".{stem}.vtp.tmp")
+    tmp_pvd = os.path.join(os.path.dirname(output), f".{os.path.basename(output)}.tmp")
+    shutil.rmtree(tmp_dir, ignore_errors=True)
+    os.mkdir(tmp_dir)
+    first, entries = None, []
+    try:
+        for count, path in enumerate(paths, start=1):
+            frame = read_frame(path)
+            first = first or frame
+            _check_consistent(first, frame)
+            name = os.path.splitext(os.path.basename(path))[0] + ".vtp"
+            with open(os.path.join(tmp_dir, name), "w", encoding="utf-8") as out:
+                out.write(vtp_frame(frame))
+            entries.append((frame.time, f"{stem}/{name}"))
+            if progress:
+                progress(count, len(paths), time.monotonic() - start)
+        with open(tmp_pvd, "w", encoding="utf-8") as out:
+            out.write(pvd(entries))
+        if os.path.isdir(data_dir):
+            shutil.rmtree(data_dir)
+        os.replace(tmp_dir, data_dir)
+        os.replace(tmp_pvd, output)
+    finally:
+        shutil.rmtree(tmp_dir, ignore_errors=True)
+        if os.path.exists(tmp_pvd):
+            os.remove(tmp_pvd)
+    return output, len(paths), first.full
+
+
+def parser():
+    import argparse
+    ap = argparse.ArgumentParser(
+        prog="acme-export", description="Convert the frame files of an acme-sim run for OVITO, ParaView, ASE or "
+        "VMD: one extended-XYZ file with every frame (xyz), or one VTK PolyData file per frame and a .pvd "
+        "collection (vtk).  Velocities and classes are exported when the frames were made with "
+        "acme-sim --frame-data full; otherwise positions, object names and colours.",
+        epilog="examples:\n  acme-export frames/                      # frames/export.xyz\n"
+               "  acme-export frames/ --format vtk          # frames/export.pvd + frames/export/*.vtp\n"
+               "  acme-export out/spheres -o spheres.xyz --frames 10:20\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("folder", metavar="DIR", help="folder of frameNNNN.txt files")
+    ap.add_argument("-o", "--output", metavar="FILE",
+                    help="file to write (default DIR/export.xyz, or DIR/export.pvd with its .vtp files in DIR/export/)")
+    ap.add_argument("--format", choices=FORMATS, default="xyz", help="xyz (extended XYZ, default) or vtk (.vtp + .pvd)")
+    ap.add_argument("--frames", metavar="A:B", help="only frames A to B (frame numbers, both included; A: or :B "
+                    "leave an end open; N one frame)")
+    ap.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    return ap
+
+
+def main(argv=None):
+    args = parser().parse_args(argv)
+    last = [-math.inf]
+
+    def progress(done, total, elapsed):
+        if args.quiet or (done < total and elapsed - last[0] < 2.0):
+            return
+        last[0] = elapsed
+        rate = done / elapsed if elapsed > 0 else 0.0
+        left = (total - done) / rate if rate > 0 else 0.0
+        sys.stderr.write(f"acme-export: {done}/{total} frames  {rate:.3g} frames/s  {left:.0f} s left\n")
+
+    try:
+        frames = parse_range(args.frames) if args.frames else None
+        out, n, full = export(args.folder, args.output, args.format, frames, progress)
+    except (FrameError, ExportError) as exc:
+        sys.stderr.write(f"acme-export: {exc}\n")
+        return 2
+    except OSError as exc:
+        sys.stderr.write(f"acme-export: cannot write {args.output or 'the export'}: {exc.strerror or exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write("acme-export: interrupted\n")
+        return 130
+    try:
+        what = "positions, velocities, classes" if full else "positions (no --frame-data full: no velocities or classes)"
+        print(f"{n} frames -> {out}  [{what}]")
+    except BrokenPipeError:
+        pass
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
