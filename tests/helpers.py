@@ -130,6 +130,16 @@ def contact_time(sim, limit=200000):
     raise AssertionError("contact did not end")
 
 
+def rod_length(sim):
+    """The length the first rod's particles stand for: its columns of
+    particles × l (cells + 1 columns under ``cutter thesis``, whose nodes sit
+    on both end faces; cells under ``exact``, at the cells' centres)."""
+    sim.engine.sync()
+    obj = sim.world.objects.head
+    xs = [p.pos[0] for p in obj.particles()]
+    return max(xs) - min(xs) + obj.spacing
+
+
 def rod_wave_speed(sim):
     """c = l·sqrt(k/m) for the axial springs of the first rod (k = Y·l)."""
     obj = sim.world.objects.head

@@ -14,7 +14,7 @@ from acme_classic.model import build_world
 from acme_classic.objects import directions
 from acme_classic.simulation import Simulation
 
-from helpers import bounce, circle, contact_time, grid_world, parse, rod_wave_speed, rods_scene, scene_text
+from helpers import bounce, circle, contact_time, grid_world, parse, rod_length, rod_wave_speed, rods_scene, scene_text
 
 
 # -- a mass on a spring, through the engines' own integrators -----------------
@@ -203,16 +203,16 @@ def test_sheared_axial_lattice_stays_sheared_diagonal_springs_back(engine):
 
 def test_rod_contact_time_converges_to_2L_over_c(engine):
     """Two identical rods hit end on stay in contact for 2L/c, c = l·√(k/m),
-    L the rod's length of (N + 1) particles, N + 1 = cells + 1: the thesis's
-    lattice with the thesis's contact, and the default lattice with the
-    default contact."""
+    L the length the rod's columns of particles stand for (``rod_length``):
+    the thesis's lattice with the thesis's contact, and the default lattice
+    with the default contact."""
     errors = {}
     contact = {"axial": "peripheral", "diagonal": "all"}
     for springs in ("axial", "diagonal"):
         for cells in (10, 20, 40):
             sim = Simulation(parse(rods_scene(cells, frames=2)), engine=engine,
                              methods={"springs": springs, "contact": contact[springs]})
-            length = 20.0 + sim.world.objects.head.spacing
+            length = rod_length(sim)
             errors[springs, cells] = abs(contact_time(sim) / (2 * length / rod_wave_speed(sim)) - 1)
     for springs in ("axial", "diagonal"):
         e = [errors[springs, c] for c in (10, 20, 40)]

@@ -4,8 +4,9 @@ an analytic answer.
     python tools/speed_accuracy.py --out DIR [--quick] [--engine linked]
 
 Two identical elastic rods (e = 1) hit end on; they stay in contact for
-2L/c, c = l·√(k/m) (L counted as (cells + 1)·l, the length the particles
-represent).  Beside them, the issue's 3D sphere pair (radius 30, Y = 10^4,
+2L/c, c = l·√(k/m) (L the length the rod's columns of particles represent,
+their count × l: cells + 1 columns under ``cutter thesis``, cells under the
+default ``exact``).  Beside them, the issue's 3D sphere pair (radius 30, Y = 10^4,
 ±26: 5% of the wave speed, e = 0.8) on 12-40 cells with the default contact
 and the thesis's (``contact peripheral``): restitution and contact time
 against the finest default run, in ``DIR/speed_accuracy_spheres.csv``; a run
@@ -36,7 +37,7 @@ from acme_classic import methods as _methods            # noqa: E402
 from acme_classic.errors import UnstableError          # noqa: E402
 from acme_classic.scene import parse_scene_text        # noqa: E402
 from acme_classic.simulation import Simulation         # noqa: E402
-from helpers import contact_time, rod_wave_speed, rods_scene   # noqa: E402
+from helpers import contact_time, rod_length, rod_wave_speed, rods_scene   # noqa: E402
 
 METHODS = {
     "classic (1991)": _methods.classic(),
@@ -55,7 +56,7 @@ def one_run(method, cells, fraction, engine):
     status, error, drift = "ok", math.nan, math.nan
     try:
         t = contact_time(sim, limit=400000)
-        length = 20.0 + sim.world.objects.head.spacing
+        length = rod_length(sim)
         error = abs(t / (2 * length / rod_wave_speed(sim)) - 1)
         drift = abs(sim.engine.energy() / e0 - 1)
     except (UnstableError, AssertionError):
