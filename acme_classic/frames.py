@@ -37,8 +37,10 @@ raises ``FrameError`` naming the file and line of anything malformed.
 """
 
 import contextlib
+import math
 import os
 import re
+import sys
 
 import numpy as np
 
@@ -48,7 +50,22 @@ STATS_NAME = "stats.csv"
 BLOCK = 8192         # particles formatted at a time
 STATS_COLUMNS = ("frame", "step", "time", "dt", "kinetic", "potential", "momentum_x", "momentum_y",
                  "momentum_z", "objects", "particles", "springs", "broken", "dented",
-                 "colliding_pairs", "affected")
+                 "colliding_pairs", "affected", "sleeping")
+
+
+def frame_progress(prog, quiet=False):
+    """A progress callback ``(done, total, elapsed)`` for the tools that walk
+    a folder of frames: a line on stderr every 2 s and at the end."""
+    last = [-math.inf]
+
+    def progress(done, total, elapsed):
+        if quiet or (done < total and elapsed - last[0] < 2.0):
+            return
+        last[0] = elapsed
+        rate = done / elapsed if elapsed > 0 else 0.0
+        left = (total - done) / rate if rate > 0 else 0.0
+        sys.stderr.write(f"{prog}: {done}/{total} frames  {rate:.3g} frames/s  {left:.0f} s left\n")
+    return progress
 
 
 class FrameError(Exception):

@@ -18,6 +18,7 @@ METHODS = {
     "dents": (("thesis", "plastic"), "plastic", "thesis"),
     "separation": (("thesis", "full"), "full", "thesis"),
     "cutter": (("thesis", "exact"), "exact", "thesis"),
+    "sleep": (("off", "on"), "on", "off"),
 }
 
 

@@ -164,7 +164,7 @@ class Simulation:
                 "momentum_x": mom[0], "momentum_y": mom[1], "momentum_z": mom[2],
                 "objects": m.objects, "particles": m.particles, "springs": m.springs,
                 "broken": w.broken, "dented": w.dented, "colliding_pairs": m.colliding_pairs,
-                "affected": m.affected}
+                "affected": m.affected, "sleeping": self.engine.sleeping_particles()}
 
     def write(self, folder, number, stats):
         w, state = self.world, self.state

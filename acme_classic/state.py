@@ -22,6 +22,7 @@ class RunState:
     broken: int = 0
     dented: int = 0
     cracked: set = field(default_factory=set)      # bodies (scene objects) that have lost a spring
+    sleep_dropped: float = 0.0      # internal kinetic energy removed when objects fell asleep (sleep.py)
 
 
 @dataclass

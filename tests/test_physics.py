@@ -136,7 +136,7 @@ class TestExtensions:
     def test_wall_boundary_keeps_particles_in_the_box(self, engine):
         text = scene_text([circle("ball", (35, 20), 3, (6, 0), cells=6)], boundary="wall")
         sim = Simulation(parse(text), engine=engine)
-        for _ in range(1500):
+        while sim.state.time < 3.0:            # one bounce off the right wall, not yet at the left one
             sim.step()
         sim.engine.sync()
         (ball,) = list(sim.world.objects)

@@ -136,11 +136,11 @@ def test_methods_precedence():
     assert scene.methods() == dict(methods.classic(), integrator="verlet")
     assert methods.classic() == {"integrator": "thesis", "damping": "thesis", "timestep": "thesis", "springs": "axial",
                                  "contact": "peripheral", "dents": "thesis", "separation": "thesis",
-                                 "cutter": "thesis"}
+                                 "cutter": "thesis", "sleep": "off"}
     plain = parse_scene_text(GOOD, "s")
     assert plain.methods() == {"integrator": "verlet", "damping": "hysteretic", "timestep": "stable",
                                "springs": "diagonal", "contact": "all", "dents": "plastic", "separation": "full",
-                               "cutter": "exact"}
+                               "cutter": "exact", "sleep": "on"}
     assert plain.methods(classic_flag=True, overrides={"springs": "diagonal"})["springs"] == "diagonal"
     assert plain.methods(classic_flag=True)["damping"] == "thesis"
 

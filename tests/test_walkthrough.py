@@ -42,6 +42,7 @@ FAILURES = {
     "dents": ("--dents thesis", "unstable at step"),
     "separation": ("walk_crack.dat", "counted: broken\n  redefined: 'left.1' (61 particles"),
     "cutter": ("--cutter thesis", "left: 61 particles, extent 6 x 6"),          # 2r across: the skin
+    "sleep": ("--sleep off", "1075 steps"),                                     # affected for good
 }
 
 
@@ -55,7 +56,7 @@ def test_every_1991_failure_is_shown_failing_on_a_tiny_scene():
         body, cmds = found[0]
         assert shows in body, key
         assert all("input/walk_" in c for c, _ in cmds if c.startswith("acme-sim")), key
-    assert f"Where the thesis's" in PAGE
+    assert "Where the thesis's" in PAGE
 
 
 def test_figures_5_and_6_come_in_the_thesis_form_first():

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 from .. import timestep
 from ..observer import NULL
+from ..sleep import Sleeper
 from ..state import RunState
 
 
@@ -65,6 +66,7 @@ class Engine:
         self.verlet = world.methods["integrator"] == "verlet"
         self.hysteretic = world.methods["damping"] == "hysteretic"
         self.stable = world.methods["timestep"] == "stable"
+        self.sleeper = Sleeper(self) if world.methods.get("sleep") == "on" else None
 
     def activity(self):
         """[(object, state.Activity)] for every object in the list."""
@@ -115,16 +117,45 @@ class Engine:
         self.observer.step_started(state.step + 1)
         self.observer.timestep(w, inputs, dt, trials, why)
         kick = 0.5 * dt if self.verlet else dt
+        sleeper = self.sleeper
         self._update(dt, kick)
+        if sleeper and sleeper.asleep:
+            sleeper.place(state.time + dt)         # sleeping objects move as rigid bodies (sleep.py)
         self.evaluate()
+        if sleeper and sleeper.asleep:
+            sleeper.wake_touched()
         if self.verlet:
             self._kick(kick)
+        if sleeper and sleeper.asleep:
+            sleeper.place(state.time + dt)
         self._mark_newly_affected()
         self._measure_motion()
         state.time += dt
         state.step += 1
         state.dt = dt
+        if sleeper and sleeper.check(state.time):
+            self._measure_motion()
         return dt
+
+    def sleeping_particles(self):
+        """Particles of sleeping objects now (SPEC §3 ``sleeping``)."""
+        return self.sleeper.sleeping_particles() if self.sleeper else 0
+
+    # -- what the Sleeper (sleep.py) asks of an engine ------------------------------
+    def object_state(self, obj):
+        """(masses (n,), positions (n, dim), velocities (n, dim)) of one object, copies."""
+        raise NotImplementedError
+
+    def set_object_state(self, obj, x, v):
+        raise NotImplementedError
+
+    def unaffect(self, obj):
+        """Every particle of ``obj`` back to its unaffected class (it fell asleep)."""
+        raise NotImplementedError
+
+    def affect_all(self, obj):
+        """Every particle of ``obj`` affected (a turning object woke)."""
+        raise NotImplementedError
 
     def _update(self, dt, kick):
         """(5.5) p <- p + v t + a t^2 / 2 ; (5.6) v <- v + a * kick, movable particles."""

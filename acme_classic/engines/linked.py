@@ -32,9 +32,11 @@ interval: symplectic, second order, energy bounded.
 """
 
 
-from .. import contact, forces, timestep
-from ..classes import (AFFECTED_OF, INTERIOR, PERIPHERAL, RELEASED_OF, SETTLED_OF, TEMPORARY_OF, affected,
-                       colliding, colliding_of, peripheral)
+from .. import forces, timestep
+import numpy as np
+
+from ..classes import (AFFECTED_OF, INTERIOR, PERIPHERAL, RELEASED_OF, SETTLED_OF, TEMPORARY_OF, UNAFFECTED_OF,
+                       affected, colliding, colliding_of, peripheral)
 from ..fracture import SpringCheck, separate_broken_objects
 from ..objects import count_springs
 from ..observer import NULL
@@ -237,6 +239,27 @@ class LinkedEngine(Engine):
                 for p in obj.particles():
                     p.cls = AFFECTED_OF.get(p.cls, p.cls)
                 self._count(obj, self._activity[obj.id].colliding)
+
+    # -- sleep.py's questions -------------------------------------------------------
+    def object_state(self, obj):
+        ps = list(obj.particles())
+        return (np.full(len(ps), obj.mass / obj.n_particles), np.array([p.pos for p in ps], dtype=np.float64),
+                np.array([p.vel for p in ps], dtype=np.float64))
+
+    def set_object_state(self, obj, x, v):
+        for p, xi, vi in zip(obj.particles(), x.tolist(), v.tolist()):
+            p.pos[:] = xi
+            p.vel[:] = vi
+
+    def unaffect(self, obj):
+        for p in obj.particles():
+            p.cls = UNAFFECTED_OF.get(p.cls, p.cls)
+        self._count(obj)
+
+    def affect_all(self, obj):
+        for p in obj.particles():
+            p.cls = AFFECTED_OF.get(p.cls, p.cls)
+        self._count(obj, self._activity[obj.id].colliding)
 
     def particle_state(self, pid):
         if not hasattr(self, "_by_id") or self._by_id_count != self.world.particle_count():

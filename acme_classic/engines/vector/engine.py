@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from ...classes import (AFFECTED_INTERIOR, AFFECTED_OF, AFFECTED_PERIPHERAL, COLLIDING, INTERIOR,
-                        PERIPHERAL, affected, colliding)
+                        PERIPHERAL, UNAFFECTED_OF, affected, colliding)
 from ...forces import ForceSummary
 from ...objects import directions
 from ...observer import NULL
@@ -280,6 +280,37 @@ class VectorEngine(Engine):
         for c, to in AFFECTED_OF.items():
             self.cls[movable & (self.cls == c)] = to
         self._count_affected()
+
+    # -- sleep.py's questions -------------------------------------------------------
+    def _nodes_of(self, obj):
+        return self.g_of_pid[self.obj_pids[self.objs.index(obj)]]
+
+    def object_state(self, obj):
+        g = self._nodes_of(obj)
+        return self.mass_g[g].copy(), self.q[:, g].T.copy(), self.qd[:, g].T.copy()
+
+    def set_object_state(self, obj, x, v):
+        g = self._nodes_of(obj)
+        self.q[:, g] = x.T
+        self.qd[:, g] = v.T
+
+    def _reclass(self, obj, mapping):
+        g = self._nodes_of(obj)
+        cls = self.cls[g]
+        for old, new in mapping.items():
+            cls[cls == old] = new
+        self.cls[g] = cls
+        lo = int(g.min())
+        for lat in self.lattices:
+            if lat.off <= lo < lat.off + lat.size and lat.movable:
+                lat.all_affected = int(affected(self.cls[lat.segment]).sum()) == lat.n
+        self._count_affected()
+
+    def unaffect(self, obj):
+        self._reclass(obj, UNAFFECTED_OF)
+
+    def affect_all(self, obj):
+        self._reclass(obj, AFFECTED_OF)
 
     def sync(self):
         self.bridge.sync()

@@ -251,7 +251,10 @@ class SpringPass:
         if act is not None:
             delta *= act                              # springs not worked: δ = 0, T = 0
         if dm is not None:                            # hysteretic
+            held = None if act is None or act.all() else dm[~act]    # a spring not worked keeps its δ_m
             laws.hysteretic_law(delta, dm, kc, ke, t, tmp, tmp2, b1, b2, b3)
+            if held is not None:
+                dm[~act] = held
             if np.ndim(ke):
                 totals.energy += 0.5 * float(np.einsum("i,i,i->", t, t, 1.0 / ke))
             else:

@@ -1,0 +1,202 @@
+"""Sleeping objects (``sleep on``; beyond the thesis, as Box2D's islands
+sleep): model no more than the scene needs.
+
+The thesis works only *affected* particles (ch. 5, "Marking Newly Affected
+Particles"), but once a particle is affected it stays so: two objects that
+collided and parted go on costing every spring every interval while their
+ringing dies down.  Under ``sleep on`` an object whose internal motion has
+died down moves as one rigid body until something touches it:
+
+* **Falling asleep.**  Every ``CHECK_EVERY`` intervals each awake, movable,
+  affected object out of contact is split into its rigid motion and the rest
+  (``rigid_motion``): centre of mass c, velocity V, angular momentum
+  L = Σ m r × v, inertia I = Σ m (|r|² 1 − r rᵀ) (2D: Σ m |r|²), ω = I⁻¹ L,
+  and the internal kinetic energy K_int = ½ Σ m |v − V − ω × r|².  An object
+  whose K_int stays below the tolerance (``tolerance``)
+
+      K_tol = ½ M (A · l · ω_f)²,   ω_f = π c / D,  c = l √(k / m),
+
+  (M its mass, D its largest extent, c the lattice's wave speed, ω_f its
+  fundamental vibration frequency, A = ``AMPLITUDE`` = 10⁻⁴: a vibration of
+  amplitude 10⁻⁴ l has at most this kinetic energy) for ``WINDOW`` = 2
+  fundamental periods on end (so the vibration's elastic half is small too)
+  is put to sleep: its velocities become the rigid field V + ω × r (momentum
+  and angular momentum unchanged to rounding; the K_int dropped, below K_tol,
+  is added to ``RunState.sleep_dropped``), its particles unaffected and its
+  springs unworked; its shape at that instant is kept, so a spinning object
+  keeps its centrifugal stretch.  The elastic energy frozen in that shape is
+  left out of ``potential`` while it sleeps (it is as small as the vibration
+  or, for a spinning object, the steady stretch).
+* **Asleep**, the object's particles are placed on its rigid motion every
+  interval: c(τ) = c₀ + V τ + ½ g τ², positions c(τ) + R(τ) r₀, velocities
+  V + g τ + ω × R(τ) r₀.  In 2D R(τ) turns by ω τ, exact; in 3D the body turns
+  with ω = R I₀⁻¹ Rᵀ L (torque-free, L constant), one Rodrigues rotation per
+  interval (exact for a spin about a principal axis).
+* **Waking.**  A contact (a collision pair with another object, a fixed one
+  or a wall) wakes it after the force evaluation that found the contact,
+  with every particle affected again, as it was (a turning object needs its
+  springs at once to hold it together, as a spinning object starts).  Its
+  springs' hysteretic memory δ_m is kept through the sleep (the numpy
+  engine's spring pass leaves the δ_m of springs it does not work alone, as
+  the linked engine does).
+
+The engines keep the particle state; the ``Sleeper`` asks them for one
+object's masses, positions and velocities (``Engine.object_state``), sets
+them (``set_object_state``) and makes its particles unaffected
+(``unaffect``).  Under ``sleep off`` and ``--classic`` nothing sleeps.
+"""
+
+import math
+
+import numpy as np
+
+CHECK_EVERY = 10          # intervals between checks of an awake object
+AMPLITUDE = 1e-4          # vibration amplitude, in spacings, below which an object may sleep
+WINDOW = 2.0              # fundamental periods K_int must stay below the tolerance
+
+
+def cross2(omega, r):
+    """ω × r in the plane: ω (−r_y, r_x) for rows r."""
+    return omega * np.stack([-r[:, 1], r[:, 0]], axis=1)
+
+
+def rigid_motion(m, x, v):
+    """(c, V, L, I, ω, K_int) of particles of masses m (n,), positions and
+    velocities (n, dim): the rigid part of the motion and what is left."""
+    M = float(m.sum())
+    c = (m[:, None] * x).sum(0) / M
+    V = (m[:, None] * v).sum(0) / M
+    r = x - c
+    u = v - V
+    if x.shape[1] == 2:
+        L = float((m * (r[:, 0] * u[:, 1] - r[:, 1] * u[:, 0])).sum())
+        I = float((m * (r * r).sum(1)).sum())
+        omega = L / I if I > 0 else 0.0
+        rel = u - cross2(omega, r)
+    else:
+        L = (m[:, None] * np.cross(r, u)).sum(0)
+        I = np.eye(3) * float((m * (r * r).sum(1)).sum()) - np.einsum("i,ij,ik->jk", m, r, r)
+        omega = np.linalg.solve(I, L) if np.linalg.det(I) > 0 else np.zeros(3)
+        rel = u - np.cross(omega, r)
+    k_int = 0.5 * float((m * (rel * rel).sum(1)).sum())
+    return c, V, L, I, omega, k_int
+
+
+def tolerance(obj, M, x):
+    """K_tol = ½ M (A·l·ω_f)², ω_f = π c / D, and the window 2·2π/ω_f."""
+    l = obj.spacing
+    c = l * math.sqrt(obj.material.bumper_comp * obj.n_particles / obj.mass)
+    D = max(float(np.ptp(x, axis=0).max()), l)
+    omega_f = math.pi * c / D
+    return 0.5 * M * (AMPLITUDE * l * omega_f) ** 2, WINDOW * 2.0 * math.pi / omega_f
+
+
+def rotation(axis_angle):
+    """Rodrigues: the rotation matrix of the rotation vector ``axis_angle``."""
+    angle = float(np.linalg.norm(axis_angle))
+    if angle == 0.0:
+        return np.eye(3)
+    k = axis_angle / angle
+    K = np.array([[0, -k[2], k[1]], [k[2], 0, -k[0]], [-k[1], k[0], 0]])
+    return np.eye(3) + math.sin(angle) * K + (1 - math.cos(angle)) * (K @ K)
+
+
+class Asleep:
+    """One sleeping object's rigid motion since it fell asleep at ``t0``."""
+
+    def __init__(self, t0, c, V, r0, L, I, omega, gravity):
+        self.t0, self.c0, self.V, self.r0, self.L, self.omega = t0, c, V, r0, L, omega
+        self.g = gravity
+        self.dim = r0.shape[1]
+        if self.dim == 3:
+            self.I0_inv = np.linalg.inv(I) if np.linalg.det(I) > 0 else np.zeros((3, 3))
+            self.R, self.t_R = np.eye(3), t0
+
+    def at(self, t):
+        """Positions and velocities (n, dim) at time t."""
+        tau = t - self.t0
+        c = self.c0 + self.V * tau + 0.5 * self.g * tau * tau
+        V = self.V + self.g * tau
+        if self.dim == 2:
+            a = self.omega * tau
+            cs, sn = math.cos(a), math.sin(a)
+            r = np.stack([cs * self.r0[:, 0] - sn * self.r0[:, 1], sn * self.r0[:, 0] + cs * self.r0[:, 1]], axis=1)
+            return c + r, V + cross2(self.omega, r)
+        if t != self.t_R:                   # torque-free: L fixed, ω = R I0⁻¹ Rᵀ L
+            omega = self.R @ (self.I0_inv @ (self.R.T @ self.L))
+            self.R = rotation(omega * (t - self.t_R)) @ self.R
+            self.t_R = t
+        omega = self.R @ (self.I0_inv @ (self.R.T @ self.L))
+        r = self.r0 @ self.R.T
+        return c + r, V + np.cross(omega, r)
+
+
+class Sleeper:
+    """Puts objects to sleep, moves them, wakes them (the module docstring)."""
+
+    def __init__(self, engine):
+        self.engine = engine
+        self.asleep = {}          # object id -> Asleep
+        self.quiet_since = {}     # object id -> time since which K_int < K_tol
+        self.steps = 0
+
+    def sleeping_particles(self):
+        return sum(obj.n_particles for obj in self.engine.world.objects if obj.id in self.asleep)
+
+    def place(self, t):
+        """Positions and velocities of every sleeping object at time t."""
+        for obj in self.engine.world.objects:
+            body = self.asleep.get(obj.id)
+            if body is not None:
+                x, v = body.at(t)
+                self.engine.set_object_state(obj, x, v)
+
+    def wake_touched(self):
+        """Wake every sleeping object the last evaluation found in contact."""
+        for obj, act in self.engine.activity():
+            body = self.asleep.get(obj.id)
+            if body is not None and (act.colliding or act.n_affected):
+                del self.asleep[obj.id]
+                self.engine.affect_all(obj)
+
+    def check(self, t):
+        """Every CHECK_EVERY intervals: put quiet objects to sleep; True if one fell asleep."""
+        fell = False
+        self.steps += 1
+        live = {obj.id for obj in self.engine.world.objects}
+        for key in [k for k in self.asleep if k not in live]:
+            del self.asleep[key]
+        if self.steps % CHECK_EVERY:
+            return False
+        for obj, act in self.engine.activity():
+            if obj.fixed or obj.id in self.asleep or not act.n_affected or act.colliding:
+                self.quiet_since.pop(obj.id, None)
+                continue
+            m, x, v = self.engine.object_state(obj)
+            c, V, L, I, omega, k_int = rigid_motion(m, x, v)
+            k_tol, window = tolerance(obj, float(m.sum()), x)
+            if k_int >= k_tol:
+                self.quiet_since.pop(obj.id, None)
+                continue
+            since = self.quiet_since.setdefault(obj.id, t)
+            if t - since < window:
+                continue
+            del self.quiet_since[obj.id]
+            self.fall_asleep(obj, t, (m, x, v))
+            fell = True
+        return fell
+
+    def fall_asleep(self, obj, t, state=None):
+        """Put ``obj`` to sleep now: its velocities become its rigid field
+        (the internal kinetic energy dropped is counted), its particles
+        unaffected.  Returns the energy dropped."""
+        m, x, v = state if state is not None else self.engine.object_state(obj)
+        c, V, L, I, omega, k_int = rigid_motion(m, x, v)
+        body = Asleep(t, c, V, x - c, L, I, omega, np.array(self.engine.world.gravity, dtype=np.float64))
+        self.asleep[obj.id] = body
+        self.quiet_since.pop(obj.id, None)
+        self.engine.state.sleep_dropped += k_int
+        _, v_rigid = body.at(t)
+        self.engine.set_object_state(obj, x, v_rigid)
+        self.engine.unaffect(obj)
+        return k_int
