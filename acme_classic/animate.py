@@ -30,7 +30,7 @@ import time
 
 import numpy as np
 
-from .frames import FrameError, list_frames, read_frame
+from .frames import FrameError, frame_progress, list_frames, read_frame
 
 try:
     from PIL import Image, ImageDraw
@@ -308,17 +308,7 @@ def animate(folder, output=None, size=(512, 512), fps=None, view="xy", png=False
 
 def main(argv=None):
     args = parser().parse_args(argv)
-
-    last = [-math.inf]
-
-    def progress(done, total, elapsed):
-        if args.quiet or (done < total and elapsed - last[0] < 2.0):
-            return
-        last[0] = elapsed
-        rate = done / elapsed if elapsed > 0 else 0.0
-        left = (total - done) / rate if rate > 0 else 0.0
-        sys.stderr.write(f"acme-animate: {done}/{total} frames  {rate:.3g} frames/s  {left:.0f} s left\n")
-
+    progress = frame_progress("acme-animate", args.quiet)
     try:
         out, n = animate(args.folder, args.output, args.size, args.fps, args.view, args.png, progress, args.colour_by)
     except FrameError as exc:

@@ -42,7 +42,7 @@ import numpy as np
 
 from .classes import (AFFECTED_INTERIOR, AFFECTED_INTERIOR_TEMP, AFFECTED_PERIPHERAL, AFFECTED_PERIPHERAL_TEMP,
                       COLLIDING, COLLIDING_INTERIOR, INTERIOR, PERIPHERAL)
-from .frames import FrameError, list_frames, read_frame
+from .frames import FrameError, frame_progress, list_frames, read_frame
 
 FORMATS = ("xyz", "vtk")
 
@@ -316,16 +316,7 @@ def parser():
 
 def main(argv=None):
     args = parser().parse_args(argv)
-    last = [-math.inf]
-
-    def progress(done, total, elapsed):
-        if args.quiet or (done < total and elapsed - last[0] < 2.0):
-            return
-        last[0] = elapsed
-        rate = done / elapsed if elapsed > 0 else 0.0
-        left = (total - done) / rate if rate > 0 else 0.0
-        sys.stderr.write(f"acme-export: {done}/{total} frames  {rate:.3g} frames/s  {left:.0f} s left\n")
-
+    progress = frame_progress("acme-export", args.quiet)
     try:
         frames = parse_range(args.frames) if args.frames else None
         out, n, full = export(args.folder, args.output, args.format, frames, progress)

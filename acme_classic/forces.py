@@ -28,7 +28,7 @@ Deviation (``contact all``, the default): ``smooth_bumper_forces`` replaces
 import math
 
 from . import contact, laws
-from .classes import COLLIDING, affected, colliding_of, peripheral
+from .classes import COLLIDING, affected
 
 
 class ForceSummary:

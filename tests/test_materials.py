@@ -1,7 +1,6 @@
 """Materials (issue 13): plastic dents that do not crush, and thresholds from
 material properties: ``yield``, ``strength``, ``toughness`` (thesis ch. 7)."""
 
-import math
 
 import numpy as np
 import pytest
@@ -12,7 +11,6 @@ from acme_classic.engines import make_engine
 from acme_classic.errors import UnstableError
 from acme_classic.fracture import SpringCheck
 from acme_classic.model import build_world
-from acme_classic.objects import count_springs
 from acme_classic.simulation import Simulation
 from acme_classic.state import RunState
 

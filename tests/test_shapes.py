@@ -7,6 +7,7 @@ import pytest
 from acme_classic.cli import sim_main
 from acme_classic.creation import UNDEFINED, make_grid
 
+from cutter_shapes import CIRCLE_CTRL, KNOTS_9, nurbs_sphere
 from helpers import parse
 
 CUBE_VERTS = ["10 10 10", "20 10 10", "20 20 10", "10 20 10", "10 10 20", "20 10 20", "20 20 20", "10 20 20"]
@@ -81,10 +82,6 @@ BAD_MESHES = [
 
 # -- NURBS ---------------------------------------------------------------------------
 
-H = 0.5 ** 0.5
-CIRCLE_CTRL = [(1, 0, 1), (1, 1, H), (0, 1, 1), (-1, 1, H), (-1, 0, 1), (-1, -1, H), (0, -1, 1), (1, -1, H), (1, 0, 1)]
-SEMI_CTRL = [(0, -1, 1), (1, -1, H), (1, 0, 1), (1, 1, H), (0, 1, 1)]
-KNOTS_9 = "0 0 0 0.25 0.25 0.5 0.5 0.75 0.75 1 1 1"
 
 
 def base(kind, cells, dim=2):
@@ -98,12 +95,7 @@ def nurbs_circle(cells, r=8.0):
 
 
 def sphere_shape(r):
-    lines = [" degree 2 2", " size 9 5"]
-    for x, y, wu in CIRCLE_CTRL:
-        for rho, z, wv in SEMI_CTRL:
-            lines.append(f" control {20 + r * x * rho} {20 + r * y * rho} {20 + r * z} {wu * wv}")
-    lines += [f" knots_u {KNOTS_9}", " knots_v 0 0 0 0.5 0.5 1 1 1"]
-    return "\n".join(lines) + "\n"
+    return nurbs_sphere(r, c=20.0)
 
 
 def count(text, cutter="exact"):

@@ -11,7 +11,6 @@ new membership.  So pieces, names and particle orders are the linked
 engine's by construction.
 """
 
-import numpy as np
 
 from ...fracture import SpringCheck, separate_broken_objects
 
