@@ -30,7 +30,7 @@ import time
 
 import numpy as np
 
-from .frames import FrameError, frame_progress, list_frames, read_frame
+from .frames import FrameError, frame_progress, list_frames, read_frame, run_frame_tool
 
 try:
     from PIL import Image, ImageDraw
@@ -309,22 +309,10 @@ def animate(folder, output=None, size=(512, 512), fps=None, view="xy", png=False
 def main(argv=None):
     args = parser().parse_args(argv)
     progress = frame_progress("acme-animate", args.quiet)
-    try:
-        out, n = animate(args.folder, args.output, args.size, args.fps, args.view, args.png, progress, args.colour_by)
-    except FrameError as exc:
-        sys.stderr.write(f"acme-animate: {exc}\n")
-        return 2
-    except OSError as exc:
-        sys.stderr.write(f"acme-animate: cannot write {args.output or 'the animation'}: {exc.strerror or exc}\n")
-        return 2
-    except KeyboardInterrupt:
-        sys.stderr.write("acme-animate: interrupted\n")
-        return 130
-    try:
-        print(f"{n} frames -> {out}")
-    except BrokenPipeError:
-        pass
-    return 0
+    return run_frame_tool(
+        "acme-animate",
+        lambda: animate(args.folder, args.output, args.size, args.fps, args.view, args.png, progress, args.colour_by),
+        args.output or "the animation", lambda done: f"{done[1]} frames -> {done[0]}")
 
 
 if __name__ == "__main__":

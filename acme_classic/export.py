@@ -42,7 +42,7 @@ import numpy as np
 
 from .classes import (AFFECTED_INTERIOR, AFFECTED_INTERIOR_TEMP, AFFECTED_PERIPHERAL, AFFECTED_PERIPHERAL_TEMP,
                       COLLIDING, COLLIDING_INTERIOR, INTERIOR, PERIPHERAL)
-from .frames import FrameError, frame_progress, list_frames, read_frame
+from .frames import FrameError, frame_progress, list_frames, read_frame, run_frame_tool
 
 FORMATS = ("xyz", "vtk")
 
@@ -317,24 +317,17 @@ def parser():
 def main(argv=None):
     args = parser().parse_args(argv)
     progress = frame_progress("acme-export", args.quiet)
-    try:
+
+    def action():
         frames = parse_range(args.frames) if args.frames else None
-        out, n, full = export(args.folder, args.output, args.format, frames, progress)
-    except (FrameError, ExportError) as exc:
-        sys.stderr.write(f"acme-export: {exc}\n")
-        return 2
-    except OSError as exc:
-        sys.stderr.write(f"acme-export: cannot write {args.output or 'the export'}: {exc.strerror or exc}\n")
-        return 2
-    except KeyboardInterrupt:
-        sys.stderr.write("acme-export: interrupted\n")
-        return 130
-    try:
+        return export(args.folder, args.output, args.format, frames, progress)
+
+    def summary(done):
+        out, n, full = done
         what = "positions, velocities, classes" if full else "positions (no --frame-data full: no velocities or classes)"
-        print(f"{n} frames -> {out}  [{what}]")
-    except BrokenPipeError:
-        pass
-    return 0
+        return f"{n} frames -> {out}  [{what}]"
+
+    return run_frame_tool("acme-export", action, args.output or "the export", summary, errors=(ExportError,))
 
 
 if __name__ == "__main__":

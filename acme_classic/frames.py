@@ -68,6 +68,29 @@ def frame_progress(prog, quiet=False):
     return progress
 
 
+def run_frame_tool(prog, action, target, summary, errors=()):
+    """Run a frames tool's ``action()`` the way acme-sim runs: a malformed
+    frame (``FrameError``, or one of ``errors``) or an output that cannot be
+    written is exit 2 with one line on stderr, Ctrl-C 130; on success
+    ``summary(result)`` is printed on stdout (a closed pipe is not an error)."""
+    try:
+        result = action()
+    except (FrameError,) + tuple(errors) as exc:
+        sys.stderr.write(f"{prog}: {exc}\n")
+        return 2
+    except OSError as exc:
+        sys.stderr.write(f"{prog}: cannot write {target}: {exc.strerror or exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write(f"{prog}: interrupted\n")
+        return 130
+    try:
+        print(summary(result))
+    except BrokenPipeError:
+        pass
+    return 0
+
+
 class FrameError(Exception):
     """A malformed frame file: ``path:line: message``."""
 
