@@ -20,7 +20,11 @@ died down moves as one rigid body until something touches it:
   fundamental vibration frequency, A = ``AMPLITUDE`` = 10⁻⁴: a vibration of
   amplitude 10⁻⁴ l has at most this kinetic energy) for ``WINDOW`` = 2
   fundamental periods on end (so the vibration's elastic half is small too)
-  is put to sleep: its velocities become the rigid field V + ω × r (momentum
+  is put to sleep.  The tolerance is set by the object's size and lattice,
+  not by its kinetic energy: what sleeping may get wrong is a frozen
+  vibration, which matters in spacings whatever the object's speed, and an
+  object at rest must be able to sleep too.  As it falls asleep its velocities become
+  the rigid field V + ω × r (momentum
   and angular momentum unchanged to rounding; the K_int dropped, below K_tol,
   is added to ``RunState.sleep_dropped``), its particles unaffected and its
   springs unworked; its shape at that instant is kept, so a spinning object

@@ -13,6 +13,12 @@ their ratio, spring-updates per second (springs in the scene × intervals /
 stepping time) and peak resident memory per particle (the whole process's
 peak, interpreter included, divided by the particles).
 
+``--long CELLS`` instead runs the issue's long run on the numpy engine: the
+sphere pair of tests/test_contact.py (radius 30, Y = 10⁴, ±26, e = 0.8) on
+CELLS-cell grids through approach, contact, parting and 0.45 s of flight
+after it, once with ``sleep on`` and once with ``sleep off`` (fresh
+processes): wall time, intervals, peak memory, particles asleep at the end.
+
 The linked engine is slow on big scenes; ``--linked-contact`` limits its
 contact intervals (default 3 on scenes over 100,000 particles).  Ratios
 measured in one run are what to compare: these machines are shared and noisy.
@@ -64,6 +70,32 @@ def measure(path, engine, contact, late):
     print(json.dumps(out))
 
 
+def long_run(cells, sleep_mode, flight=0.45):
+    """Run in a child process: the issue's long run; prints one JSON line."""
+    sys.path.insert(0, os.path.join(ROOT, "tests"))
+    from helpers import parse
+    from test_contact import sphere_pair
+    from acme_classic.simulation import Simulation
+    t0 = time.perf_counter()
+    text, _ = sphere_pair(cells, e=0.8)
+    sim = Simulation(parse(text), engine="numpy", methods={"sleep": sleep_mode})
+    eng, touched, parted = sim.engine, False, None
+    e0 = eng.energy()
+    while parted is None or sim.state.time < parted + flight:
+        sim.step()
+        pairs = eng.measure().colliding_pairs
+        touched = touched or pairs > 0
+        if touched and not pairs and parted is None:
+            parted = sim.state.time
+        if sim.state.time > 5.0:
+            break
+    m = eng.measure()
+    print(json.dumps({"cells": cells, "sleep": sleep_mode, "particles": m.particles, "springs": m.springs,
+                      "wall": time.perf_counter() - t0, "steps": sim.state.step, "parted": parted,
+                      "end": sim.state.time, "asleep": eng.sleeping_particles(), "energy": eng.energy() / e0,
+                      "peak_rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}))
+
+
 def child(path, engine, contact, late):
     cmd = [sys.executable, os.path.abspath(__file__), "--child", path, engine, str(contact), str(late)]
     done = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, text=True, check=True)
@@ -90,11 +122,28 @@ def main(argv=None):
                     help="contact (and late) intervals for the linked engine on scenes over 100,000 particles "
                     "(default 3, and 2)")
     ap.add_argument("--quick", action="store_true", help="Figure 7 and the 20-cell spheres only, fewer intervals")
+    ap.add_argument("--long", type=int, metavar="CELLS", help="the long run (sleep on and off) on CELLS-cell spheres")
     ap.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
+    ap.add_argument("--long-child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
         path, engine, contact, late = args.child
         measure(path, engine, int(contact), int(late))
+        return 0
+    if args.long_child:
+        long_run(int(args.long_child[0]), args.long_child[1])
+        return 0
+    if args.long:
+        print("| long run | particles | springs | sleep | wall s | intervals | parted at t | end t | asleep at the end "
+              "| energy end/start | peak memory per particle |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|")
+        for mode in ("on", "off"):
+            cmd = [sys.executable, os.path.abspath(__file__), "--long-child", str(args.long), mode]
+            r = json.loads(subprocess.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, text=True,
+                                          check=True).stdout.strip().splitlines()[-1])
+            print(f"| spheres {r['cells']} cells, ±26 | {r['particles']} | {r['springs']} | {mode} | {r['wall']:.1f} | "
+                  f"{r['steps']} | {r['parted']:.3f} | {r['end']:.3f} | {r['asleep']} | {r['energy']:.4f} | "
+                  f"{r['peak_rss'] / r['particles'] / 1024:.2f} KB |", flush=True)
         return 0
     scenes = args.scene or (DEFAULT[:2] if args.quick else DEFAULT)
     contact = 5 if args.quick else args.contact
