@@ -147,3 +147,35 @@ def test_sleep_off_and_classic_keep_every_affected_particle_affected():
         while sim.state.step < 30:
             sim.step()
         assert sim.engine.sleeping_particles() == 0 and sim.engine.measure().affected == sim.world.particle_count()
+
+
+@pytest.mark.parametrize("engine_name", ["linked", "numpy"])
+def test_momentum_and_angular_momentum_through_sleep_and_wake(engine_name):
+    """B strikes A (e = 0.5, a little off centre); both ring down and fall
+    asleep; D, coming the other way, wakes A.  Nothing is fixed and there are
+    no walls, so the total momentum and angular momentum (about the origin)
+    stay what they were, in every frame, asleep, awake and in between."""
+    objs = [circle("b", (12, 20), 3, (4, 0), cells=8, youngs=40, restitution=0.5),
+            circle("a", (20, 20.5), 3, (0, 0), cells=8, youngs=40, restitution=0.5),
+            circle("d", (75, 20), 3, (-3, 0), cells=8, youngs=40, restitution=0.5)]
+    sim = Simulation(parse(scene_text(objs, extents=(0, 0, 100, 40), frames=41, frame_time=0.25)), engine=engine_name)
+    eng = sim.engine
+
+    def totals():
+        P, L = np.zeros(2), 0.0
+        for obj in sim.world.objects:
+            m, x, v = eng.object_state(obj)
+            P += (m[:, None] * v).sum(0)
+            L += float((m * (x[:, 0] * v[:, 1] - x[:, 1] * v[:, 0])).sum())
+        return P, L
+
+    P0, L0 = totals()
+    slept, woke = False, False
+    for number in range(1, sim.frames):
+        sim.advance_frame(number)
+        P, L = totals()
+        assert np.abs(P - P0).max() < 1e-11 and abs(L - L0) < 1e-10 * 80, (number, P - P0, L - L0)   # |L_b| = 80
+        asleep = {o.name for o in sim.world.objects if o.id in eng.sleeper.asleep}
+        slept = slept or "a" in asleep
+        woke = woke or (slept and "a" not in asleep)
+    assert slept and woke
