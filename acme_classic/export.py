@@ -42,7 +42,7 @@ import numpy as np
 
 from .classes import (AFFECTED_INTERIOR, AFFECTED_INTERIOR_TEMP, AFFECTED_PERIPHERAL, AFFECTED_PERIPHERAL_TEMP,
                       COLLIDING, COLLIDING_INTERIOR, INTERIOR, PERIPHERAL)
-from .frames import FrameError, frame_progress, list_frames, read_frame, run_frame_tool
+from .frames import FRAME_RE, FrameError, frame_progress, list_frames, read_frame, run_frame_tool
 
 FORMATS = ("xyz", "vtk")
 
@@ -76,7 +76,7 @@ def parse_range(text):
 
 
 def frame_number(path):
-    return int(os.path.basename(path)[5:-4])
+    return int(FRAME_RE.match(os.path.basename(path)).group(1))
 
 
 def select(paths, frames):
@@ -207,12 +207,21 @@ def pvd(entries):
             f"<Collection>\n{rows}</Collection>\n</VTKFile>\n")
 
 
-def _check_consistent(first, frame):
-    if frame.dim != first.dim:
-        raise FrameError(frame.path, 6, f"a {frame.dim}D frame among {first.dim}D ones ({first.path})")
-    if frame.full != first.full:
-        raise FrameError(frame.path, 1, f"{'with' if frame.full else 'without'} --frame-data full columns, unlike "
-                         f"{os.path.basename(first.path)}: make every frame of the folder in one run")
+def _frames(paths, progress, start):
+    """The frames of ``paths`` read one at a time, each checked against the
+    first (dimension, columns); progress after each is written."""
+    first = None
+    for count, path in enumerate(paths, start=1):
+        frame = read_frame(path)
+        first = first or frame
+        if frame.dim != first.dim:
+            raise FrameError(frame.path, 5, f"a {frame.dim}D frame among {first.dim}D ones ({first.path})")
+        if frame.full != first.full:
+            raise FrameError(frame.path, 1, f"{'with' if frame.full else 'without'} --frame-data full columns, "
+                             f"unlike {os.path.basename(first.path)}: make every frame of the folder in one run")
+        yield frame
+        if progress:
+            progress(count, len(paths), time.monotonic() - start)
 
 
 def export(folder, output=None, fmt="xyz", frames=None, progress=None):
@@ -241,21 +250,15 @@ def export(folder, output=None, fmt="xyz", frames=None, progress=None):
 
 def _export_xyz(paths, output, progress, start):
     tmp = os.path.join(os.path.dirname(output), f".{os.path.basename(output)}.tmp")
-    first = None
     try:
         with open(tmp, "w", encoding="utf-8") as out:
-            for count, path in enumerate(paths, start=1):
-                frame = read_frame(path)
-                first = first or frame
-                _check_consistent(first, frame)
+            for frame in _frames(paths, progress, start):
                 out.write(xyz_frame(frame))
-                if progress:
-                    progress(count, len(paths), time.monotonic() - start)
         os.replace(tmp, output)
     finally:
         if os.path.exists(tmp):
             os.remove(tmp)
-    return output, len(paths), first.full
+    return output, len(paths), frame.full
 
 
 def _export_vtk(paths, output, progress, start):
@@ -268,18 +271,13 @@ def _export_vtk(paths, output, progress, start):
     tmp_pvd = os.path.join(os.path.dirname(output), f".{os.path.basename(output)}.tmp")
     shutil.rmtree(tmp_dir, ignore_errors=True)
     os.mkdir(tmp_dir)
-    first, entries = None, []
+    entries = []
     try:
-        for count, path in enumerate(paths, start=1):
-            frame = read_frame(path)
-            first = first or frame
-            _check_consistent(first, frame)
-            name = os.path.splitext(os.path.basename(path))[0] + ".vtp"
+        for frame in _frames(paths, progress, start):
+            name = os.path.splitext(os.path.basename(frame.path))[0] + ".vtp"
             with open(os.path.join(tmp_dir, name), "w", encoding="utf-8") as out:
                 out.write(vtp_frame(frame))
             entries.append((frame.time, f"{stem}/{name}"))
-            if progress:
-                progress(count, len(paths), time.monotonic() - start)
         with open(tmp_pvd, "w", encoding="utf-8") as out:
             out.write(pvd(entries))
         if os.path.isdir(data_dir):
@@ -290,7 +288,7 @@ def _export_vtk(paths, output, progress, start):
         shutil.rmtree(tmp_dir, ignore_errors=True)
         if os.path.exists(tmp_pvd):
             os.remove(tmp_pvd)
-    return output, len(paths), first.full
+    return output, len(paths), frame.full
 
 
 def parser():

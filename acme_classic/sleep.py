@@ -167,35 +167,38 @@ class Sleeper:
         """Every CHECK_EVERY intervals: put quiet objects to sleep; True if one fell asleep."""
         fell = False
         self.steps += 1
-        live = {obj.id for obj in self.engine.world.objects}
-        for key in [k for k in self.asleep if k not in live]:
-            del self.asleep[key]
         if self.steps % CHECK_EVERY:
             return False
+        live = {obj.id for obj in self.engine.world.objects}
+        for key in [k for k in self.asleep if k not in live]:   # objects redefined since (a piece is new)
+            del self.asleep[key]
         for obj, act in self.engine.activity():
             if obj.fixed or obj.id in self.asleep or not act.n_affected or act.colliding:
                 self.quiet_since.pop(obj.id, None)
                 continue
             m, x, v = self.engine.object_state(obj)
-            c, V, L, I, omega, k_int = rigid_motion(m, x, v)
+            motion = rigid_motion(m, x, v)
             k_tol, window = tolerance(obj, float(m.sum()), x)
-            if k_int >= k_tol:
+            if motion[-1] >= k_tol:
                 self.quiet_since.pop(obj.id, None)
                 continue
             since = self.quiet_since.setdefault(obj.id, t)
             if t - since < window:
                 continue
             del self.quiet_since[obj.id]
-            self.fall_asleep(obj, t, (m, x, v))
+            self.fall_asleep(obj, t, x, motion)
             fell = True
         return fell
 
-    def fall_asleep(self, obj, t, state=None):
+    def fall_asleep(self, obj, t, x=None, motion=None):
         """Put ``obj`` to sleep now: its velocities become its rigid field
         (the internal kinetic energy dropped is counted), its particles
-        unaffected.  Returns the energy dropped."""
-        m, x, v = state if state is not None else self.engine.object_state(obj)
-        c, V, L, I, omega, k_int = rigid_motion(m, x, v)
+        unaffected.  ``x`` and ``motion`` (``rigid_motion``), if the caller
+        has them.  Returns the energy dropped."""
+        if motion is None:
+            m, x, v = self.engine.object_state(obj)
+            motion = rigid_motion(m, x, v)
+        c, V, L, I, omega, k_int = motion
         body = Asleep(t, c, V, x - c, L, I, omega, np.array(self.engine.world.gravity, dtype=np.float64))
         self.asleep[obj.id] = body
         self.quiet_since.pop(obj.id, None)

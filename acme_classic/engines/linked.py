@@ -32,9 +32,9 @@ interval: symplectic, second order, energy bounded.
 """
 
 
-from .. import forces, timestep
 import numpy as np
 
+from .. import forces, timestep
 from ..classes import (AFFECTED_OF, INTERIOR, PERIPHERAL, RELEASED_OF, SETTLED_OF, TEMPORARY_OF, UNAFFECTED_OF,
                        affected, colliding, colliding_of, peripheral)
 from ..fracture import SpringCheck, separate_broken_objects

@@ -207,19 +207,20 @@ def band_shell(shape, counts, origin, spacing):
 
 
 def parity_crossings(shape, axis, fixed):
-    s = _sampled(shape)
-    if shape.kind == "curve":
-        return _polygon.crossings(s.polygon, axis, fixed)
-    return s.triangle_index.crossings(axis, fixed, nudge=True)
+    return _sampled_crossings(shape, axis, fixed, nudge=True)
 
 
 def ray_crossings(shape, axis, fixed):
     """The sampled shape's crossings with a line, not nudged (``cutter exact``
     moves its rays itself, symmetrically)."""
+    return _sampled_crossings(shape, axis, fixed, nudge=False)
+
+
+def _sampled_crossings(shape, axis, fixed, nudge):
     s = _sampled(shape)
     if shape.kind == "curve":
         return _polygon.crossings(s.polygon, axis, fixed)
-    return s.triangle_index.crossings(axis, fixed)
+    return s.triangle_index.crossings(axis, fixed, nudge=nudge)
 
 
 # -- validation (called by scene.py, with FILE:LINE errors) ------------------------
