@@ -64,14 +64,21 @@ def tension_thesis(delta, k_comp, k_extn):
 
 
 def tension_hysteretic(delta, dm, k_comp, k_extn):
-    """Loading/unloading rule: (T, new δ_m, energy it would give back)."""
-    if dm == 0.0 or (delta > 0.0) != (dm > 0.0) or abs(delta) >= abs(dm):
-        # Loading: fresh, past zero, or beyond the last turning point.
-        t = k_comp * delta
-        return t, delta, t * t / (2.0 * k_extn)
-    t = k_comp * dm + k_extn * (delta - dm)          # unloading line
-    if (t > 0.0) != (dm > 0.0):
-        return 0.0, dm, 0.0                           # slack between δ_0 and 0
+    """Loading/unloading rule: (T, new δ_m, energy it would give back).
+
+    Written as one clamp, the form the array twin computes in a few passes:
+    the unloading line through δ_m, U = k_extn·δ − (k_extn − k_comp)·δ_m
+    (T = 0 at δ_0 = δ_m(1 − e²)), held between 0 and the loading line
+    L = k_comp·δ.  Where the spring loads (fresh, past zero, beyond the
+    last turning point) the clamp returns L; between δ_0 and 0 it returns 0
+    (slack); in between, U.  The turning point δ_m is the δ of largest
+    size since δ last changed sign: δ_m = s·max(s·δ_m, |δ|), s the sign
+    of δ (so δ = 0 resets it)."""
+    load = k_comp * delta
+    unload = k_extn * delta - (k_extn - k_comp) * dm
+    t = min(max(unload, min(load, 0.0)), max(load, 0.0))
+    s = 1.0 if delta > 0.0 else (-1.0 if delta < 0.0 else 0.0)
+    dm = s * max(s * dm, abs(delta))
     return t, dm, t * t / (2.0 * k_extn)
 
 
@@ -85,30 +92,27 @@ def tension(delta, dm, k_comp, k_extn, hysteretic):
 
 # -- tension laws: arrays, in place (the spring pass's inner loop) ---------------
 
-def hysteretic_law(delta, dm, kc, ke, t, tmp, tmp2, b1, b2, b3):
+def hysteretic_law(delta, dm, kc, ke, t, tmp, load):
     """``tension_hysteretic`` on arrays, in place: T into ``t``, the new δ_m
-    into ``dm``; ``tmp``, ``tmp2`` (float) and ``b1``-``b3`` (bool) are
-    scratch arrays of the same length."""
-    # Unloading where δ has δ_m's sign and |δ| < |δ_m| (so δ_m ≠ 0);
-    # loading everywhere else: fresh, past zero, beyond δ_m.
-    np.greater(delta, 0.0, out=b1)
-    np.greater(dm, 0.0, out=b3)
-    np.equal(b1, b3, out=b1)
+    into ``dm``; ``tmp`` and ``load`` are float64 scratch arrays of the same
+    length.  The same clamp and the same arithmetic as the scalar law, so
+    bit for bit its twin, in float passes a processor runs without
+    branching (which springs load is close to random along a ringing
+    lattice, and a masked copy on a random mask costs twenty plain passes)
+    and without the interpreter lock (so two threads share the work)."""
+    np.multiply(delta, kc, out=load)          # L, the loading line
+    np.multiply(delta, ke, out=t)
+    np.multiply(dm, ke - kc, out=tmp)
+    t -= tmp                                  # U, the unloading line through δ_m
+    np.minimum(load, 0.0, out=tmp)
+    np.maximum(t, tmp, out=t)
+    np.maximum(load, 0.0, out=tmp)
+    np.minimum(t, tmp, out=t)                 # U held between 0 and L
+    np.sign(delta, out=load)                  # s
+    dm *= load
     np.abs(delta, out=tmp)
-    np.abs(dm, out=tmp2)
-    np.less(tmp, tmp2, out=b2)
-    b1 &= b2                                  # unloading region
-    np.subtract(delta, dm, out=tmp)
-    tmp *= ke
-    np.multiply(dm, kc, out=tmp2)
-    tmp += tmp2                               # the unloading line
-    np.greater(tmp, 0.0, out=b2)
-    np.not_equal(b2, b3, out=b2)
-    np.copyto(tmp, 0.0, where=b2)             # slack between δ_0 and 0
-    np.multiply(delta, kc, out=t)             # loading
-    np.copyto(t, tmp, where=b1)
-    np.logical_not(b1, out=b1)
-    np.copyto(dm, delta, where=b1)            # δ_m follows while loading
+    np.maximum(dm, tmp, out=dm)
+    dm *= load                                # δ_m = s·max(s·δ_m, |δ|)
 
 
 def thesis_law(delta, kc, ke, t, tmp, b1):
@@ -126,7 +130,7 @@ def tension_hysteretic_array(delta, dm, kc, ke):
     """``tension_hysteretic`` on arrays: (T, new δ_m, energy)."""
     n = len(delta)
     t, new_dm = np.empty(n), np.array(dm, dtype=np.float64)
-    hysteretic_law(delta, new_dm, kc, ke, t, np.empty(n), np.empty(n), *np.empty((3, n), dtype=bool))
+    hysteretic_law(delta, new_dm, kc, ke, t, np.empty(n), np.empty(n))
     return t, new_dm, t * t / (2.0 * ke)
 
 

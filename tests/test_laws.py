@@ -31,7 +31,7 @@ def test_hysteretic_array_law_equals_the_scalar_one(e):
     kcs = np.full(len(delta), kc)
     kes = np.full(len(delta), ke)
     t2, dm2 = np.empty(len(delta)), dm.copy()
-    scratch = [np.empty(len(delta)) for _ in range(2)] + [np.empty(len(delta), dtype=bool) for _ in range(3)]
+    scratch = [np.empty(len(delta)) for _ in range(2)]
     laws.hysteretic_law(delta, dm2, kcs, kes, t2, *scratch)
     assert np.array_equal(t2, t) and np.array_equal(dm2, new_dm)
 
@@ -102,10 +102,11 @@ def test_hysteretic_loading_unloading_slack():
     kc, e = 1.0, 0.5
     ke = kc / e ** 2
     up = [-i / 100 for i in range(0, 101)]             # compress to δ_m = -1
-    down = [-1 + i / 100 for i in range(1, 101)]       # back to 0
+    down = [-1 + i / 100 for i in range(1, 100)]       # back to -0.01
     trace, dm = walk(up + down, kc, ke)
     assert dm == -1.0
-    assert trace[-1][1] == 0.0                               # back at δ = 0 the spring is slack
+    assert trace[-1][1] == 0.0                               # near δ = 0 the spring is slack
+    assert laws.tension_hysteretic(0.0, dm, kc, ke)[:2] == (0.0, 0.0)   # at δ = 0 δ_m resets
     assert all(t <= 0 for _, t in trace)                     # a compressed spring never pulls
 
     def force(d):

@@ -25,7 +25,11 @@ import numpy as np
 from ... import laws
 from .layout import affected_range
 
-CHUNK = 65536        # nodes per slice: big enough for two threads, small enough for the cache
+# Nodes per slice.  Smaller slices stay in cache, but numpy's cost per call and
+# the two threads' contention for the interpreter lock outweigh that here
+# (measured on the 60-cell pair, every particle affected: 8192 → 192 ms,
+# 65536 → 101 ms, 131072 → 87 ms, 524288 → 94 ms an interval).
+CHUNK = 131072
 THREADED = 2_000_000 # springs (worked or masked) in a pass worth splitting over two threads
 SPARSE = 0.3         # gather a chunk's active springs when fewer than this fraction are active
 TINY_DIST = 1e-200   # stands in for d = 0 in T/d (then d's components are 0 and so is f)
@@ -56,14 +60,16 @@ class Block:
     dm: object              # δ_m per spring, or None (damping thesis)
     rest: object            # rest lengths per spring, or rest0 (nothing dents)
     act: object             # mask of the springs worked, or None: all
+    keep: bool = False      # some springs not worked are alive: they keep their δ_m
 
 
 class SpringPass:
     def __init__(self, eng):
         self.eng = eng
         dim = eng.dim
-        self.buffers = [np.empty((5 + dim, CHUNK)) for _ in range(2)]
-        self.bool_buffers = [np.empty((4, CHUNK), dtype=bool) for _ in range(2)]
+        size = min(CHUNK, eng.G)                  # a small scene needs no bigger scratch
+        self.buffers = [np.empty((5 + dim, size)) for _ in range(2)]
+        self.bool_buffers = [np.empty((4, size), dtype=bool) for _ in range(2)]
         self._pool = None
 
     def run(self, summary):
@@ -142,9 +148,11 @@ class SpringPass:
                 for lo in range(lo_d, hi_d, CHUNK):
                     hi = min(hi_d, lo + CHUNK)
                     m = hi - lo
+                    keep = False
                     if lat.all_affected:              # every living spring is worked, in place
                         a_ = alive[lo:hi]
                     else:
+                        keep = True
                         a_ = act[:m]
                         np.logical_or(aff[lo:hi], aff[lo + s:hi + s], out=a_)
                         a_ &= alive[lo:hi]
@@ -162,7 +170,7 @@ class SpringPass:
                         np.subtract(q[c, lo + s:hi + s], q[c, lo:hi], out=diffs[c])
                     block = Block(kc=lat.kc[d], ke=lat.ke[d], rest0=lat.rest0[d], axial=lat.axial[d],
                                   dm=eng.dm[d][sl] if eng.dm is not None else None,
-                                  rest=eng.rest[d][sl] if eng.rest is not None else lat.rest0[d], act=a_)
+                                  rest=eng.rest[d][sl] if eng.rest is not None else lat.rest0[d], act=a_, keep=keep)
                     f, brk, _ = self._kernel(lat, diffs, block, buf, worker, totals)
                     for j in brk:
                         totals.broken.append((lo + int(j), d))
@@ -248,13 +256,16 @@ class SpringPass:
                         dm[dented] = new_dm
                     totals.dented += len(dented)
         np.subtract(dist, rest, out=delta)
-        if act is not None:
-            delta *= act                              # springs not worked: δ = 0, T = 0
+        held = None
+        if act is not None and not act.all():
+            np.logical_not(act, out=b1)
+            np.copyto(delta, 0.0, where=b1)           # springs not worked: δ = 0, T = 0
+            if block.keep and dm is not None:
+                held = dm[b1]                         # ... and they keep their δ_m
         if dm is not None:                            # hysteretic
-            held = None if act is None or act.all() else dm[~act]    # a spring not worked keeps its δ_m
-            laws.hysteretic_law(delta, dm, kc, ke, t, tmp, tmp2, b1, b2, b3)
+            laws.hysteretic_law(delta, dm, kc, ke, t, tmp, tmp2)
             if held is not None:
-                dm[~act] = held
+                dm[b1] = held
             if np.ndim(ke):
                 totals.energy += 0.5 * float(np.einsum("i,i,i->", t, t, 1.0 / ke))
             else:
@@ -275,7 +286,8 @@ class SpringPass:
             totals.d_max = max(totals.d_max, float(np.max(dist, where=ax, initial=0.0)))
         # Coincident particles (d = 0, so d's components are 0) get no push,
         # as in the linked engine: T/TINY stays finite, times 0.
-        np.maximum(dist, TINY_DIST, out=dist)
+        if dist.min() < TINY_DIST:
+            np.maximum(dist, TINY_DIST, out=dist)
         np.divide(t, dist, out=t)
         t *= lat.invm
         for f in diffs:
