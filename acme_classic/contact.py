@@ -66,6 +66,8 @@ peripheral`` the same rule is a pair's rest length r < d_t, growing to the
 largest distance reached (``young_rest``).
 """
 
+import math
+
 import numpy as np
 
 SUPPORT = 2.0            # kernel support H / l
@@ -186,3 +188,207 @@ def pair_tension(tension, dsdr):
     whose ds/dr is ``dsdr`` (T < 0 pushes; numbers or arrays)."""
     return tension * dsdr
 
+
+
+# -- friction (thesis ch. 7, future directions; Cundall & Strack 1979) -------------------
+#
+# A bumper that presses also holds: a tangential spring on the particle's
+# displacement relative to the surface it presses, kept from interval to
+# interval with the bumper's own state, and capped by Coulomb's law.  Each
+# interval, with n the surface's unit normal (the direction of the bumper's
+# push, reversed: from the particle into the other body):
+#
+#     ξ ← ξ − (ξ·n)·n                 the stretch turned into the tangent plane
+#     ξ ← ξ + du − (du·n)·n           du: this interval's relative displacement
+#     f = −k_t·ξ                      on the particle; −f on what it presses
+#     |f| > μ·|F_n|:  f ← μ|F_n|·f/|f|, ξ ← −f/k_t     (slipping)
+#
+# Sticking stores ½·k_t·|ξ|² and gives it back; slipping throws away what
+# the cap cuts off; turning ξ into the new tangent plane only shortens it.
+# So friction never makes energy.  du is the particle's velocity relative
+# to the surface times the interval's t (velocity Verlet's half-step
+# velocity, exactly the interval's displacement).  For a smoothed bumper
+# (``contact all``) the surface's motion is its particles' weighted by their
+# share of φ, ŵ_b = W_b/Σ W, and −f is shared among them the same way, so
+# momentum is kept exactly and the work of f is exactly f·du.  (Angular
+# momentum is not kept exactly: f and its reaction act about a spacing apart
+# along n, a couple of size l·|f|; particles have no spin to take it.)
+# μ of a contact is the smaller of the two objects'; a wall's is the object's.
+
+FRICTION_STIFFNESS = 0.5    # k_t / k_comp of the bumper the tangential spring rides on
+
+
+def dashpot(k_t, k_comp, k_extn, mass, dt):
+    """The tangential dashpot's constant over the interval's t (``slip``'s
+    c_t): the damping ratio that gives a particle of ``mass`` on a spring
+    k_t the restitution e = √(k_comp/k_extn) of the bumper it rides on,
+    ζ = −ln e / √(π² + ln² e), so c_t = 2ζ·√(k_t·mass)/t (0 when e = 1 or
+    t = 0).  Numbers or arrays."""
+    log_e = 0.5 * np.log(k_comp / k_extn)
+    zeta = -log_e / np.sqrt(np.pi * np.pi + log_e * log_e)
+    return np.where(dt > 0.0, 2.0 * zeta * np.sqrt(k_t * mass) / np.where(dt > 0.0, dt, 1.0), 0.0) \
+        if np.ndim(k_t) or np.ndim(mass) else (2.0 * float(zeta) * math.sqrt(k_t * mass) / dt if dt > 0.0 else 0.0)
+
+
+def slip(xi, du, n, k_t, cap, c_t=0.0):
+    """One interval of a tangential spring (numbers: ``xi``, ``du``, ``n``
+    sequences of the scene's dimension; ``c_t`` the dashpot's constant over
+    the interval's t, so that its force is −c_t·du_t).  Returns (new ξ, force
+    on the particle, energy stored)."""
+    dim = len(n)
+    xn = 0.0
+    dn = 0.0
+    for c in range(dim):
+        xn += xi[c] * n[c]
+        dn += du[c] * n[c]
+    dt_ = [du[c] - dn * n[c] for c in range(dim)]
+    xi = [xi[c] - xn * n[c] + dt_[c] for c in range(dim)]
+    f = [-k_t * xi[c] - c_t * dt_[c] for c in range(dim)]
+    size2 = 0.0
+    for c in range(dim):
+        size2 += f[c] * f[c]
+    size = math.sqrt(size2)
+    if size > cap:                             # slipping: the force the cap allows, the spring shrunk alike
+        scale = cap / size
+        xi = [x * scale for x in xi]
+        f = [x * scale for x in f]
+    energy = 0.0
+    for c in range(dim):
+        energy += xi[c] * xi[c]
+    return xi, f, 0.5 * k_t * energy
+
+
+def slip_array(xi, du, n, k_t, cap, c_t=0.0):
+    """``slip`` on arrays: ``xi``, ``du``, ``n`` of shape (dim, K); ``k_t``,
+    ``cap``, ``c_t`` (K,) or numbers.  Returns (new ξ, forces, energies),
+    the same arithmetic."""
+    dim = len(n)
+    xn = xi[0] * n[0]
+    dn = du[0] * n[0]
+    for c in range(1, dim):
+        xn = xn + xi[c] * n[c]
+        dn = dn + du[c] * n[c]
+    dt_ = np.stack([du[c] - dn * n[c] for c in range(dim)])
+    xi = np.stack([xi[c] - xn * n[c] + dt_[c] for c in range(dim)])
+    f = -k_t * xi - c_t * dt_
+    size2 = f[0] * f[0]
+    for c in range(1, dim):
+        size2 = size2 + f[c] * f[c]
+    size = np.sqrt(size2)
+    over = size > cap
+    if over.any():
+        scale = np.ones_like(size)
+        scale[over] = cap[over] / size[over]
+        xi = xi * scale
+        f = f * scale
+    energy = xi[0] * xi[0]
+    for c in range(1, dim):
+        energy = energy + xi[c] * xi[c]
+    return xi, f, 0.5 * k_t * energy
+
+
+# -- where a contact is: linear fits of a body's motion ------------------------------
+#
+# A particle's bumper and the surface it presses meet half a spacing out
+# from the particle, x_c = x_a + (l_A/2)·n, not at the particle itself.  Each
+# body's velocity there is its particles' linear fit (a weighted least-squares
+# plane, moving least squares of order 1) evaluated at x_c: weights γ_j with
+# Σγ_j = 1 and Σγ_j·x_j = x_c, exact for a body translating and turning
+# rigidly.  For A, a and its lattice neighbours (equal weights); for B, the
+# particles whose field a presses (weights W_b).  The friction force f on A
+# and −f on B are then shared by the same γ: both act at x_c, so momentum
+# and angular momentum are kept exactly, and their work is f·(v_A − v_B)(x_c)
+# exactly.  A disc that rolls without slipping rolls on its surface (radius
+# R), not on its outer particles (R − l/2).  Where a body's points do not
+# span the space (fewer than dim + 1, or in a line) the fit is their weighted
+# mean.
+
+FIT_CONDITION = 1e-6     # det C / (tr C / dim)^dim below this: the points do not span
+
+
+def _solve(cm, r):
+    """z = C⁻¹·r by cofactors (2 or 3 dimensions), or None when C is singular
+    to ``FIT_CONDITION`` (numbers)."""
+    if len(r) == 2:
+        (a, b), (c, d) = cm
+        det = a * d - b * c
+        scale = 0.5 * (a + d)
+        if not det > FIT_CONDITION * scale * scale:
+            return None
+        return [(d * r[0] - b * r[1]) / det, (a * r[1] - c * r[0]) / det]
+    (a, b, c), (d, e, f), (g, h, i) = cm
+    A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
+    det = a * A + b * B + c * C
+    scale = (a + e + i) / 3.0
+    if not det > FIT_CONDITION * scale * scale * scale:
+        return None
+    D, E, F = c * h - b * i, a * i - c * g, b * g - a * h
+    G, H, I = b * f - c * e, c * d - a * f, a * e - b * d
+    return [(A * r[0] + D * r[1] + G * r[2]) / det,
+            (B * r[0] + E * r[1] + H * r[2]) / det,
+            (C * r[0] + F * r[1] + I * r[2]) / det]
+
+
+def fit_weights(points, weights, target):
+    """γ_j for the points (sequences of dim numbers) with base weights
+    ``weights`` so that Σγ_j·v_j is the weighted linear fit of values v_j
+    evaluated at ``target`` (Σγ_j = 1, Σγ_j·x_j = target)."""
+    dim = len(target)
+    total = 0.0
+    for w in weights:
+        total += w
+    ws = [w / total for w in weights]
+    mean = [0.0] * dim
+    for w, x in zip(ws, points):
+        for c in range(dim):
+            mean[c] += w * x[c]
+    cm = [[0.0] * dim for _ in range(dim)]
+    for w, x in zip(ws, points):
+        for r in range(dim):
+            for c in range(dim):
+                cm[r][c] += w * (x[r] - mean[r]) * (x[c] - mean[c])
+    z = _solve(cm, [target[c] - mean[c] for c in range(dim)])
+    if z is None:
+        return ws
+    out = []
+    for w, x in zip(ws, points):
+        lift = 0.0
+        for c in range(dim):
+            lift += (x[c] - mean[c]) * z[c]
+        out.append(w * (1.0 + lift))
+    return out
+
+
+def fit_weights_array(points, group, weights, targets):
+    """``fit_weights`` for many fits at once: ``points`` (dim, M), ``group``
+    (M,) the fit each point belongs to (0 … K−1), ``weights`` (M,),
+    ``targets`` (dim, K).  Returns γ (M,), the same arithmetic."""
+    dim, K = targets.shape
+    total = np.bincount(group, weights=weights, minlength=K)
+    ws = weights / total[group]
+    mean = np.stack([np.bincount(group, weights=ws * points[c], minlength=K) for c in range(dim)])
+    dev = points - mean[:, group]
+    cm = [[np.bincount(group, weights=ws * dev[r] * dev[c], minlength=K) for c in range(dim)] for r in range(dim)]
+    r = targets - mean
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if dim == 2:
+            (a, b), (c, d) = cm
+            det = a * d - b * c
+            scale = 0.5 * (a + d)
+            ok = det > FIT_CONDITION * scale * scale
+            z = [(d * r[0] - b * r[1]) / det, (a * r[1] - c * r[0]) / det]
+        else:
+            (a, b, c), (d, e, f), (g, h, i) = cm
+            A, B, C = e * i - f * h, f * g - d * i, d * h - e * g
+            det = a * A + b * B + c * C
+            scale = (a + e + i) / 3.0
+            ok = det > FIT_CONDITION * scale * scale * scale
+            D, E, F = c * h - b * i, a * i - c * g, b * g - a * h
+            G, H, I = b * f - c * e, c * d - a * f, a * e - b * d
+            z = [(A * r[0] + D * r[1] + G * r[2]) / det,
+                 (B * r[0] + E * r[1] + H * r[2]) / det,
+                 (C * r[0] + F * r[1] + I * r[2]) / det]
+    lift = dev[0] * np.where(ok, z[0], 0.0)[group]
+    for c in range(1, dim):
+        lift = lift + dev[c] * np.where(ok, z[c], 0.0)[group]
+    return np.where(ok[group], ws * (1.0 + lift), ws)

@@ -135,13 +135,16 @@ def bonded(a, b, slot_of):
     return slot is None or a.springs[slot] is not None
 
 
-def smooth_bumper_forces(pairs, world, keys, cores, events, cracked, hysteretic, summary):
+def smooth_bumper_forces(pairs, world, keys, cores, events, cracked, hysteretic, summary, slips=None, dt=0.0):
     """``contact all``: the smoothed bumpers of every particle near another
     body (or its own, cracked), from the ``pairs`` (a, b, d) closer than two
     spacings (``voxels.find_pairs``), and the core bumpers of pairs closer
     than ``contact.CORE``·l.  ``keys`` maps (particle id, body) to (δ_m,
-    offset), ``cores`` (id, id) to (δ_m, rest); both are updated.  Returns the
-    collision pair lists as {(object id, object id): [a, b, [(a, b, d)]]}.
+    offset), ``cores`` (id, id) to (δ_m, rest); both are updated.  Where
+    friction acts (``world.friction``), ``slips`` maps (particle id, body) to
+    the bumper's tangential stretch ξ (``contact.slip``) and is updated; ``dt``
+    is the interval's t.  Returns the collision pair lists as
+    {(object id, object id): [a, b, [(a, b, d)]]}.
     """
     dim = world.dim
     broken, newly_cracked = events
@@ -178,7 +181,7 @@ def smooth_bumper_forces(pairs, world, keys, cores, events, cracked, hysteretic,
             w, w1, w2 = contact.weights(d, lq, dim)
             entry = field.setdefault((p.id, q.obj.body), [0.0, p, q.obj, []])
             entry[0] += w
-            entry[3].append((q, d, w1, w2))
+            entry[3].append((q, d, w1, w2, w))
     cores.clear()                                # a core pair not seen is CORE·l apart: unloaded, grown up
     cores.update(kept_cores)
     partners = {}                                # a broken spring's ends: each adds to the other's field
@@ -186,6 +189,8 @@ def smooth_bumper_forces(pairs, world, keys, cores, events, cracked, hysteretic,
         partners.setdefault(ia, set()).add(ib)
         partners.setdefault(ib, set()).add(ia)
     gap = min(obj.spacing for obj in world.objects)
+    friction = world.friction
+    kept_slips = {}
     for key, (phi, p, body_obj, contrib) in field.items():
         lb = body_obj.spacing
         s = contact.depth(phi, lb, dim)
@@ -193,7 +198,7 @@ def smooth_bumper_forces(pairs, world, keys, cores, events, cracked, hysteretic,
         if key[1] == p.obj.body and key[1] in newly_cracked:
             offset = max(0.0, s)                 # the body's own field appears: absorb it
         elif key[1] == p.obj.body and p.id in partners:
-            lost = sum(contact.weights(dd, lb, dim)[0] for q, dd, _, _ in contrib if q.id in partners[p.id])
+            lost = sum(contact.weights(dd, lb, dim)[0] for q, dd, _, _, _ in contrib if q.id in partners[p.id])
             offset += max(0.0, s) - max(0.0, contact.depth(phi - lost, lb, dim))
         offset = contact.young_offset(offset, s)
         c = s - offset
@@ -209,17 +214,23 @@ def smooth_bumper_forces(pairs, world, keys, cores, events, cracked, hysteretic,
         t, dm, energy = laws.tension(-c, dm, kc, ke, hysteretic)
         summary.energy += energy
         keys[key] = (dm, offset)
-        g1 = sum(w1 for _, _, w1, _ in contrib)
-        g2 = sum(w2 for _, _, _, w2 in contrib)
+        g1 = sum(w1 for _, _, w1, _, _ in contrib)
+        g2 = sum(w2 for _, _, _, w2, _ in contrib)
         if not p.obj.fixed:
             extra[p] = extra.get(p, 0.0) + contact.stiffness_bound(ke, t, g1, g2)
-        for q, dd, w1, w2 in contrib:
+        mu = min(p.obj.friction, body_obj.friction) if friction else 0.0
+        if mu > 0.0:
+            kept_slips[key] = _friction(p, contrib, t, mu, kc, ke, slips.get(key), dt, summary, extra)
+        for q, dd, w1, w2, _ in contrib:
             pair = (p, q) if (p.obj.id, p.id) < (q.obj.id, q.id) else (q, p)
             entry = tension.setdefault((pair[0].id, pair[1].id), [pair[0], pair[1], dd, 0.0])
             entry[3] += contact.pair_tension(t, w1)
             if not q.obj.fixed:
                 extra[q] = extra.get(q, 0.0) + 2.0 * ke * g1 * w1 + abs(t) * w2
     summary.contact_gap = min(summary.contact_gap, gap)
+    if slips is not None:
+        slips.clear()                            # a bumper no longer pressing holds nothing
+        slips.update(kept_slips)
     elements = {}
     for a, b, d, t in tension.values():
         summary.bumpers += 1
@@ -233,16 +244,117 @@ def smooth_bumper_forces(pairs, world, keys, cores, events, cracked, hysteretic,
     return elements
 
 
-def wall_forces(objects, lo, hi, d_t, hysteretic, state, summary):
+def _near(p):
+    """p and its lattice neighbours whose springs are still there."""
+    return [p] + [q for q, s in zip(p.neighbours, p.springs) if q is not None and s is not None]
+
+
+def _lattice_fit(p, x_c):
+    """The particles of p's own body that carry its motion to x_c (``_near``),
+    with their ``contact.fit_weights``."""
+    near = _near(p)
+    return near, contact.fit_weights([q.pos for q in near], [1.0] * len(near), x_c)
+
+
+def _apply_friction(f, near, gammas, sign, extra, k_t, spread):
+    """f (times ``sign``) shared by the fit weights γ over ``near``."""
+    dim = len(f)
+    for q, g in zip(near, gammas):
+        if not q.obj.fixed:
+            inv = sign * g / q.mass
+            for c in range(dim):
+                q.acc[c] += f[c] * inv
+            extra[q] = extra.get(q, 0.0) + abs(g) * spread * k_t
+
+
+def _friction(p, contrib, t, mu, kc, ke, xi, dt, summary, extra):
+    """A smoothed bumper's tangential spring (``contact.slip``) at the
+    contact point x_c = x_p + (l/2)·n, n along Σ (ds/dr)_b·(x_b − x_p)/d (into
+    B), the normal force |T|·|that|; A's and B's velocities there from their
+    linear fits (``contact.fit_weights``).  Applies f to A and −f to B, both
+    shared by the fits' weights; returns the new stretch ξ."""
+    dim = len(p.pos)
+    grad = [0.0] * dim
+    for q, dd, w1, _, _ in contrib:
+        if dd > 0.0:
+            for c in range(dim):
+                grad[c] += w1 * (q.pos[c] - p.pos[c]) / dd
+    size = math.sqrt(sum(g * g for g in grad))
+    if size == 0.0:
+        return [0.0] * dim
+    n = [g / size for g in grad]
+    half = 0.5 * p.obj.spacing
+    x_c = [p.pos[c] + half * n[c] for c in range(dim)]
+    mine, gam = _lattice_fit(p, x_c)
+    theirs, shares = [], []                      # B: the particles p presses and their lattice neighbours
+    for q, _, _, _, w in contrib:
+        near = _near(q)
+        theirs.extend(near)
+        shares.extend([w / len(near)] * len(near))
+    beta = contact.fit_weights([q.pos for q in theirs], shares, x_c)
+    du = [0.0] * dim
+    inv_m = 0.0                                  # 1 / the contact point's effective mass
+    for q, g in zip(mine, gam):
+        for c in range(dim):
+            du[c] += g * q.vel[c]
+        if not q.obj.fixed:
+            inv_m += g * g / q.mass
+    for q, b in zip(theirs, beta):
+        for c in range(dim):
+            du[c] -= b * q.vel[c]
+        if not q.obj.fixed:
+            inv_m += b * b / q.mass
+    du = [x * dt for x in du]
+    k_t = contact.FRICTION_STIFFNESS * kc
+    c_t = contact.dashpot(k_t, kc, ke, 1.0 / inv_m, dt) if inv_m > 0.0 else 0.0
+    xi, f, energy = contact.slip(xi if xi is not None else [0.0] * dim, du, n, k_t, mu * abs(t) * size, c_t)
+    summary.energy += energy
+    spread = sum(abs(g) for g in gam) + sum(abs(b) for b in beta)
+    _apply_friction(f, mine, gam, 1.0, extra, k_t, spread)
+    _apply_friction(f, theirs, beta, -1.0, extra, k_t, spread)
+    return xi
+
+
+def _wall_friction(p, axis, side, gap, t, mu, kc, ke, xi, dt, summary, extra):
+    """A wall bumper's tangential spring (``contact.slip``), at the point of
+    the wall it presses, the particle's velocity there from its body's
+    linear fit; the wall does not move.  Returns the new stretch ξ."""
+    dim = len(p.pos)
+    n = [0.0] * dim
+    n[axis] = -1.0 if side == 0 else 1.0         # into the wall
+    x_c = list(p.pos)
+    x_c[axis] += gap * n[axis]
+    mine, gam = _lattice_fit(p, x_c)
+    du = [0.0] * dim
+    inv_m = 0.0
+    for q, g in zip(mine, gam):
+        for c in range(dim):
+            du[c] += g * q.vel[c]
+        inv_m += g * g / q.mass
+    du = [x * dt for x in du]
+    k_t = contact.FRICTION_STIFFNESS * kc
+    xi, f, energy = contact.slip(xi if xi is not None else [0.0] * dim, du, n, k_t, mu * abs(t),
+                                 contact.dashpot(k_t, kc, ke, 1.0 / inv_m, dt))
+    summary.energy += energy
+    _apply_friction(f, mine, gam, 1.0, extra, k_t, sum(abs(g) for g in gam))
+    return xi
+
+
+def wall_forces(objects, lo, hi, d_t, hysteretic, state, summary, slips=None, dt=0.0):
     """Bumper springs against the box walls (``boundary wall``).  Returns the
-    ids of the objects touching a wall (their touching particles collide)."""
+    ids of the objects touching a wall (their touching particles collide).
+    ``slips`` (where friction acts): (id, axis, side) -> the wall bumper's
+    tangential stretch ξ (``contact.slip``, μ the object's), updated."""
     rest = 0.5 * d_t
     kept = {}
+    kept_slips = {}
+    extra = {}
     touching_objects = set()
     for obj in objects:
         if obj.fixed:
             continue
         kc, ke = obj.material.bumper_comp, obj.material.bumper_extn
+        mu = obj.friction if slips is not None else 0.0
         for p in obj.peripherals():
             pos = p.pos
             touching = False
@@ -260,14 +372,21 @@ def wall_forces(objects, lo, hi, d_t, hysteretic, state, summary):
                     push = -t / p.mass                 # t < 0: push away from the wall
                     p.acc[axis] += push if side == 0 else -push
                     touching = True
+                    if mu > 0.0:
+                        kept_slips[key] = _wall_friction(p, axis, side, gap, t, mu, kc, ke, slips.get(key), dt,
+                                                         summary, extra)
             if touching:
                 p.cls = COLLIDING
                 touching_objects.add(obj.id)
                 w = (p.k_sum + 2 * len(pos) * ke) / p.mass
                 if w > summary.k_particle_max:
                     summary.k_particle_max = w
+    _stiffer(summary, extra)
     state.clear()
     state.update(kept)
+    if slips is not None:
+        slips.clear()
+        slips.update(kept_slips)
     return touching_objects
 
 

@@ -73,6 +73,13 @@ class World:
     def contact_all(self):
         return self.methods["contact"] == "all"
 
+    @property
+    def friction(self):
+        """Friction acts (``contact.slip``): some object has μ > 0, under
+        ``contact all`` (the thesis's contact, restored by ``--classic``, is
+        frictionless and ignores μ)."""
+        return self.contact_all and any(obj.friction > 0.0 for obj in self.objects)
+
     def particles(self):
         for obj in self.objects:
             yield from obj.particles()

@@ -27,7 +27,7 @@ same kind of error.
 Required in an object block: ``type``, ``mass``, ``youngs``, ``restitution``,
 ``cells`` and the shape data.  Optional: ``velocity`` (0), ``spin`` (0),
 ``color`` (255 255 255), ``dent`` (0, never), ``fracture`` (0, never),
-``fixed`` (no).
+``fixed`` (no), ``friction`` (0, frictionless as in the thesis).
 """
 
 import math
@@ -58,6 +58,7 @@ NUMBER_ATTRIBUTES = {
     "yield": ("yield_stress", lambda v: v > 0, "must be > 0 (a stress, in the units of youngs)"),
     "strength": ("strength", lambda v: v > 0, "must be > 0 (a stress, in the units of youngs)"),
     "toughness": ("toughness", lambda v: v > 0, "must be > 0 (an energy per unit area of crack; per unit length in 2D)"),
+    "friction": ("friction", lambda v: 0 <= v < math.inf, "must be >= 0 (Coulomb's coefficient μ)"),
 }
 # At most one of each group: the threshold as a fraction, or the material property it comes from.
 EXCLUSIVE = (("dent", "yield"), ("fracture", "strength", "toughness"))
@@ -111,6 +112,7 @@ class ObjectSpec:
     toughness: float = None          # fracture from the energy per unit crack area (materials)
     cells: int = None
     fixed: bool = False
+    friction: float = 0.0            # Coulomb's μ against other objects and walls (ch. 7's friction module)
     shapes: list = field(default_factory=list)
     lines: dict = field(default_factory=dict)   # attribute -> line number
 

@@ -41,6 +41,12 @@ SCENES = {
     "3D pieces": scene_text([sphere("a", (14, 20, 20), (12, 0, 0), fracture=0.08),
                              sphere("b", (26, 20, 20), (-12, 0, 0), fracture=0.08)],
                             dim=3, frames=5, frame_time=0.1),
+    "2D friction": scene_text([circle("a", (14, 6), 4, (3, 0), cells=8, friction=0.5),
+                               circle("b", (26, 8.5), 4, (-3, 0), cells=8, friction=0.4, spin=1)],
+                              boundary="wall", gravity="0 -5", frames=6, frame_time=0.25),
+    "3D friction": scene_text([sphere("a", (14, 20, 20), (4, 0, 0), friction=0.5),
+                               sphere("b", (26, 22, 20.5), (-4, 0, 0), friction=0.5, spin="0 0 1")],
+                              dim=3, frames=5, frame_time=0.25),
 }
 
 

@@ -67,6 +67,7 @@ class Engine:
         self.hysteretic = world.methods["damping"] == "hysteretic"
         self.stable = world.methods["timestep"] == "stable"
         self.sleeper = Sleeper(self) if world.methods.get("sleep") == "on" else None
+        self.dt_now = 0.0           # the interval's t while its forces are found (friction's displacement)
 
     def activity(self):
         """[(object, state.Activity)] for every object in the list."""
@@ -121,6 +122,7 @@ class Engine:
         self._update(dt, kick)
         if sleeper and sleeper.asleep:
             sleeper.place(state.time + dt)         # sleeping objects move as rigid bodies (sleep.py)
+        self.dt_now = dt
         self.evaluate()
         if sleeper and sleeper.asleep:
             sleeper.wake_touched()

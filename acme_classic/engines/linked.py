@@ -60,6 +60,8 @@ class LinkedEngine(Engine):
         self.keys = {}                  # (id, body) -> (δ_m, offset) of a smoothed bumper (contact all)
         self.cores = {}                 # (id_a, id_b) -> (δ_m, rest) of a core bumper (contact all)
         self.wall_state = {}            # (id, axis, side) -> δ_m of a wall bumper
+        self.slips = {}                 # (id, body) -> tangential stretch ξ of a smoothed bumper (friction)
+        self.wall_slips = {}            # (id, axis, side) -> ξ of a wall bumper (friction)
         self.spring_check = SpringCheck(world, self.state)
         self.collisions = None
         self.summary = None
@@ -113,7 +115,8 @@ class LinkedEngine(Engine):
             forces.bumper_forces(self.collisions, w.d_t, self.hysteretic, self.bumper_state, self.young, summary)
         colliding = self.collisions.object_ids()
         if w.boundary == "wall":
-            colliding |= forces.wall_forces(w.objects, w.lo, w.hi, w.d_t, self.hysteretic, self.wall_state, summary)
+            colliding |= forces.wall_forces(w.objects, w.lo, w.hi, w.d_t, self.hysteretic, self.wall_state, summary,
+                                            self.wall_slips if w.friction else None, self.dt_now)
         for obj in w.objects:
             act = self._activity[obj.id]
             act.colliding = obj.id in colliding
@@ -136,7 +139,7 @@ class LinkedEngine(Engine):
                 p.cls = RELEASED_OF[p.cls]
         pairs = find_pairs(w.voxels, w.voxels.clip, self.state.cracked)
         elements = forces.smooth_bumper_forces(pairs, w, self.keys, self.cores, (broken, newly_cracked),
-                                               self.state.cracked, self.hysteretic, summary)
+                                               self.state.cracked, self.hysteretic, summary, self.slips, self.dt_now)
         collisions = CollisionList()
         collisions.gap = min((d for a, b, d in pairs if a.obj.id != b.obj.id), default=w.voxels.clip)
         for (ida, idb), (oa, ob, found) in sorted(elements.items()):

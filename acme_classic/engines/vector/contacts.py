@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from ... import contact, laws
+from . import layout
 from ...classes import COLLIDING, peripheral
 
 EMPTY = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
@@ -37,6 +38,7 @@ class Contacts:
         self.young_keys = np.zeros(0, dtype=np.int64)
         self.young_rest = np.zeros(0)
         self.wall_state = {}
+        self.wall_slips = {}            # friction: (pid, axis, side) -> a wall bumper's tangential stretch ξ
         self.pairs = EMPTY
         self.peripherals_changed()
 
@@ -211,6 +213,9 @@ class Contacts:
         ke = eng.obj_ke[eng.obj_of[per]]
         touching = np.zeros(len(per), dtype=bool)
         kept = {}
+        friction = w.friction
+        slips = {}
+        rows = np.zeros(eng.G) if friction else None
         for axis in range(w.dim):
             for side in (0, 1):
                 gap = eng.q[axis, per] - lo[axis] if side == 0 else hi[axis] - eng.q[axis, per]
@@ -233,10 +238,52 @@ class Contacts:
                 push = -t / eng.mass_g[ids]
                 eng.a[axis, ids] += push if side == 0 else -push
                 touching[near] = True
+                if friction:
+                    self._wall_friction(ids, axis, side, gap[near], t, kc[near], ke[near], slips, rows, summary)
         self.wall_state = kept
+        self.wall_slips = slips
         if touching.any():
             ids = per[touching]
             eng.cls[ids] = COLLIDING
             colliding_objs[eng.obj_of[ids]] = True
             wmax = ((eng.ksum[ids] + 2 * w.dim * ke[touching]) / eng.mass_g[ids]).max()
             summary.k_particle_max = max(summary.k_particle_max, float(wmax))
+        if friction and rows.any():
+            held = np.flatnonzero(rows)
+            summary.k_particle_max = max(summary.k_particle_max,
+                                         float(((eng.ksum[held] + rows[held]) / eng.mass_g[held]).max()))
+
+    def _wall_friction(self, ids, axis, side, gap, t, kc, ke, slips, rows, summary):
+        """The wall bumpers' tangential springs (``contact.slip``, μ the
+        object's; the array twin of ``forces._wall_friction``): at the point of
+        the wall each presses, the particle's body's velocity there from its
+        linear fit; the stiffness into ``rows``."""
+        eng = self.eng
+        dim = eng.dim
+        mu = eng.obj_friction[eng.obj_of[ids]]
+        on = mu > 0.0
+        if not on.any():
+            return
+        ids, t, kc, ke, mu, gap = ids[on], t[on], kc[on], ke[on], mu[on], gap[on]
+        pids = eng.pid_of[ids]
+        keys = [(int(i), axis, side) for i in pids]
+        xi = np.array([self.wall_slips.get(k, (0.0,) * dim) for k in keys], dtype=np.float64).T.reshape(dim, len(keys))
+        n = np.zeros((dim, len(ids)))
+        n[axis] = -1.0 if side == 0 else 1.0          # into the wall
+        x_c = eng.q[:, ids].copy()
+        x_c[axis] += gap * n[axis]
+        group, nodes = layout.lattice_neighbours(eng, ids)
+        gam = contact.fit_weights_array(eng.q[:, nodes], group, np.ones(len(nodes)), x_c)
+        m = len(ids)
+        du = np.stack([np.bincount(group, weights=gam * eng.qd[c, nodes], minlength=m) for c in range(dim)]) * eng.dt_now
+        inv_m = np.bincount(group, weights=gam * gam / eng.mass_g[nodes], minlength=m)
+        k_t = contact.FRICTION_STIFFNESS * kc
+        new_xi, f, energy = contact.slip_array(xi, du, n, k_t, mu * np.abs(t),
+                                               contact.dashpot(k_t, kc, ke, 1.0 / inv_m, eng.dt_now))
+        summary.energy += float(energy.sum())
+        scale = gam / eng.mass_g[nodes]
+        for c in range(dim):
+            np.add.at(eng.a[c], nodes, f[c, group] * scale)
+        spread = np.bincount(group, weights=np.abs(gam), minlength=m)
+        np.add.at(rows, nodes, np.abs(gam) * spread[group] * k_t[group])
+        slips.update((k, tuple(float(x) for x in new_xi[:, j])) for j, k in enumerate(keys))

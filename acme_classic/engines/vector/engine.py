@@ -100,6 +100,7 @@ class VectorEngine(Engine):
             self.obj_pids.append(pids)
             self.obj_of[self.g_of_pid[pids]] = slot
         self.obj_fixed = np.array([o.fixed for o in objs], dtype=bool)
+        self.obj_friction = np.array([o.friction for o in objs], dtype=np.float64)
         self.obj_kc = np.array([o.material.bumper_comp for o in objs], dtype=np.float64)
         self.obj_ke = np.array([o.material.bumper_extn for o in objs], dtype=np.float64)
         self.obj_spacing = np.array([o.spacing for o in objs], dtype=np.float64)

@@ -17,6 +17,7 @@ end's bumper in the other's field, keyed (particle id, body):
 import numpy as np
 
 from ... import contact, laws
+from . import layout
 from ...classes import RELEASED_OF, colliding, peripheral, COLLIDING, COLLIDING_INTERIOR
 
 EMPTY = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
@@ -28,6 +29,7 @@ class SmoothContacts:
         self.keys = np.zeros(0, np.int64)
         self.key_dm = np.zeros(0)
         self.key_offset = np.zeros(0)
+        self.key_xi = np.zeros((eng.dim, 0))          # friction: each key's tangential stretch ξ
         self.core_keys = np.zeros(0, np.int64)
         self.core_dm = np.zeros(0)
         self.core_rest = np.zeros(0)
@@ -139,6 +141,7 @@ class SmoothContacts:
         particles they push; returns the pairs and the colliding objects."""
         eng = self.eng
         dim, NB = eng.dim, self.n_bodies
+        self.friction_rows = None
         released = colliding(eng.cls)
         if released.any():
             for c, to in RELEASED_OF.items():
@@ -157,6 +160,7 @@ class SmoothContacts:
                                    eng.objs[eng.obj_of[pb[diffobj][i]]].name)
         if len(pa) == 0:
             self.keys, self.key_dm, self.key_offset = np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
+            self.key_xi = np.zeros((dim, 0))
             self.core_keys, self.core_dm, self.core_rest = np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
             self.pairs = EMPTY
             summary.contact_gap = min(summary.contact_gap, gap)
@@ -178,7 +182,7 @@ class SmoothContacts:
         k_src, k_oth = src[first], oth[first]
         k_l = lo_[first]
         s = contact.depth(phi, k_l, dim)
-        dm, offset = self._state(keys)
+        dm, offset, xi = self._state(keys)
         self_key = body_src[first] == body_oth[first]
         fresh = self_key & np.isin(body_oth[first], np.fromiter(newly_cracked, np.int64, len(newly_cracked)))
         offset = np.where(fresh, np.maximum(0.0, s), offset)
@@ -205,8 +209,11 @@ class SmoothContacts:
             t, energy = laws.tension_thesis_array(delta, kc, ke)
         summary.energy += float(energy[touch].sum())
         keep = touch | (offset > 0.0)
+        if eng.world.friction:
+            xi = self._friction(keys, inv, touch, t, kc, ke, phi, src, oth, d, w, w1, k_src, k_oth, xi, summary)
         self.keys, self.key_dm = keys[keep], np.where(touch, dm, 0.0)[keep]
         self.key_offset = offset[keep]
+        self.key_xi = np.where(touch, xi, 0.0)[:, keep]
         # pair tensions, forces (5.4)
         live = touch[inv]
         t_pair = np.bincount(pair_id[live], weights=contact.pair_tension(t[inv][live], w1[live]), minlength=len(pa)).astype(float)
@@ -230,8 +237,12 @@ class SmoothContacts:
             np.add.at(rows, k_src[touch], contact.stiffness_bound(ke, t, g1, g2)[touch])
             ki = inv[live]
             np.add.at(rows, oth[live], 2.0 * ke[ki] * g1[ki] * w1[live] + np.abs(t[ki]) * w2[live])
+            if self.friction_rows is not None:
+                rows += self.friction_rows
             np.add.at(rows, pa[is_core], core_ke)
             np.add.at(rows, pb[is_core], core_ke)
+            if self.friction_rows is not None:           # the fits' particles feel friction too
+                nodes = np.union1d(nodes, np.flatnonzero(self.friction_rows))
             movable = nodes[~eng.obj_fixed[eng.obj_of[nodes]]]
             if len(movable):
                 wmax = ((eng.ksum[movable] + rows[movable]) / eng.mass_g[movable]).max()
@@ -280,10 +291,77 @@ class SmoothContacts:
         return t_core, ke, is_core
 
     def _state(self, keys):
-        dm, offset = np.zeros(len(keys)), np.zeros(len(keys))
+        dm, offset, xi = np.zeros(len(keys)), np.zeros(len(keys)), np.zeros((self.eng.dim, len(keys)))
         if len(self.keys):
             pos = np.minimum(np.searchsorted(self.keys, keys), len(self.keys) - 1)
             hit = self.keys[pos] == keys
             dm[hit] = self.key_dm[pos[hit]]
             offset[hit] = self.key_offset[pos[hit]]
-        return dm, offset
+            xi[:, hit] = self.key_xi[:, pos[hit]]
+        return dm, offset, xi
+
+    def _friction(self, keys, inv, touch, t, kc, ke, phi, src, oth, d, w, w1, k_src, k_oth, xi, summary):
+        """The tangential springs of the pressing bumpers (``contact.slip``;
+        the array twin of ``forces._friction``): at each bumper's contact
+        point, A's and B's velocities from their linear fits, forces shared by
+        the fits' weights into ``eng.a``, the stiffness into
+        ``self.friction_rows``; returns every key's new ξ."""
+        eng = self.eng
+        dim = eng.dim
+        so = eng.obj_of[k_src]
+        mu = np.minimum(eng.obj_friction[so], eng.obj_friction[eng.obj_of[k_oth]])
+        act = touch & (mu > 0.0)
+        if not act.any():
+            return np.zeros_like(xi)
+        live = act[inv]
+        ki, s_, o_, dd, ww, ww1 = inv[live], src[live], oth[live], d[live], w[live], w1[live]
+        K = len(keys)
+        along = np.where(dd > 0.0, ww1 / np.where(dd > 0.0, dd, 1.0), 0.0)
+        grad = np.stack([np.bincount(ki, weights=along * (eng.q[c, o_] - eng.q[c, s_]), minlength=K)
+                         for c in range(dim)])
+        size = np.sqrt((grad * grad).sum(axis=0))
+        act &= size > 0.0
+        idx = np.flatnonzero(act)
+        if not len(idx):
+            return np.zeros_like(xi)
+        local = np.full(K, -1, np.int64)
+        local[idx] = np.arange(len(idx))
+        n = grad[:, idx] / size[idx]
+        ga = k_src[idx]
+        x_c = eng.q[:, ga] + 0.5 * eng.obj_spacing[so[idx]] * n
+        # A: the particle and its lattice neighbours; B: the particles it presses
+        a_group, a_nodes = layout.lattice_neighbours(eng, ga)
+        gam = contact.fit_weights_array(eng.q[:, a_nodes], a_group, np.ones(len(a_nodes)), x_c)
+        keep = local[ki] >= 0
+        c_group, c_nodes, c_w = local[ki[keep]], o_[keep], ww[keep]
+        near_of, b_nodes = layout.lattice_neighbours(eng, c_nodes)   # B: the pressed particles and their neighbours
+        b_group = c_group[near_of]
+        b_w = (c_w / np.bincount(near_of, minlength=len(c_nodes)))[near_of]
+        order = np.argsort(b_group, kind="stable")
+        b_group, b_nodes, b_w = b_group[order], b_nodes[order], b_w[order]
+        beta = contact.fit_weights_array(eng.q[:, b_nodes], b_group, b_w, x_c)
+        m = len(idx)
+        du = np.stack([np.bincount(a_group, weights=gam * eng.qd[c, a_nodes], minlength=m)
+                       - np.bincount(b_group, weights=beta * eng.qd[c, b_nodes], minlength=m)
+                       for c in range(dim)]) * eng.dt_now
+        a_mov = ~eng.obj_fixed[eng.obj_of[a_nodes]]
+        b_mov = ~eng.obj_fixed[eng.obj_of[b_nodes]]
+        inv_m = (np.bincount(a_group, weights=np.where(a_mov, gam * gam / eng.mass_g[a_nodes], 0.0), minlength=m)
+                 + np.bincount(b_group, weights=np.where(b_mov, beta * beta / eng.mass_g[b_nodes], 0.0), minlength=m))
+        k_t = contact.FRICTION_STIFFNESS * kc[idx]
+        c_t = np.where(inv_m > 0.0, contact.dashpot(k_t, kc[idx], ke[idx], 1.0 / np.where(inv_m > 0.0, inv_m, 1.0),
+                                                    eng.dt_now), 0.0)
+        new_xi, f, energy = contact.slip_array(xi[:, idx], du, n, k_t, mu[idx] * np.abs(t[idx]) * size[idx], c_t)
+        summary.energy += float(energy.sum())
+        out = np.zeros_like(xi)
+        out[:, idx] = new_xi
+        spread = (np.bincount(a_group, weights=np.abs(gam), minlength=m)
+                  + np.bincount(b_group, weights=np.abs(beta), minlength=m))
+        rows = self.friction_rows = np.zeros(eng.G)
+        for group, nodes, weight, mov, sign in ((a_group, a_nodes, gam, a_mov, 1.0), (b_group, b_nodes, beta, b_mov, -1.0)):
+            group, nodes, weight = group[mov], nodes[mov], weight[mov]
+            scale = sign * weight / eng.mass_g[nodes]
+            for c in range(dim):
+                np.add.at(eng.a[c], nodes, f[c, group] * scale)
+            np.add.at(rows, nodes, np.abs(weight) * spread[group] * k_t[group])
+        return out

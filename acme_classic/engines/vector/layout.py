@@ -173,3 +173,29 @@ def affected_range(lat, aff):
         return None
     last = lat.size - 1 - int(seg[::-1].argmax())
     return lat.off + first, lat.off + last + 1
+
+
+def lattice_neighbours(eng, g):
+    """(index into ``g``, node) for each node of ``g`` and each of its
+    lattice neighbours whose springs are there: the points of a body's
+    linear fit around a particle (``contact.fit_weights``), sorted by index."""
+    groups, nodes = [np.arange(len(g))], [g]
+    for lat in eng.lattices:
+        inl = np.flatnonzero((g >= lat.off) & (g < lat.off + lat.size))
+        if not len(inl):
+            continue
+        gi = g[inl]
+        for d, shift in enumerate(lat.shifts):
+            alive = eng.alive[d]
+            up = alive[gi]
+            groups.append(inl[up])
+            nodes.append(gi[up] + shift)
+            back = gi - shift
+            ok = back >= lat.off
+            down = np.zeros(len(gi), dtype=bool)
+            down[ok] = alive[back[ok]]
+            groups.append(inl[down])
+            nodes.append(back[down])
+    group = np.concatenate(groups)
+    order = np.argsort(group, kind="stable")
+    return group[order], np.concatenate(nodes)[order]

@@ -227,7 +227,7 @@ class SpringPass:
         bb = self.bool_buffers[worker]
         if m > bb.shape[1]:
             bb = np.empty((4, m), dtype=bool)
-        b1, b2, b3 = bb[1, :m], bb[2, :m], bb[3, :m]
+        b1 = bb[1, :m]
         dist, delta, t, tmp, tmp2 = buf[0, :m], buf[1, :m], buf[2, :m], buf[3, :m], buf[4, :m]
         kc, ke, rest0, axial, dm, rest, act = (block.kc, block.ke, block.rest0, block.axial,
                                                block.dm, block.rest, block.act)
