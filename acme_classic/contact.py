@@ -223,11 +223,21 @@ def dashpot(k_t, k_comp, k_extn, mass, dt):
     c_t): the damping ratio that gives a particle of ``mass`` on a spring
     k_t the restitution e = √(k_comp/k_extn) of the bumper it rides on,
     ζ = −ln e / √(π² + ln² e), so c_t = 2ζ·√(k_t·mass)/t (0 when e = 1 or
-    t = 0).  Numbers or arrays."""
+    t = 0).  Numbers."""
+    if dt <= 0.0:
+        return 0.0
+    log_e = 0.5 * math.log(k_comp / k_extn)
+    zeta = -log_e / math.sqrt(math.pi * math.pi + log_e * log_e)
+    return 2.0 * zeta * math.sqrt(k_t * mass) / dt
+
+
+def dashpot_array(k_t, k_comp, k_extn, mass, dt):
+    """``dashpot`` on arrays (``dt`` a number)."""
+    if dt <= 0.0:
+        return np.zeros(np.shape(k_t))
     log_e = 0.5 * np.log(k_comp / k_extn)
-    zeta = -log_e / np.sqrt(np.pi * np.pi + log_e * log_e)
-    return np.where(dt > 0.0, 2.0 * zeta * np.sqrt(k_t * mass) / np.where(dt > 0.0, dt, 1.0), 0.0) \
-        if np.ndim(k_t) or np.ndim(mass) else (2.0 * float(zeta) * math.sqrt(k_t * mass) / dt if dt > 0.0 else 0.0)
+    zeta = -log_e / np.sqrt(math.pi * math.pi + log_e * log_e)
+    return 2.0 * zeta * np.sqrt(k_t * mass) / dt
 
 
 def slip(xi, du, n, k_t, cap, c_t=0.0):

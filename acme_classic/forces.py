@@ -23,6 +23,11 @@ spring, where two objects meet with two), the object's k.
 Deviation (``contact all``, the default): ``smooth_bumper_forces`` replaces
 (5.3)'s point bumpers by bumpers pressed by the other body's smoothed surface
 (the laws and why: ``contact``).
+
+Extension (thesis ch. 7, future directions): friction.  Where an object has
+``friction`` μ > 0, each pressing smoothed bumper and wall bumper keeps a
+tangential spring at its contact point (``_friction``, ``_wall_friction``;
+the laws ``contact.slip`` and ``contact.fit_weights``).
 """
 
 import math

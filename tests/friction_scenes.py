@@ -19,114 +19,52 @@ from helpers import parse
 G = 10.0
 
 
+def _object(name, kind, youngs, e, cells, mu, shape, mass=1, color="200 50 50", more=""):
+    """One object block; ``shape`` its shape lines, ``more`` other attribute lines."""
+    friction = f"  friction {mu}\n" if mu else ""
+    return (f"object {name}\n  type {kind}\n{more}  color {color}\n  mass {mass}\n  youngs {youngs}\n"
+            f"  restitution {e}\n  cells {cells}\n{friction}{shape}end\n")
+
+
+def _lines(key, points):
+    return "".join(f"  {key} {' '.join(str(x) for x in p)}\n" for p in points)
+
+
+def _floor(kind, youngs, e, cells, mu, shape):
+    return _object("floor", kind, youngs, e, cells, mu, shape, mass=10, color="120 120 120", more="  fixed yes\n")
+
+
 def block_scene(mu=0.0, cells=12, e=0.5, v0=4.0, youngs=2000, extra=""):
     """The issue's block: 6×4 (``cells`` across its 6), pushed at ``v0`` along
     a fixed 60-long floor of the same spacing (10·cells cells), gravity 10."""
-    fr = f"  friction {mu}\n" if mu else ""
-    return f"""extents 0 0 64 20
-frames 1000
-frame_time 0.05
-gravity 0 {-G}
-{extra}
-object floor
-  type polygon
-  color 120 120 120
-  mass 10
-  youngs {youngs}
-  restitution {e}
-  cells {10 * cells}
-  fixed yes
-{fr}  vertex 2 0
-  vertex 62 0
-  vertex 62 2
-  vertex 2 2
-end
-object block
-  type polygon
-  velocity {v0} 0
-  color 200 50 50
-  mass 1
-  youngs {youngs}
-  restitution {e}
-  cells {cells}
-{fr}  vertex 4 2.001
-  vertex 10 2.001
-  vertex 10 6.001
-  vertex 4 6.001
-end
-"""
+    floor = _floor("polygon", youngs, e, 10 * cells, mu, _lines("vertex", [(2, 0), (62, 0), (62, 2), (2, 2)]))
+    block = _object("block", "polygon", youngs, e, cells, mu,
+                    _lines("vertex", [(4, 2.001), (10, 2.001), (10, 6.001), (4, 6.001)]), more=f"  velocity {v0} 0\n")
+    return f"extents 0 0 64 20\nframes 1000\nframe_time 0.05\ngravity 0 {-G}\n{extra}\n{floor}{block}"
 
 
 def ramp_scene(theta_deg, mu, cells, dim=2, radius=3.0, youngs=2000, e=0.8, length=30.0, drop=None):
     """A disc (2D) or sphere (3D) of ``radius`` on a fixed floor, gravity
     turned by θ; ``drop``: the ball's lowest particles start this far above
-    one d_t from the floor's top ones (None: exactly there, see ``resting``)."""
+    one d_t from the floor's top ones (None: a spacing, see ``resting``)."""
     th = math.radians(theta_deg)
-    gx, gy = G * math.sin(th), -G * math.cos(th)
     l = 2 * radius / cells
     lift = 1 + radius + (l if drop is None else drop)
-    fr = f"  friction {mu}\n"
-    head = f"frames 1000\nframe_time 0.05\ngravity {gx} {gy}" + (" 0" if dim == 3 else "")
+    gravity = f"gravity {G * math.sin(th)} {-G * math.cos(th)}" + (" 0" if dim == 3 else "")
+    head = f"frames 1000\nframe_time 0.05\n{gravity}\n"
+    fc = int(round(length / l))
     if dim == 2:
-        return f"""extents 0 -3 {length + 4} 12
-{head}
-object floor
-  type polygon
-  color 120 120 120
-  mass 10
-  youngs {youngs}
-  restitution {e}
-  cells {int(round(length / l))}
-  fixed yes
-{fr}  vertex 2 -1
-  vertex {length + 2} -1
-  vertex {length + 2} 1
-  vertex 2 1
-end
-object ball
-  type circle
-  color 200 50 50
-  mass 1
-  youngs {youngs}
-  restitution {e}
-  cells {cells}
-{fr}  center 6 {lift}
-  radius {radius}
-end
-"""
+        floor = _floor("polygon", youngs, e, fc, mu,
+                       _lines("vertex", [(2, -1), (length + 2, -1), (length + 2, 1), (2, 1)]))
+        ball = _object("ball", "circle", youngs, e, cells, mu, f"  center 6 {lift}\n  radius {radius}\n")
+        return f"extents 0 -3 {length + 4} 12\n{head}{floor}{ball}"
     w = 2 * radius + 4 * l
     verts = [(2, -1, 0), (length + 2, -1, 0), (length + 2, 1, 0), (2, 1, 0),
              (2, -1, w), (length + 2, -1, w), (length + 2, 1, w), (2, 1, w)]
-    vlines = "\n".join(f"  vertex {x} {y} {z}" for x, y, z in verts)
-    return f"""extents 0 -3 -1 {length + 4} 12 {w + 1}
-{head}
-object floor
-  type mesh
-  color 120 120 120
-  mass 10
-  youngs {youngs}
-  restitution {e}
-  cells {int(round(length / l))}
-  fixed yes
-{fr}{vlines}
-  face 1 2 3 4
-  face 5 8 7 6
-  face 1 5 6 2
-  face 2 6 7 3
-  face 3 7 8 4
-  face 4 8 5 1
-end
-object ball
-  type sphere
-  color 200 50 50
-  mass 1
-  youngs {youngs}
-  restitution {e}
-  cells {cells}
-{fr}  center 6 {lift} {w / 2}
-  radius {radius}
-end
-"""
+    faces = [(1, 2, 3, 4), (5, 8, 7, 6), (1, 5, 6, 2), (2, 6, 7, 3), (3, 7, 8, 4), (4, 8, 5, 1)]
+    floor = _floor("mesh", youngs, e, fc, mu, _lines("vertex", verts) + _lines("face", faces))
+    ball = _object("ball", "sphere", youngs, e, cells, mu, f"  center 6 {lift} {w / 2}\n  radius {radius}\n")
+    return f"extents 0 -3 -1 {length + 4} 12 {w + 1}\n{head}{floor}{ball}"
 
 
 def resting(theta_deg, mu, cells, dim=2, **kw):

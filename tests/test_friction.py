@@ -40,6 +40,19 @@ def test_slip_scalar_and_array_agree_bit_for_bit():
         assert np.allclose((xa * n).sum(0), 0, atol=1e-15)    # the stretch lies in the tangent plane
 
 
+def test_dashpot_gives_the_bumper_its_restitution_and_agrees_with_its_twin():
+    k_t, mass = np.array([50.0, 80.0, 120.0]), np.array([0.01, 0.02, 0.5])
+    for e in (1.0, 0.8, 0.3):
+        kc, ke = np.full(3, 100.0), np.full(3, 100.0 / e ** 2)
+        arr = contact.dashpot_array(k_t, kc, ke, mass, 1e-3)
+        for j in range(3):
+            assert contact.dashpot(k_t[j], kc[j], ke[j], mass[j], 1e-3) == pytest.approx(arr[j], rel=1e-14, abs=0)
+        # a particle of that mass on that spring and dashpot bounces back with e
+        zeta = arr[0] * 1e-3 / (2 * math.sqrt(k_t[0] * mass[0]))
+        assert math.exp(-math.pi * zeta / math.sqrt(1 - zeta * zeta)) == pytest.approx(e, rel=1e-12)
+    assert contact.dashpot(50.0, 100.0, 200.0, 0.01, 0.0) == 0.0
+
+
 def test_slip_sticks_stores_and_slides_at_the_cap():
     n = [0.0, 1.0]
     xi, f, e = contact.slip([0.0, 0.0], [0.01, 0.0], n, 100.0, 10.0)

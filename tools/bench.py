@@ -122,6 +122,9 @@ def main(argv=None):
                     help="contact (and late) intervals for the linked engine on scenes over 100,000 particles "
                     "(default 3, and 2)")
     ap.add_argument("--quick", action="store_true", help="Figure 7 and the 20-cell spheres only, fewer intervals")
+    ap.add_argument("--numpy-only", action="store_true",
+                    help="the numpy engine's rows only (the linked engine needs about half an hour for its "
+                    "approach on the 60-cell pair)")
     ap.add_argument("--long", type=int, metavar="CELLS", help="the long run (sleep on and off) on CELLS-cell spheres")
     ap.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
     ap.add_argument("--long-child", nargs=2, help=argparse.SUPPRESS)
@@ -161,15 +164,20 @@ def main(argv=None):
         if vec["particles"] > 100000:
             n_linked = args.linked_contact or 3
             late_linked = min(late, 2)
-        lin = child(path, "linked", n_linked, late_linked)
-        if n_linked != contact:          # the same intervals for both engines
+        if args.numpy_only:
+            rows = [("numpy", vec)]
+            lin = None
+        else:
+            lin = child(path, "linked", n_linked, late_linked)
+            rows = [("linked", lin), ("numpy", vec)]
+        if lin is not None and n_linked != contact:          # the same intervals for both engines
             vec_same = child(path, "numpy", n_linked, 0)
             vec["contact"] = vec_same["contact"]
             vec["contact_n"] = n_linked
         name = os.path.basename(path)
-        for label, r in (("linked", lin), ("numpy", vec)):
+        for label, r in rows:
             ratio = ""
-            if label == "numpy":
+            if label == "numpy" and lin is not None:
                 ratio = (f"{lin['approach'] / vec['approach']:.0f}x, {lin['contact'] / vec['contact']:.0f}x, "
                          + (f"{lin['late'] / vec['late']:.0f}x" if "late" in lin and "late" in vec else "-"))
             late_ms = f"{1000 * r['late']:.1f} ({r['late_n']})" if "late" in r else ""

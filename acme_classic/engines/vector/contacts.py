@@ -279,7 +279,7 @@ class Contacts:
         inv_m = np.bincount(group, weights=gam * gam / eng.mass_g[nodes], minlength=m)
         k_t = contact.FRICTION_STIFFNESS * kc
         new_xi, f, energy = contact.slip_array(xi, du, n, k_t, mu * np.abs(t),
-                                               contact.dashpot(k_t, kc, ke, 1.0 / inv_m, eng.dt_now))
+                                               contact.dashpot_array(k_t, kc, ke, 1.0 / inv_m, eng.dt_now))
         summary.energy += float(energy.sum())
         scale = gam / eng.mass_g[nodes]
         for c in range(dim):

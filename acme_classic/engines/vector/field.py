@@ -349,8 +349,8 @@ class SmoothContacts:
         inv_m = (np.bincount(a_group, weights=np.where(a_mov, gam * gam / eng.mass_g[a_nodes], 0.0), minlength=m)
                  + np.bincount(b_group, weights=np.where(b_mov, beta * beta / eng.mass_g[b_nodes], 0.0), minlength=m))
         k_t = contact.FRICTION_STIFFNESS * kc[idx]
-        c_t = np.where(inv_m > 0.0, contact.dashpot(k_t, kc[idx], ke[idx], 1.0 / np.where(inv_m > 0.0, inv_m, 1.0),
-                                                    eng.dt_now), 0.0)
+        c_t = np.where(inv_m > 0.0, contact.dashpot_array(k_t, kc[idx], ke[idx], 1.0 / np.where(inv_m > 0.0, inv_m, 1.0),
+                                                          eng.dt_now), 0.0)
         new_xi, f, energy = contact.slip_array(xi[:, idx], du, n, k_t, mu[idx] * np.abs(t[idx]) * size[idx], c_t)
         summary.energy += float(energy.sum())
         out = np.zeros_like(xi)
