@@ -261,23 +261,45 @@ def _lattice_fit(p, x_c):
     return near, contact.fit_weights([q.pos for q in near], [1.0] * len(near), x_c)
 
 
-def _apply_friction(f, near, gammas, sign, extra, k_t, spread):
-    """f (times ``sign``) shared by the fit weights γ over ``near``."""
-    dim = len(f)
-    for q, g in zip(near, gammas):
-        if not q.obj.fixed:
-            inv = sign * g / q.mass
+def _hold(fits, n, xi, dt, kc, ke, cap, summary, extra):
+    """The tangential spring at a contact point (``contact.slip``): ``fits``
+    are [(particles, fit weights γ, sign)], sign +1 for the body the bumper's
+    particle belongs to and −1 for the one it presses (absent for a wall);
+    the relative displacement is Σ sign·Σγ·v times t, the contact point's
+    effective mass 1/Σγ²/m over movable particles, and f (times the sign)
+    is shared by the weights.  Returns the new stretch ξ."""
+    dim = len(n)
+    du = [0.0] * dim
+    inv_m = 0.0                                  # 1 / the contact point's effective mass
+    spread = 0.0                                 # Σ|γ|: the Gershgorin row of the combination
+    for near, gammas, sign in fits:
+        for q, g in zip(near, gammas):
             for c in range(dim):
-                q.acc[c] += f[c] * inv
-            extra[q] = extra.get(q, 0.0) + abs(g) * spread * k_t
+                du[c] += sign * g * q.vel[c]
+            if not q.obj.fixed:
+                inv_m += g * g / q.mass
+            spread += abs(g)
+    du = [x * dt for x in du]
+    k_t = contact.FRICTION_STIFFNESS * kc
+    c_t = contact.dashpot(k_t, kc, ke, 1.0 / inv_m, dt) if inv_m > 0.0 else 0.0
+    xi, f, energy = contact.slip(xi if xi is not None else [0.0] * dim, du, n, k_t, cap, c_t)
+    summary.energy += energy
+    for near, gammas, sign in fits:
+        for q, g in zip(near, gammas):
+            if not q.obj.fixed:
+                inv = sign * g / q.mass
+                for c in range(dim):
+                    q.acc[c] += f[c] * inv
+                extra[q] = extra.get(q, 0.0) + abs(g) * spread * k_t
+    return xi
 
 
 def _friction(p, contrib, t, mu, kc, ke, xi, dt, summary, extra):
-    """A smoothed bumper's tangential spring (``contact.slip``) at the
-    contact point x_c = x_p + (l/2)·n, n along Σ (ds/dr)_b·(x_b − x_p)/d (into
-    B), the normal force |T|·|that|; A's and B's velocities there from their
-    linear fits (``contact.fit_weights``).  Applies f to A and −f to B, both
-    shared by the fits' weights; returns the new stretch ξ."""
+    """A smoothed bumper's tangential spring (``_hold``) at the contact point
+    x_c = x_p + (l/2)·n, n along Σ (ds/dr)_b·(x_b − x_p)/d (into B), the
+    normal force |T|·|that|; A's and B's velocities there from their linear
+    fits (``contact.fit_weights``): A's over p and its lattice neighbours, B's
+    over the particles p presses and theirs.  Returns the new stretch ξ."""
     dim = len(p.pos)
     grad = [0.0] * dim
     for q, dd, w1, _, _ in contrib:
@@ -290,59 +312,25 @@ def _friction(p, contrib, t, mu, kc, ke, xi, dt, summary, extra):
     n = [g / size for g in grad]
     half = 0.5 * p.obj.spacing
     x_c = [p.pos[c] + half * n[c] for c in range(dim)]
-    mine, gam = _lattice_fit(p, x_c)
-    theirs, shares = [], []                      # B: the particles p presses and their lattice neighbours
+    theirs, shares = [], []
     for q, _, _, _, w in contrib:
         near = _near(q)
         theirs.extend(near)
         shares.extend([w / len(near)] * len(near))
     beta = contact.fit_weights([q.pos for q in theirs], shares, x_c)
-    du = [0.0] * dim
-    inv_m = 0.0                                  # 1 / the contact point's effective mass
-    for q, g in zip(mine, gam):
-        for c in range(dim):
-            du[c] += g * q.vel[c]
-        if not q.obj.fixed:
-            inv_m += g * g / q.mass
-    for q, b in zip(theirs, beta):
-        for c in range(dim):
-            du[c] -= b * q.vel[c]
-        if not q.obj.fixed:
-            inv_m += b * b / q.mass
-    du = [x * dt for x in du]
-    k_t = contact.FRICTION_STIFFNESS * kc
-    c_t = contact.dashpot(k_t, kc, ke, 1.0 / inv_m, dt) if inv_m > 0.0 else 0.0
-    xi, f, energy = contact.slip(xi if xi is not None else [0.0] * dim, du, n, k_t, mu * abs(t) * size, c_t)
-    summary.energy += energy
-    spread = sum(abs(g) for g in gam) + sum(abs(b) for b in beta)
-    _apply_friction(f, mine, gam, 1.0, extra, k_t, spread)
-    _apply_friction(f, theirs, beta, -1.0, extra, k_t, spread)
-    return xi
+    return _hold([_lattice_fit(p, x_c) + (1.0,), (theirs, beta, -1.0)], n, xi, dt, kc, ke,
+                 mu * abs(t) * size, summary, extra)
 
 
 def _wall_friction(p, axis, side, gap, t, mu, kc, ke, xi, dt, summary, extra):
-    """A wall bumper's tangential spring (``contact.slip``), at the point of
-    the wall it presses, the particle's velocity there from its body's
-    linear fit; the wall does not move.  Returns the new stretch ξ."""
-    dim = len(p.pos)
-    n = [0.0] * dim
+    """A wall bumper's tangential spring (``_hold``), at the point of the
+    wall it presses, the particle's velocity there from its body's linear
+    fit; the wall does not move.  Returns the new stretch ξ."""
+    n = [0.0] * len(p.pos)
     n[axis] = -1.0 if side == 0 else 1.0         # into the wall
     x_c = list(p.pos)
     x_c[axis] += gap * n[axis]
-    mine, gam = _lattice_fit(p, x_c)
-    du = [0.0] * dim
-    inv_m = 0.0
-    for q, g in zip(mine, gam):
-        for c in range(dim):
-            du[c] += g * q.vel[c]
-        inv_m += g * g / q.mass
-    du = [x * dt for x in du]
-    k_t = contact.FRICTION_STIFFNESS * kc
-    xi, f, energy = contact.slip(xi if xi is not None else [0.0] * dim, du, n, k_t, mu * abs(t),
-                                 contact.dashpot(k_t, kc, ke, 1.0 / inv_m, dt))
-    summary.energy += energy
-    _apply_friction(f, mine, gam, 1.0, extra, k_t, sum(abs(g) for g in gam))
-    return xi
+    return _hold([_lattice_fit(p, x_c) + (1.0,)], n, xi, dt, kc, ke, mu * abs(t), summary, extra)
 
 
 def wall_forces(objects, lo, hi, d_t, hysteretic, state, summary, slips=None, dt=0.0):

@@ -99,7 +99,9 @@ def hysteretic_law(delta, dm, kc, ke, t, tmp, load):
     bit for bit its twin, in float passes a processor runs without
     branching (which springs load is close to random along a ringing
     lattice, and a masked copy on a random mask costs twenty plain passes)
-    and without the interpreter lock (so two threads share the work)."""
+    and without the interpreter lock (so two threads share the work).
+    δ = 0 resets δ_m, as in the scalar law: the spring pass keeps the δ_m
+    of the springs it does not work itself."""
     np.multiply(delta, kc, out=load)          # L, the loading line
     np.multiply(delta, ke, out=t)
     np.multiply(dm, ke - kc, out=tmp)

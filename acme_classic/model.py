@@ -74,11 +74,16 @@ class World:
         return self.methods["contact"] == "all"
 
     @property
+    def friction_given(self):
+        """Some object has μ > 0."""
+        return any(obj.friction > 0.0 for obj in self.objects)
+
+    @property
     def friction(self):
         """Friction acts (``contact.slip``): some object has μ > 0, under
         ``contact all`` (the thesis's contact, restored by ``--classic``, is
         frictionless and ignores μ)."""
-        return self.contact_all and any(obj.friction > 0.0 for obj in self.objects)
+        return self.contact_all and self.friction_given
 
     def particles(self):
         for obj in self.objects:

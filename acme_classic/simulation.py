@@ -174,7 +174,7 @@ class Simulation:
 
     def run(self, folder, progress=None):
         """Store all frames in ``folder``; returns the number stored."""
-        if not self.world.friction and any(obj.friction > 0.0 for obj in self.world.objects):
+        if self.world.friction_given and not self.world.contact_all:
             self._warn("friction", "friction ignored",
                        "the thesis's contact (contact peripheral, as --classic restores it) is frictionless; "
                        "friction acts under --contact all")

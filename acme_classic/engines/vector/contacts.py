@@ -25,6 +25,7 @@ import numpy as np
 
 from ... import contact, laws
 from . import layout
+from .field import hold
 from ...classes import COLLIDING, peripheral
 
 EMPTY = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
@@ -274,16 +275,5 @@ class Contacts:
         x_c[axis] += gap * n[axis]
         group, nodes = layout.lattice_neighbours(eng, ids)
         gam = contact.fit_weights_array(eng.q[:, nodes], group, np.ones(len(nodes)), x_c)
-        m = len(ids)
-        du = np.stack([np.bincount(group, weights=gam * eng.qd[c, nodes], minlength=m) for c in range(dim)]) * eng.dt_now
-        inv_m = np.bincount(group, weights=gam * gam / eng.mass_g[nodes], minlength=m)
-        k_t = contact.FRICTION_STIFFNESS * kc
-        new_xi, f, energy = contact.slip_array(xi, du, n, k_t, mu * np.abs(t),
-                                               contact.dashpot_array(k_t, kc, ke, 1.0 / inv_m, eng.dt_now))
-        summary.energy += float(energy.sum())
-        scale = gam / eng.mass_g[nodes]
-        for c in range(dim):
-            np.add.at(eng.a[c], nodes, f[c, group] * scale)
-        spread = np.bincount(group, weights=np.abs(gam), minlength=m)
-        np.add.at(rows, nodes, np.abs(gam) * spread[group] * k_t[group])
+        new_xi = hold(eng, [(group, nodes, gam, 1.0)], n, xi, kc, ke, mu * np.abs(t), summary, rows)
         slips.update((k, tuple(float(x) for x in new_xi[:, j])) for j, k in enumerate(keys))

@@ -330,6 +330,7 @@ class SmoothContacts:
         ga = k_src[idx]
         x_c = eng.q[:, ga] + 0.5 * eng.obj_spacing[so[idx]] * n
         # A: the particle and its lattice neighbours; B: the particles it presses
+        self.friction_rows = np.zeros(eng.G)
         a_group, a_nodes = layout.lattice_neighbours(eng, ga)
         gam = contact.fit_weights_array(eng.q[:, a_nodes], a_group, np.ones(len(a_nodes)), x_c)
         keep = local[ki] >= 0
@@ -340,28 +341,42 @@ class SmoothContacts:
         order = np.argsort(b_group, kind="stable")
         b_group, b_nodes, b_w = b_group[order], b_nodes[order], b_w[order]
         beta = contact.fit_weights_array(eng.q[:, b_nodes], b_group, b_w, x_c)
-        m = len(idx)
-        du = np.stack([np.bincount(a_group, weights=gam * eng.qd[c, a_nodes], minlength=m)
-                       - np.bincount(b_group, weights=beta * eng.qd[c, b_nodes], minlength=m)
-                       for c in range(dim)]) * eng.dt_now
-        a_mov = ~eng.obj_fixed[eng.obj_of[a_nodes]]
-        b_mov = ~eng.obj_fixed[eng.obj_of[b_nodes]]
-        inv_m = (np.bincount(a_group, weights=np.where(a_mov, gam * gam / eng.mass_g[a_nodes], 0.0), minlength=m)
-                 + np.bincount(b_group, weights=np.where(b_mov, beta * beta / eng.mass_g[b_nodes], 0.0), minlength=m))
-        k_t = contact.FRICTION_STIFFNESS * kc[idx]
-        c_t = np.where(inv_m > 0.0, contact.dashpot_array(k_t, kc[idx], ke[idx], 1.0 / np.where(inv_m > 0.0, inv_m, 1.0),
-                                                          eng.dt_now), 0.0)
-        new_xi, f, energy = contact.slip_array(xi[:, idx], du, n, k_t, mu[idx] * np.abs(t[idx]) * size[idx], c_t)
-        summary.energy += float(energy.sum())
+        new_xi = hold(eng, [(a_group, a_nodes, gam, 1.0), (b_group, b_nodes, beta, -1.0)], n, xi[:, idx],
+                      kc[idx], ke[idx], mu[idx] * np.abs(t[idx]) * size[idx], summary, self.friction_rows)
         out = np.zeros_like(xi)
         out[:, idx] = new_xi
-        spread = (np.bincount(a_group, weights=np.abs(gam), minlength=m)
-                  + np.bincount(b_group, weights=np.abs(beta), minlength=m))
-        rows = self.friction_rows = np.zeros(eng.G)
-        for group, nodes, weight, mov, sign in ((a_group, a_nodes, gam, a_mov, 1.0), (b_group, b_nodes, beta, b_mov, -1.0)):
-            group, nodes, weight = group[mov], nodes[mov], weight[mov]
-            scale = sign * weight / eng.mass_g[nodes]
-            for c in range(dim):
-                np.add.at(eng.a[c], nodes, f[c, group] * scale)
-            np.add.at(rows, nodes, np.abs(weight) * spread[group] * k_t[group])
         return out
+
+
+def hold(eng, fits, n, xi, kc, ke, cap, summary, rows):
+    """The tangential springs at contact points (``contact.slip_array``; the
+    array twin of ``forces._hold``): ``fits`` are [(fit index, node, fit
+    weight γ, sign)], sign +1 for the bumper particle's body and −1 for the
+    body it presses; the relative displacements are Σ sign·Σγ·v times t, the
+    effective masses 1/Σγ²/m over movable particles; f (times the sign) is
+    shared by the weights into ``eng.a``, the stiffness into ``rows``.
+    Returns the new stretches ξ."""
+    dim, m = eng.dim, xi.shape[1]
+    du = np.zeros((dim, m))
+    inv_m, spread = np.zeros(m), np.zeros(m)
+    movable = []
+    for group, nodes, weight, sign in fits:
+        mov = ~eng.obj_fixed[eng.obj_of[nodes]]
+        movable.append(mov)
+        for c in range(dim):
+            du[c] += np.bincount(group, weights=sign * weight * eng.qd[c, nodes], minlength=m)
+        inv_m += np.bincount(group, weights=np.where(mov, weight * weight / eng.mass_g[nodes], 0.0), minlength=m)
+        spread += np.bincount(group, weights=np.abs(weight), minlength=m)
+    du *= eng.dt_now
+    k_t = contact.FRICTION_STIFFNESS * kc
+    c_t = np.where(inv_m > 0.0, contact.dashpot_array(k_t, kc, ke, 1.0 / np.where(inv_m > 0.0, inv_m, 1.0),
+                                                      eng.dt_now), 0.0)
+    new_xi, f, energy = contact.slip_array(xi, du, n, k_t, cap, c_t)
+    summary.energy += float(energy.sum())
+    for (group, nodes, weight, sign), mov in zip(fits, movable):
+        group, nodes, weight = group[mov], nodes[mov], weight[mov]
+        scale = sign * weight / eng.mass_g[nodes]
+        for c in range(dim):
+            np.add.at(eng.a[c], nodes, f[c, group] * scale)
+        np.add.at(rows, nodes, np.abs(weight) * spread[group] * k_t[group])
+    return new_xi

@@ -69,7 +69,7 @@ class SpringPass:
         dim = eng.dim
         size = min(CHUNK, eng.G)                  # a small scene needs no bigger scratch
         self.buffers = [np.empty((5 + dim, size)) for _ in range(2)]
-        self.bool_buffers = [np.empty((4, size), dtype=bool) for _ in range(2)]
+        self.bool_buffers = [np.empty((2, size), dtype=bool) for _ in range(2)]
         self._pool = None
 
     def run(self, summary):
@@ -226,7 +226,7 @@ class SpringPass:
         m = len(diffs[0])
         bb = self.bool_buffers[worker]
         if m > bb.shape[1]:
-            bb = np.empty((4, m), dtype=bool)
+            bb = np.empty((2, m), dtype=bool)
         b1 = bb[1, :m]
         dist, delta, t, tmp, tmp2 = buf[0, :m], buf[1, :m], buf[2, :m], buf[3, :m], buf[4, :m]
         kc, ke, rest0, axial, dm, rest, act = (block.kc, block.ke, block.rest0, block.axial,
