@@ -66,20 +66,19 @@ def tension_thesis(delta, k_comp, k_extn):
 def tension_hysteretic(delta, dm, k_comp, k_extn):
     """Loading/unloading rule: (T, new δ_m, energy it would give back).
 
-    Written as one clamp, the form the array twin computes in a few passes:
-    the unloading line through δ_m, U = k_extn·δ − (k_extn − k_comp)·δ_m
-    (T = 0 at δ_0 = δ_m(1 − e²)), held between 0 and the loading line
-    L = k_comp·δ.  Where the spring loads (fresh, past zero, beyond the
-    last turning point) the clamp returns L; between δ_0 and 0 it returns 0
-    (slack); in between, U.  The turning point δ_m is the δ of largest
-    size since δ last changed sign: δ_m = s·max(s·δ_m, |δ|), s the sign
-    of δ (so δ = 0 resets it)."""
-    load = k_comp * delta
-    unload = k_extn * delta - (k_extn - k_comp) * dm
-    t = min(max(unload, min(load, 0.0)), max(load, 0.0))
+    Written with the sign folded out, the form the array twin computes in
+    ten passes: with s the sign of δ and a = |δ|, the turning point on this
+    side is b = max(s·δ_m, a) (the δ of largest size since δ last changed
+    sign, now included), and the spring sits on the unloading line through
+    it, T = s·max(k_extn·a − (k_extn − k_comp)·b, 0) (T = 0 at
+    δ_0 = δ_m(1 − e²): slack below).  Where it loads (fresh, past zero,
+    beyond the last turning point) b = a and the line gives k_comp·δ, the
+    loading line.  The new turning point is δ_m = s·b (so δ = 0 resets it)."""
     s = 1.0 if delta > 0.0 else (-1.0 if delta < 0.0 else 0.0)
-    dm = s * max(s * dm, abs(delta))
-    return t, dm, t * t / (2.0 * k_extn)
+    a = abs(delta)
+    b = max(s * dm, a)
+    t = s * max(k_extn * a - (k_extn - k_comp) * b, 0.0)
+    return t, s * b, t * t / (2.0 * k_extn)
 
 
 def tension(delta, dm, k_comp, k_extn, hysteretic):
@@ -92,29 +91,26 @@ def tension(delta, dm, k_comp, k_extn, hysteretic):
 
 # -- tension laws: arrays, in place (the spring pass's inner loop) ---------------
 
-def hysteretic_law(delta, dm, kc, ke, t, tmp, load):
+def hysteretic_law(delta, dm, kc, ke, t, tmp, sign):
     """``tension_hysteretic`` on arrays, in place: T into ``t``, the new δ_m
-    into ``dm``; ``tmp`` and ``load`` are float64 scratch arrays of the same
-    length.  The same clamp and the same arithmetic as the scalar law, so
-    bit for bit its twin, in float passes a processor runs without
+    into ``dm``; ``tmp`` and ``sign`` are float scratch arrays of the same
+    length (``delta`` is left alone).  The same arithmetic as the scalar law,
+    so bit for bit its twin, in ten float passes a processor runs without
     branching (which springs load is close to random along a ringing
     lattice, and a masked copy on a random mask costs twenty plain passes)
     and without the interpreter lock (so two threads share the work).
     δ = 0 resets δ_m, as in the scalar law: the spring pass keeps the δ_m
     of the springs it does not work itself."""
-    np.multiply(delta, kc, out=load)          # L, the loading line
-    np.multiply(delta, ke, out=t)
+    np.sign(delta, out=sign)                  # s
+    np.abs(delta, out=tmp)                    # a
+    dm *= sign
+    np.maximum(dm, tmp, out=dm)               # b = max(s·δ_m, a)
+    np.multiply(tmp, ke, out=t)
     np.multiply(dm, ke - kc, out=tmp)
-    t -= tmp                                  # U, the unloading line through δ_m
-    np.minimum(load, 0.0, out=tmp)
-    np.maximum(t, tmp, out=t)
-    np.maximum(load, 0.0, out=tmp)
-    np.minimum(t, tmp, out=t)                 # U held between 0 and L
-    np.sign(delta, out=load)                  # s
-    dm *= load
-    np.abs(delta, out=tmp)
-    np.maximum(dm, tmp, out=dm)
-    dm *= load                                # δ_m = s·max(s·δ_m, |δ|)
+    t -= tmp
+    np.maximum(t, 0.0, out=t)                 # the unloading line through b, slack below 0
+    t *= sign
+    dm *= sign                                # δ_m = s·b
 
 
 def thesis_law(delta, kc, ke, t, tmp, b1):

@@ -177,25 +177,45 @@ class VectorEngine(Engine):
             np.subtract.at(self.a[axis], pb[mb], (scale / self.mass_g[pb])[mb] * diff[axis, mb])
 
     # -- the interval ------------------------------------------------------------
+    def _scratch(self, lat):
+        """A (dim, size) float scratch array for a lattice's segment (reused)."""
+        buf = getattr(self, "_scratch_buf", None)
+        if buf is None or buf.shape[1] < lat.size:
+            buf = self._scratch_buf = np.empty((self.dim, max(lat.size for lat in self.lattices)))
+        return buf[:, :lat.size]
+
     def _update(self, dt, kick):
         half = 0.5 * dt * dt
         for lat in self.lattices:
             if not lat.movable:
                 continue
             seg = lat.segment
-            for c in range(self.dim):
-                q, qd, a = self.q[c, seg], self.qd[c, seg], self.a[c, seg]
-                q += qd * dt
-                q += a * half
-                qd += a * kick
+            q, qd, a = self.q[:, seg], self.qd[:, seg], self.a[:, seg]
+            tmp = self._scratch(lat)
+            if kick == 0.5 * dt:                 # velocity Verlet: p + t·(v + a·t/2), the same sum
+                np.multiply(a, kick, out=tmp)
+                qd += tmp
+                np.multiply(qd, dt, out=tmp)
+                q += tmp
+                continue
+            np.multiply(qd, dt, out=tmp)
+            q += tmp
+            np.multiply(a, half, out=tmp)
+            q += tmp
+            np.multiply(a, kick, out=tmp)
+            qd += tmp
 
     def _kick(self, kick):
         for lat in self.lattices:
             if lat.movable:
                 seg = lat.segment
-                self.qd[:, seg] += self.a[:, seg] * kick
+                tmp = self._scratch(lat)
+                np.multiply(self.a[:, seg], kick, out=tmp)
+                self.qd[:, seg] += tmp
 
     def _mark_newly_affected(self):
+        if all(lat.all_affected for lat in self.lattices if lat.movable):
+            return                           # nothing left to mark; the counts stand
         aff = affected(self.cls)
         newly = np.zeros(self.G, dtype=bool)
         for lat in self.lattices:
@@ -222,17 +242,34 @@ class VectorEngine(Engine):
         self._count_affected()
 
     def _measure_motion(self):
-        g = self.mov_g
-        kinetic, span2 = 0.0, 0.0
+        """Kinetic energy and s_max (``timestep.velocity_spread``) of the
+        movable particles.  Over each movable lattice's segment: its empty
+        nodes have mass 0 and velocity 0, so they add nothing to the energy
+        and change a component's range only where it does not straddle 0
+        (then the particles alone are measured)."""
         at_rest = self.obj_fixed.any() or self.world.boundary == "wall"
+        movable = [lat for lat in self.lattices if lat.movable]
+        kinetic = 0.0
+        lo = [math.inf] * self.dim
+        hi = [-math.inf] * self.dim
+        for lat in movable:
+            seg = lat.segment
+            m = self.mass_g[seg]
+            for c in range(self.dim):
+                v = self.qd[c, seg]
+                kinetic += float(np.einsum("i,i,i->", m, v, v))
+                lo[c], hi[c] = min(lo[c], float(v.min())), max(hi[c], float(v.max()))
+        span2 = 0.0
+        g = self.mov_g
         for c in range(self.dim):
-            v = self.qd[c, g]
-            kinetic += float(np.einsum("i,i->", self.mov_mass * v, v))
-            if len(v):
-                lo, hi = float(v.min()), float(v.max())
-                if at_rest:
-                    lo, hi = min(lo, 0.0), max(hi, 0.0)
-                span2 += (hi - lo) ** 2
+            if not len(g):
+                continue
+            if not at_rest and not (lo[c] < 0.0 < hi[c]):
+                v = self.qd[c, g]                # the segments' zeros may stand out here
+                lo[c], hi[c] = float(v.min()), float(v.max())
+            if at_rest:
+                lo[c], hi[c] = min(lo[c], 0.0), max(hi[c], 0.0)
+            span2 += (hi[c] - lo[c]) ** 2
         self.kinetic = 0.5 * kinetic
         self.s_max = math.sqrt(span2)
 

@@ -255,41 +255,44 @@ class SpringPass:
                     if dm is not None:
                         dm[dented] = new_dm
                     totals.dented += len(dented)
-        np.subtract(dist, rest, out=delta)
         held = None
         if act is not None and not act.all():
             np.logical_not(act, out=b1)
-            np.copyto(delta, 0.0, where=b1)           # springs not worked: δ = 0, T = 0
+            np.copyto(dist, rest, where=b1)           # springs not worked: d = l, so δ = 0 and T = 0
             if block.keep and dm is not None:
                 held = dm[b1]                         # ... and they keep their δ_m
+        np.subtract(dist, rest, out=delta)
+        # The laws take k/m, so T comes out as the acceleration it gives an
+        # end per unit of d/|d| (every particle of an object has mass m).
+        invm = lat.invm
         if dm is not None:                            # hysteretic
-            laws.hysteretic_law(delta, dm, kc, ke, t, tmp, tmp2)
+            laws.hysteretic_law(delta, dm, kc * invm, ke * invm, t, tmp, tmp2)
             if held is not None:
                 dm[b1] = held
-            if np.ndim(ke):
-                totals.energy += 0.5 * float(np.einsum("i,i,i->", t, t, 1.0 / ke))
+            if np.ndim(ke):                           # Σ T²/(2·k_extn), T = t·m
+                totals.energy += 0.5 * float(np.einsum("i,i,i->", t, t, 1.0 / ke)) / (invm * invm)
             else:
-                totals.energy += float(np.einsum("i,i->", t, t)) / (2.0 * ke)
+                totals.energy += float(np.einsum("i,i->", t, t)) / (2.0 * ke * invm * invm)
         else:                                         # (5.9)
-            laws.thesis_law(delta, kc, ke, t, tmp, b1)
-            totals.energy += 0.5 * float(np.einsum("i,i->", t, delta))
+            laws.thesis_law(delta, kc * invm, ke * invm, t, tmp, b1)
+            totals.energy += 0.5 * float(np.einsum("i,i->", t, delta)) / invm
         ax = act
         if np.ndim(axial):
             ax = axial if act is None else (axial & act)
         elif not axial:
             ax = False
+        d_least = float(dist.min())
         if ax is None:
-            totals.d_min = min(totals.d_min, float(dist.min()))
+            totals.d_min = min(totals.d_min, d_least)
             totals.d_max = max(totals.d_max, float(dist.max()))
         elif ax is not False and ax.any():
             totals.d_min = min(totals.d_min, float(np.min(dist, where=ax, initial=math.inf)))
             totals.d_max = max(totals.d_max, float(np.max(dist, where=ax, initial=0.0)))
         # Coincident particles (d = 0, so d's components are 0) get no push,
         # as in the linked engine: T/TINY stays finite, times 0.
-        if dist.min() < TINY_DIST:
+        if d_least < TINY_DIST:
             np.maximum(dist, TINY_DIST, out=dist)
         np.divide(t, dist, out=t)
-        t *= lat.invm
         for f in diffs:
             f *= t
         return diffs, broken, dented
