@@ -66,6 +66,10 @@ def sim_parser():
     ap.add_argument("--engine", choices=["linked", "numpy"],
                     help=f"stepper: linked (the thesis's lists, the readable reference) or numpy (the same "
                     f"frames, vectorised); default {DEFAULT_ENGINE}")
+    ap.add_argument("--precision", choices=["double", "single"], default="double",
+                    help="numpy engine: single works the spring pass in float32 (positions, velocities and "
+                    "sums stay float64), faster on big scenes, its frames no longer within 1e-9 of the "
+                    "linked engine's (README, 'Speed and memory'); default double")
     ap.add_argument("--frames", type=_positive_int, metavar="N", help="frames to store, frame 0 included")
     ap.add_argument("--interval", type=_positive_int, metavar="K", help="store a frame every K time intervals")
     ap.add_argument("--frame-time", type=_positive_float, metavar="T", help="store a frame every T of simulated time")
@@ -128,12 +132,14 @@ def _sim_main(argv):
     elif args.particle is not None:
         ap.error("--particle chooses the particle --trace forces prints: give --trace forces too")
     args.engine = args.engine or DEFAULT_ENGINE
+    if args.precision != "double" and args.engine != "numpy":
+        ap.error(f"--precision {args.precision} is the numpy engine's (the linked engine is float64 throughout)")
     try:
         scene = parse_scene(args.scene)
         sim = Simulation(scene, engine=args.engine, classic=args.classic,
                          methods={key: getattr(args, key) for key in METHODS},
                          frames=args.frames, interval=args.interval, frame_time=args.frame_time,
-                         frame_data=args.frame_data,
+                         frame_data=args.frame_data, precision=args.precision,
                          **({"observer": tracer} if tracer else {}))
     except SceneError as exc:
         sys.stderr.write(f"{exc}\n")
@@ -177,7 +183,8 @@ def _sim_main(argv):
         said = f"  (warning: {'; '.join(sim.warnings.values())})" if sim.warnings else ""
         print(f"{stored} frames, {sim.state.step} steps, t = {sim.state.time:.6g}, "
               f"{sim.world.particle_count()} particles, energy {sim.energy_start:.6g} -> {sim.engine.energy():.6g} "
-              f"-> {folder}  [{methods.describe(m)}]{said}")
+              f"-> {folder}  [{methods.describe(m)}{', single precision' if args.precision == 'single' else ''}]"
+              f"{said}")
     except BrokenPipeError:
         pass
     return 0

@@ -47,7 +47,8 @@ GAIN = 1.05        # total energy above this many times its start: warn
 
 class Simulation:
     def __init__(self, scene, engine="numpy", classic=False, methods=None,
-                 frames=None, interval=None, frame_time=None, observer=NULL, warn=None, frame_data="positions"):
+                 frames=None, interval=None, frame_time=None, observer=NULL, warn=None, frame_data="positions",
+                 precision="double"):
         self.scene = scene
         self.methods = scene.methods(classic, methods)
         self.frames = frames if frames is not None else scene.frames
@@ -58,10 +59,13 @@ class Simulation:
         else:
             self.interval, self.frame_time = scene.interval, scene.frame_time
         cls = engine_class(engine)
+        if precision != "double" and engine != "numpy":
+            raise ValueError(f"precision {precision} is the numpy engine's (the linked engine is float64 throughout)")
         check_memory(scene, cls.BYTES_PER_PARTICLE, engine)
         self.world = build_world(scene, self.methods)
         observer.built(self.world)
-        self.engine = cls(self.world, observer)
+        self.engine = cls(self.world, observer, precision=precision) if precision != "double" else \
+            cls(self.world, observer)
         self.state = self.engine.state          # time, step, dt, broken, dented
         self.energy_start = self.engine.energy()
         self.energy_ref = abs(self.energy_start)

@@ -160,3 +160,19 @@ def test_full_frames_carry_velocities_and_classes_that_agree_with_the_run(tmp_pa
         c = read_frame(stripped)
         assert all(np.array_equal(pa, pc) for (_, _, pa), (_, _, pc) in zip(a.objects, c.objects))
     assert row["colliding_pairs"] > 0 and COLLIDING in codes      # the last frame is in contact
+
+
+def test_precision_single_runs_and_says_so(tmp_path, capsys):
+    """``--precision single`` writes the same files, says so in the summary,
+    and is refused with the linked engine (nothing written)."""
+    rc, out = run(tmp_path, TWO, "--precision", "single")
+    assert rc == 0 and "single precision" in capsys.readouterr().out
+    single = read_frame(str(out / "frame0005.txt"))
+    rc, ref = run(tmp_path, TWO, "--force")
+    double = read_frame(str(ref / "frame0005.txt"))
+    for (_, _, a), (_, _, b) in zip(single.objects, double.objects):
+        assert np.abs(np.asarray(a) - np.asarray(b)).max() < 1e-5
+    with pytest.raises(SystemExit) as exc:
+        sim_main([str(tmp_path / "scene.dat"), "-o", str(tmp_path / "lk"), "--engine", "linked", "--precision", "single"])
+    assert exc.value.code == 2 and not (tmp_path / "lk").exists()
+    assert "numpy engine" in capsys.readouterr().err

@@ -74,3 +74,52 @@ def test_threads_and_gathering_do_not_change_the_motion(text, monkeypatch):
         q, t = run(text, 60, monkeypatch, **settings)
         assert t == pytest.approx(t_ref, rel=1e-12)
         assert np.abs(q - ref).max() < 1e-9, settings
+
+
+def collide(text, precision, monkeypatch, **settings):
+    """Step a head-on pair through its collision until it parts: positions
+    of every interval, the largest energy over the start, the restitution."""
+    for key, value in settings.items():
+        monkeypatch.setattr(V, key, value)
+    sim = Simulation(parse(text), engine="numpy", precision=precision, methods={"sleep": "off"})
+    eng = sim.engine
+    e0, emax, touched, frames = eng.energy(), 0.0, False, []
+    while sim.state.time < 0.6:
+        sim.step()
+        emax = max(emax, eng.energy())
+        frames.append(eng.q[:, eng.g_of_pid].copy())
+        pairs = eng.measure().colliding_pairs
+        touched = touched or pairs > 0
+        if touched and not pairs:
+            break
+    assert touched and not pairs
+    va, vb = (float(np.average(eng.qd[0, eng.g_of_pid[p]])) for p in eng.obj_pids)
+    return frames, emax / e0, vb - va, eng
+
+
+@pytest.mark.parametrize("e, v", [(1.0, 26.0), (0.8, 26.0), (0.8, 106.0)], ids=["e=1 5% c", "e=0.8 5% c", "e=0.8 20% c"])
+def test_single_precision_follows_double_through_an_impact(e, v, monkeypatch):
+    """``precision single`` (float32 spring pass, float64 state): through a
+    3D impact at 5% and 20% of c, every interval's positions within 1e-4 of a
+    spacing of the float64 run, the same energy peak and restitution to 1e-5
+    (measured: 2e-7 to 1e-5 l; tools/precision_report.py), both split over
+    two threads with their private float32 sums.  Its forces are float32:
+    the runs are not the same to the bit."""
+    from test_contact import sphere_pair
+    text, l = sphere_pair(8, e=e, v=v)
+    fd, ed, rd, _ = collide(text, "double", monkeypatch, THREADED=0)
+    fs, es, rs, eng = collide(text, "single", monkeypatch, THREADED=0)
+    assert eng.springs.buffers[0].dtype == np.float32 and eng.dm[0].dtype == np.float32
+    assert eng.q.dtype == np.float64
+    assert len(fs) == len(fd)
+    diff = max(float(np.abs(a - b).max()) for a, b in zip(fd, fs)) / l
+    assert 0.0 < diff < 1e-4
+    assert es == pytest.approx(ed, abs=1e-5)
+    assert rs / (2 * v) == pytest.approx(rd / (2 * v), abs=1e-5)
+
+
+def test_single_precision_is_the_numpy_engines():
+    with pytest.raises(ValueError, match="numpy engine"):
+        Simulation(parse(SPHERES), engine="linked", precision="single")
+    with pytest.raises(ValueError, match="unknown precision"):
+        Simulation(parse(SPHERES), engine="numpy", precision="half")

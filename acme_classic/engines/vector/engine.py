@@ -44,8 +44,13 @@ class VectorEngine(Engine):
     name = "numpy"
     BYTES_PER_PARTICLE = 800       # measured on the 60-cell sphere pair (README "Speed and memory")
 
-    def __init__(self, world, observer=NULL):
+    PRECISIONS = ("double", "single")
+
+    def __init__(self, world, observer=NULL, precision="double"):
         super().__init__(world, observer)
+        if precision not in self.PRECISIONS:
+            raise ValueError(f"unknown precision '{precision}' (choose from {', '.join(self.PRECISIONS)})")
+        self.precision = precision          # of the spring pass (``springs``); the state is float64
         dim = world.dim
         self.dim = dim
         dirs = directions(dim, world.diagonal)
@@ -62,7 +67,8 @@ class VectorEngine(Engine):
         layout.link_springs(self)
         expected = [sum(int(self.alive[d][lat.segment].sum()) for d in range(len(self.half))) for lat in self.lattices]
         nd = len(self.half)
-        self.dm = [np.zeros(self.G) for _ in range(nd)] if self.hysteretic else None
+        dm_type = np.float32 if precision == "single" else np.float64
+        self.dm = [np.zeros(self.G, dtype=dm_type) for _ in range(nd)] if self.hysteretic else None
         self.rest = None
         if any(lat.dent > 0 for lat in self.lattices):
             self.rest = [np.zeros(self.G) for _ in range(nd)]

@@ -14,6 +14,15 @@ to the bit with one thread or two, and does not depend on thread timing.
 
 Each force law comes from ``laws`` (``hysteretic_law``, ``thesis_law``,
 ``breaks_array``, ``dents_array``), the array twins of the linked engine's.
+
+``precision single`` (``acme-sim --precision single``; not the default):
+the end-to-end vectors are taken in float64 from the float64 positions and
+rounded to float32, and the lengths, the law, δ_m and the spring forces are
+float32, summed per lattice in float32 and added to the float64
+accelerations once; energies are summed in float64.  Positions, velocities
+and the integration stay float64.  A length then carries a rounding of about
+6·10⁻⁸ of itself, so a spring's δ about 10⁻⁷ l: what that costs the frames is
+measured in the README ("Speed and memory") and ``tests/test_vectorised.py``.
 """
 
 import math
@@ -67,10 +76,27 @@ class SpringPass:
     def __init__(self, eng):
         self.eng = eng
         dim = eng.dim
+        self.single = eng.precision == "single"
+        self.dtype = np.float32 if self.single else np.float64
+        self.tiny = float(np.finfo(np.float32).tiny) if self.single else TINY_DIST
         size = min(CHUNK, eng.G)                  # a small scene needs no bigger scratch
-        self.buffers = [np.empty((5 + dim, size)) for _ in range(2)]
+        self.buffers = [np.empty((5 + dim, size), dtype=self.dtype) for _ in range(2)]
         self.bool_buffers = [np.empty((2, size), dtype=bool) for _ in range(2)]
+        self.sums = {}                            # (worker, lattice offset) -> float32 force sums (single)
         self._pool = None
+
+    def _private(self, worker, lat):
+        """A zeroed per-lattice sum of spring forces for one worker: float64
+        and fresh for a lattice split between the threads, float32 and kept
+        under ``precision single``."""
+        if not self.single:
+            return np.zeros((self.eng.dim, lat.size))
+        acc = self.sums.get((worker, lat.off))
+        if acc is None or acc.shape[1] != lat.size:
+            acc = self.sums[(worker, lat.off)] = np.zeros((self.eng.dim, lat.size), dtype=np.float32)
+        else:
+            acc.fill(0.0)
+        return acc
 
     def run(self, summary):
         """The whole pass: split into jobs, run them, merge their totals.
@@ -133,11 +159,12 @@ class SpringPass:
         buf = self.buffers[worker]
         act = self.bool_buffers[worker][0]
         for lat, rng, dirs, own in job:
-            if own is None:
-                acc, base = eng.a, 0
-            else:                                     # a private sum over this lattice's segment
-                acc = np.zeros((dim, lat.size))
+            private = own is not None or self.single
+            if private:                               # a private sum over this lattice's segment
+                acc = self._private(worker, lat)
                 base = lat.off
+            else:
+                acc, base = eng.a, 0
             end = lat.off + lat.size
             gathered = []                             # (direction, node indices) of sparse chunks
             for d in dirs:
@@ -179,7 +206,7 @@ class SpringPass:
                         acc[c, lo + s - base:hi + s - base] -= f[c]
             if gathered:
                 self._gathered(lat, gathered, acc, base, buf, worker, totals)
-            if own is not None:
+            if private:
                 totals.merges.append((lat, acc))
         return totals
 
@@ -193,11 +220,14 @@ class SpringPass:
         jdx = idx + shifts[dirs]
         n = len(idx)
         if n > buf.shape[1]:
-            buf = np.empty((buf.shape[0], n))
+            buf = np.empty((buf.shape[0], n), dtype=self.dtype)
         diffs = [buf[5 + c, :n] for c in range(dim)]
         for c in range(dim):
-            np.take(q[c], jdx, out=diffs[c])
-            diffs[c] -= q[c][idx]
+            if self.single:                           # the difference in float64, then rounded
+                np.subtract(q[c][jdx], q[c][idx], out=diffs[c])
+            else:
+                np.take(q[c], jdx, out=diffs[c])
+                diffs[c] -= q[c][idx]
         kc, ke, rest0 = (np.asarray(x)[dirs] for x in (lat.kc, lat.ke, lat.rest0))
         dm = np.concatenate([eng.dm[d][i] for d, i in gathered]) if eng.dm is not None else None
         rest = np.concatenate([eng.rest[d][i] for d, i in gathered]) if eng.rest is not None else rest0
@@ -270,12 +300,15 @@ class SpringPass:
             if held is not None:
                 dm[b1] = held
             if np.ndim(ke):                           # Σ T²/(2·k_extn), T = t·m
-                totals.energy += 0.5 * float(np.einsum("i,i,i->", t, t, 1.0 / ke)) / (invm * invm)
+                totals.energy += 0.5 * float(np.einsum("i,i,i->", t, t, 1.0 / ke, dtype=np.float64)) / (invm * invm)
+            elif self.single:                         # a pairwise sum: float32 rounding grows as log n
+                np.multiply(t, t, out=tmp)
+                totals.energy += float(tmp.sum()) / (2.0 * ke * invm * invm)
             else:
                 totals.energy += float(np.einsum("i,i->", t, t)) / (2.0 * ke * invm * invm)
         else:                                         # (5.9)
             laws.thesis_law(delta, kc * invm, ke * invm, t, tmp, b1)
-            totals.energy += 0.5 * float(np.einsum("i,i->", t, delta)) / invm
+            totals.energy += 0.5 * float(np.einsum("i,i->", t, delta, dtype=np.float64)) / invm
         ax = act
         if np.ndim(axial):
             ax = axial if act is None else (axial & act)
@@ -290,8 +323,8 @@ class SpringPass:
             totals.d_max = max(totals.d_max, float(np.max(dist, where=ax, initial=0.0)))
         # Coincident particles (d = 0, so d's components are 0) get no push,
         # as in the linked engine: T/TINY stays finite, times 0.
-        if d_least < TINY_DIST:
-            np.maximum(dist, TINY_DIST, out=dist)
+        if d_least < self.tiny:
+            np.maximum(dist, self.tiny, out=dist)
         np.divide(t, dist, out=t)
         for f in diffs:
             f *= t
