@@ -17,7 +17,12 @@ peak, interpreter included, divided by the particles).
 sphere pair of tests/test_contact.py (radius 30, Y = 10⁴, ±26, e = 0.8) on
 CELLS-cell grids through approach, contact, parting and 0.45 s of flight
 after it, once with ``sleep on`` and once with ``sleep off`` (fresh
-processes): wall time, intervals, peak memory, particles asleep at the end.
+processes): wall time, intervals (and how many of them in contact),
+peak memory, particles asleep at the end.
+
+``--precision single`` times the numpy engine with its float32 spring pass
+(``acme-sim --precision single``) instead, in both modes; ``--precision
+both`` adds its rows after the float64 ones.
 
 The linked engine is slow on big scenes; ``--linked-contact`` limits its
 contact intervals (default 3 on scenes over 100,000 particles).  Ratios
@@ -39,12 +44,12 @@ sys.path.insert(0, ROOT)
 DEFAULT = ["input/figure7_circles.dat", "input/two_spheres_20.dat", "input/two_spheres_60.dat"]
 
 
-def measure(path, engine, contact, late):
+def measure(path, engine, contact, late, precision="double"):
     """Run in a child process: prints one JSON line."""
     from acme_classic.scene import parse_scene
     from acme_classic.simulation import Simulation
     t0 = time.perf_counter()
-    sim = Simulation(parse_scene(path), engine=engine)
+    sim = Simulation(parse_scene(path), engine=engine, precision=precision)
     build = time.perf_counter() - t0
     m = sim.engine.measure()
     out = {"particles": m.particles, "springs": m.springs, "build": build}
@@ -70,7 +75,7 @@ def measure(path, engine, contact, late):
     print(json.dumps(out))
 
 
-def long_run(cells, sleep_mode, flight=0.45):
+def long_run(cells, sleep_mode, precision="double", flight=0.45):
     """Run in a child process: the issue's long run; prints one JSON line."""
     sys.path.insert(0, os.path.join(ROOT, "tests"))
     from helpers import parse
@@ -78,26 +83,31 @@ def long_run(cells, sleep_mode, flight=0.45):
     from acme_classic.simulation import Simulation
     t0 = time.perf_counter()
     text, _ = sphere_pair(cells, e=0.8)
-    sim = Simulation(parse(text), engine="numpy", methods={"sleep": sleep_mode})
-    eng, touched, parted = sim.engine, False, None
+    sim = Simulation(parse(text), engine="numpy", methods={"sleep": sleep_mode}, precision=precision)
+    eng, touched, parted, first = sim.engine, False, None, None
     e0 = eng.energy()
     while parted is None or sim.state.time < parted + flight:
         sim.step()
         pairs = eng.measure().colliding_pairs
+        if pairs and first is None:
+            first = sim.state.step
         touched = touched or pairs > 0
+        if touched and not pairs and parted is None:
+            contact_steps = sim.state.step - first
         if touched and not pairs and parted is None:
             parted = sim.state.time
         if sim.state.time > 5.0:
             break
     m = eng.measure()
     print(json.dumps({"cells": cells, "sleep": sleep_mode, "particles": m.particles, "springs": m.springs,
+                      "precision": precision, "contact_steps": contact_steps,
                       "wall": time.perf_counter() - t0, "steps": sim.state.step, "parted": parted,
                       "end": sim.state.time, "asleep": eng.sleeping_particles(), "energy": eng.energy() / e0,
                       "peak_rss": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024}))
 
 
-def child(path, engine, contact, late):
-    cmd = [sys.executable, os.path.abspath(__file__), "--child", path, engine, str(contact), str(late)]
+def child(path, engine, contact, late, precision="double"):
+    cmd = [sys.executable, os.path.abspath(__file__), "--child", path, engine, str(contact), str(late), precision]
     done = subprocess.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, text=True, check=True)
     return json.loads(done.stdout.strip().splitlines()[-1])
 
@@ -126,27 +136,31 @@ def main(argv=None):
                     help="the numpy engine's rows only (the linked engine needs about half an hour for its "
                     "approach on the 60-cell pair)")
     ap.add_argument("--long", type=int, metavar="CELLS", help="the long run (sleep on and off) on CELLS-cell spheres")
-    ap.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
-    ap.add_argument("--long-child", nargs=2, help=argparse.SUPPRESS)
+    ap.add_argument("--precision", choices=["double", "single", "both"], default="double",
+                    help="the numpy engine's spring pass: double (default), single (float32), or both")
+    ap.add_argument("--child", nargs=5, help=argparse.SUPPRESS)
+    ap.add_argument("--long-child", nargs=3, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
     if args.child:
-        path, engine, contact, late = args.child
-        measure(path, engine, int(contact), int(late))
+        path, engine, contact, late, precision = args.child
+        measure(path, engine, int(contact), int(late), precision)
         return 0
     if args.long_child:
-        long_run(int(args.long_child[0]), args.long_child[1])
+        long_run(int(args.long_child[0]), args.long_child[1], args.long_child[2])
         return 0
+    precisions = ["double", "single"] if args.precision == "both" else [args.precision]
     if args.long:
-        print("| long run | particles | springs | sleep | wall s | intervals | parted at t | end t | asleep at the end "
-              "| energy end/start | peak memory per particle |")
-        print("|---|---|---|---|---|---|---|---|---|---|---|")
-        for mode in ("on", "off"):
-            cmd = [sys.executable, os.path.abspath(__file__), "--long-child", str(args.long), mode]
-            r = json.loads(subprocess.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, text=True,
-                                          check=True).stdout.strip().splitlines()[-1])
-            print(f"| spheres {r['cells']} cells, ±26 | {r['particles']} | {r['springs']} | {mode} | {r['wall']:.1f} | "
-                  f"{r['steps']} | {r['parted']:.3f} | {r['end']:.3f} | {r['asleep']} | {r['energy']:.4f} | "
-                  f"{r['peak_rss'] / r['particles'] / 1024:.2f} KB |", flush=True)
+        print("| long run | particles | springs | precision | sleep | wall s | intervals (in contact) | parted at t "
+              "| end t | asleep at the end | energy end/start | peak memory per particle |")
+        print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+        for precision in precisions:
+            for mode in ("on", "off"):
+                cmd = [sys.executable, os.path.abspath(__file__), "--long-child", str(args.long), mode, precision]
+                r = json.loads(subprocess.run(cmd, cwd=ROOT, stdout=subprocess.PIPE, text=True,
+                                              check=True).stdout.strip().splitlines()[-1])
+                print(f"| spheres {r['cells']} cells, ±26 | {r['particles']} | {r['springs']} | {precision} | {mode} | "
+                      f"{r['wall']:.1f} | {r['steps']} ({r['contact_steps']}) | {r['parted']:.3f} | {r['end']:.3f} | "
+                      f"{r['asleep']} | {r['energy']:.4f} | {r['peak_rss'] / r['particles'] / 1024:.2f} KB |", flush=True)
         return 0
     scenes = args.scene or (DEFAULT[:2] if args.quick else DEFAULT)
     contact = 5 if args.quick else args.contact
@@ -159,27 +173,25 @@ def main(argv=None):
           "| linked/numpy: approach, contact, all affected | peak memory per particle |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for path in scenes:
-        vec = child(path, "numpy", contact, late)
+        vecs = {p: child(path, "numpy", contact, late, p) for p in precisions}
+        first = vecs[precisions[0]]
         n_linked, late_linked = contact, late
-        if vec["particles"] > 100000:
+        if first["particles"] > 100000:
             n_linked = args.linked_contact or 3
             late_linked = min(late, 2)
-        if args.numpy_only:
-            rows = [("numpy", vec)]
-            lin = None
-        else:
-            lin = child(path, "linked", n_linked, late_linked)
-            rows = [("linked", lin), ("numpy", vec)]
+        lin = None if args.numpy_only else child(path, "linked", n_linked, late_linked)
         if lin is not None and n_linked != contact:          # the same intervals for both engines
-            vec_same = child(path, "numpy", n_linked, 0)
-            vec["contact"] = vec_same["contact"]
-            vec["contact_n"] = n_linked
+            for p, vec in vecs.items():
+                vec["contact"] = child(path, "numpy", n_linked, 0, p)["contact"]
+                vec["contact_n"] = n_linked
+        rows = ([("linked", lin)] if lin is not None else []) + \
+            [("numpy" if p == "double" else "numpy, single", vecs[p]) for p in precisions]
         name = os.path.basename(path)
         for label, r in rows:
             ratio = ""
-            if label == "numpy" and lin is not None:
-                ratio = (f"{lin['approach'] / vec['approach']:.0f}x, {lin['contact'] / vec['contact']:.0f}x, "
-                         + (f"{lin['late'] / vec['late']:.0f}x" if "late" in lin and "late" in vec else "-"))
+            if label != "linked" and lin is not None:
+                ratio = (f"{lin['approach'] / r['approach']:.0f}x, {lin['contact'] / r['contact']:.0f}x, "
+                         + (f"{lin['late'] / r['late']:.0f}x" if "late" in lin and "late" in r else "-"))
             late_ms = f"{1000 * r['late']:.1f} ({r['late_n']})" if "late" in r else ""
             late_rate = f"{r['springs'] / r['late']:.3g}" if "late" in r else ""
             print(f"| {name} | {r['particles']} | {r['springs']} | {label} | {r['build']:.1f} | "
