@@ -88,7 +88,7 @@ def long_run(cells, sleep_mode, precision="double", flight=0.45):
     e0 = eng.energy()
     while parted is None or sim.state.time < parted + flight:
         sim.step()
-        pairs = eng.measure().colliding_pairs
+        pairs = len(eng.pairs[0])          # (not measure(): it counts every spring)
         if pairs and first is None:
             first = sim.state.step
         touched = touched or pairs > 0
