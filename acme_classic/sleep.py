@@ -66,23 +66,30 @@ def cross2(omega, r):
 
 def rigid_motion(m, x, v):
     """(c, V, L, I, ω, K_int) of particles of masses m (n,), positions and
-    velocities (n, dim): the rigid part of the motion and what is left."""
+    velocities (n, dim): the rigid part of the motion and what is left.
+    The sums over particles are matrix products (Σ m r rᵀ, Σ m r uᵀ), so
+    a check of a 100,000-particle object costs a few passes over it."""
     M = float(m.sum())
-    c = (m[:, None] * x).sum(0) / M
-    V = (m[:, None] * v).sum(0) / M
+    c = (m @ x) / M
+    V = (m @ v) / M
     r = x - c
     u = v - V
+    mr = r * m[:, None]
+    S = mr.T @ r                      # Σ m r rᵀ
+    A = mr.T @ u                      # Σ m r uᵀ
     if x.shape[1] == 2:
-        L = float((m * (r[:, 0] * u[:, 1] - r[:, 1] * u[:, 0])).sum())
-        I = float((m * (r * r).sum(1)).sum())
+        L = float(A[0, 1] - A[1, 0])
+        I = float(S[0, 0] + S[1, 1])
         omega = L / I if I > 0 else 0.0
         rel = u - cross2(omega, r)
     else:
-        L = (m[:, None] * np.cross(r, u)).sum(0)
-        I = np.eye(3) * float((m * (r * r).sum(1)).sum()) - np.einsum("i,ij,ik->jk", m, r, r)
+        L = np.array([A[1, 2] - A[2, 1], A[2, 0] - A[0, 2], A[0, 1] - A[1, 0]])
+        I = np.eye(3) * float(np.trace(S)) - S
         omega = np.linalg.solve(I, L) if np.linalg.det(I) > 0 else np.zeros(3)
-        rel = u - np.cross(omega, r)
-    k_int = 0.5 * float((m * (rel * rel).sum(1)).sum())
+        wx = np.array([[0.0, -omega[2], omega[1]], [omega[2], 0.0, -omega[0]], [-omega[1], omega[0], 0.0]])
+        rel = u - r @ wx.T                # u − ω × r
+    rel *= rel
+    k_int = 0.5 * float(m @ rel.sum(axis=1))
     return c, V, L, I, omega, k_int
 
 
@@ -90,7 +97,7 @@ def tolerance(obj, M, x):
     """K_tol = ½ M (A·l·ω_f)², ω_f = π c / D, and the window 2·2π/ω_f."""
     l = obj.spacing
     c = l * math.sqrt(obj.material.bumper_comp * obj.n_particles / obj.mass)
-    D = max(float(np.ptp(x, axis=0).max()), l)
+    D = max(max(float(np.ptp(x[:, k])) for k in range(x.shape[1])), l)
     omega_f = math.pi * c / D
     return 0.5 * M * (AMPLITUDE * l * omega_f) ** 2, WINDOW * 2.0 * math.pi / omega_f
 
