@@ -145,3 +145,23 @@ def rod_wave_speed(sim):
     obj = sim.world.objects.head
     m = obj.mass / obj.n_particles
     return obj.spacing * math.sqrt(obj.material.youngs * obj.spacing / m)
+
+
+def collide_frames(text, precision="double", t_max=0.6):
+    """Step a head-on pair (numpy engine, ``sleep off``) through its collision
+    until it parts or t_max: (positions of every interval, largest energy
+    over the start, relative x velocity b − a after, parted, the simulation)."""
+    from acme_classic.simulation import Simulation
+    sim = Simulation(parse(text), engine="numpy", precision=precision, methods={"sleep": "off"})
+    eng = sim.engine
+    e0, emax, touched, pairs, frames = eng.energy(), 0.0, False, 0, []
+    while sim.state.time < t_max:
+        sim.step()
+        emax = max(emax, eng.energy())
+        frames.append(eng.q[:, eng.g_of_pid].copy())
+        pairs = len(eng.pairs[0])
+        touched = touched or pairs > 0
+        if touched and not pairs:
+            break
+    va, vb = (float(np.average(eng.qd[0, eng.g_of_pid[p]])) for p in eng.obj_pids)
+    return frames, emax / e0, vb - va, touched and not pairs, sim

@@ -10,7 +10,7 @@ from acme_classic.engines import make_engine
 from acme_classic.model import build_world
 from acme_classic.simulation import Simulation
 
-from helpers import circle, parse, scene_text
+from helpers import circle, collide_frames, parse, scene_text
 from test_engines import sphere
 
 METHODS = {"integrator": "verlet", "damping": "hysteretic", "timestep": "stable", "springs": "diagonal"}
@@ -77,24 +77,13 @@ def test_threads_and_gathering_do_not_change_the_motion(text, monkeypatch):
 
 
 def collide(text, precision, monkeypatch, **settings):
-    """Step a head-on pair through its collision until it parts: positions
-    of every interval, the largest energy over the start, the restitution."""
+    """``helpers.collide_frames`` with the spring pass's settings patched;
+    the pair must part."""
     for key, value in settings.items():
         monkeypatch.setattr(V, key, value)
-    sim = Simulation(parse(text), engine="numpy", precision=precision, methods={"sleep": "off"})
-    eng = sim.engine
-    e0, emax, touched, frames = eng.energy(), 0.0, False, []
-    while sim.state.time < 0.6:
-        sim.step()
-        emax = max(emax, eng.energy())
-        frames.append(eng.q[:, eng.g_of_pid].copy())
-        pairs = eng.measure().colliding_pairs
-        touched = touched or pairs > 0
-        if touched and not pairs:
-            break
-    assert touched and not pairs
-    va, vb = (float(np.average(eng.qd[0, eng.g_of_pid[p]])) for p in eng.obj_pids)
-    return frames, emax / e0, vb - va, eng
+    frames, e_peak, dv, parted, sim = collide_frames(text, precision)
+    assert parted
+    return frames, e_peak, dv, sim.engine
 
 
 @pytest.mark.parametrize("e, v", [(1.0, 26.0), (0.8, 26.0), (0.8, 106.0)], ids=["e=1 5% c", "e=0.8 5% c", "e=0.8 20% c"])

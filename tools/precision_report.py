@@ -26,7 +26,7 @@ ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 sys.path.insert(0, ROOT)
 sys.path.insert(0, os.path.join(ROOT, "tests"))
 
-from helpers import parse, scene_text   # noqa: E402
+from helpers import collide_frames, parse, scene_text   # noqa: E402
 from test_contact import sphere_pair    # noqa: E402
 
 from acme_classic.simulation import Simulation  # noqa: E402
@@ -47,21 +47,9 @@ def disc_pair(cells, e, v):
 
 
 def run(text, precision, t_max):
-    sim = Simulation(parse(text), engine="numpy", precision=precision, methods={"sleep": "off"})
-    eng = sim.engine
-    e0, emax, touched, frames = eng.energy(), 0.0, False, []
     t0 = time.perf_counter()
-    while sim.state.time < t_max:
-        sim.step()
-        emax = max(emax, eng.energy())
-        frames.append(eng.q[:, eng.g_of_pid].copy())
-        pairs = eng.measure().colliding_pairs
-        touched = touched or pairs > 0
-        if touched and not pairs:
-            break
-    wall = time.perf_counter() - t0
-    va, vb = (float(np.average(eng.qd[0, eng.g_of_pid[p]])) for p in eng.obj_pids)
-    return frames, emax / e0, vb - va, wall, sim.state.step
+    frames, e_peak, dv, _, sim = collide_frames(text, precision, t_max)
+    return frames, e_peak, dv, time.perf_counter() - t0, sim.state.step
 
 
 def main(argv=None):

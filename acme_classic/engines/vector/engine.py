@@ -82,6 +82,7 @@ class VectorEngine(Engine):
                     self.state.cracked.add(lat.obj.body)
                     self.bridge.check.newly_cracked.add(lat.obj.body)   # its overlaps store nothing
         self.gravity = np.array(world.gravity, dtype=np.float64)
+        self._scratch_buf = np.empty((dim, max((lat.size for lat in self.lattices), default=0)))
         self.springs = SpringPass(self)
         self.objects_changed()
         self.contacts = Contacts(self)
@@ -185,10 +186,7 @@ class VectorEngine(Engine):
     # -- the interval ------------------------------------------------------------
     def _scratch(self, lat):
         """A (dim, size) float scratch array for a lattice's segment (reused)."""
-        buf = getattr(self, "_scratch_buf", None)
-        if buf is None or buf.shape[1] < lat.size:
-            buf = self._scratch_buf = np.empty((self.dim, max(lat.size for lat in self.lattices)))
-        return buf[:, :lat.size]
+        return self._scratch_buf[:, :lat.size]
 
     def _update(self, dt, kick):
         half = 0.5 * dt * dt

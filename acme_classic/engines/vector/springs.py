@@ -19,7 +19,8 @@ Each force law comes from ``laws`` (``hysteretic_law``, ``thesis_law``,
 the end-to-end vectors are taken in float64 from the float64 positions and
 rounded to float32, and the lengths, the law, δ_m and the spring forces are
 float32, summed per lattice in float32 and added to the float64
-accelerations once; energies are summed in float64.  Positions, velocities
+accelerations once; energies are summed pairwise (float32 rounding then
+grows as log n) or, per spring constant, in float64.  Positions, velocities
 and the integration stay float64.  A length then carries a rounding of about
 6·10⁻⁸ of itself, so a spring's δ about 10⁻⁷ l: what that costs the frames is
 measured in the README ("Speed and memory") and ``tests/test_vectorised.py``.
