@@ -1,4 +1,5 @@
-"""shapes/ (ch. 2, Table I types 3-5): meshes from edge lists and face lists."""
+"""shapes/ (ch. 2, Table I types 2-5): meshes from edge lists and face lists,
+NURBS, and polygons (and mesh faces) whose edges must not cross."""
 
 import math
 
@@ -6,9 +7,10 @@ import pytest
 
 from acme_classic.cli import sim_main
 from acme_classic.creation import UNDEFINED, make_grid
+from acme_classic.errors import SceneError
 
 from cutter_shapes import CIRCLE_CTRL, KNOTS_9, nurbs_sphere
-from helpers import parse
+from helpers import parse, scene_text
 
 CUBE_VERTS = ["10 10 10", "20 10 10", "20 20 10", "10 20 10", "10 10 20", "20 10 20", "20 20 20", "10 20 20"]
 CUBE_FACES = ["1 2 3 4", "5 6 7 8", "1 2 6 5", "2 3 7 6", "3 4 8 7", "4 1 5 8"]
@@ -172,3 +174,31 @@ def test_malformed_mesh_or_nurbs_is_a_file_line_error(tmp_path, capsys, name, te
     err = capsys.readouterr().err.strip()
     assert rc == 2 and err.startswith(f"{path}:{line}: ") and words in err, err
     assert len(err.splitlines()) == 1
+
+
+def test_a_polygon_whose_edges_cross_is_refused_naming_the_edges_and_the_point(tmp_path, capsys):
+    """A bow tie, (5,5) (15,15) (15,5) (5,15), is not a zero-area polygon: its edges cross."""
+    from acme_classic.cli import sim_main
+    bow = {"name": "bow", "type": "polygon", "mass": 1, "youngs": 10, "restitution": 1, "cells": 10,
+           "vertex": ["5 5", "15 15", "15 5", "5 15"]}
+    scene = tmp_path / "scene.dat"
+    scene.write_text(scene_text([bow]))
+    assert sim_main([str(scene), "-o", str(tmp_path / "out"), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == (f"{scene}:8: object 'bow': the polygon's edges 1-2 and 3-4 cross at (10, 10) (vertices numbered "
+                   "from 1 in the order given): a polygon's edges must not cross")
+    line = dict(bow, vertex=["5 5", "10 10", "15 15"])
+    scene.write_text(scene_text([line]))
+    assert sim_main([str(scene), "-o", str(tmp_path / "out"), "--quiet"]) == 2
+    assert "zero area (its vertices are on one line)" in capsys.readouterr().err
+
+
+def test_a_mesh_face_whose_edges_cross_is_refused():
+    """A closed pyramid whose square base is given as a bow tie."""
+    faces = ["1 2 4 3", "1 2 5", "2 4 5", "4 3 5", "3 1 5"]
+    mesh = {"name": "m", "type": "mesh", "mass": 1, "youngs": 10, "restitution": 1, "cells": 6,
+            "vertex": ["0 0 0", "1 0 0", "1 1 0", "0 1 0", "0.5 0.5 1"], "face": faces}
+    with pytest.raises(SceneError) as info:
+        parse(scene_text([mesh], dim=3))
+    assert "mesh polygon 1's edges 2-4 and 3-1 cross at (0.5, 0.5, 0)" in str(info.value)
+    parse(scene_text([dict(mesh, face=["1 2 3 4", "1 2 5", "2 3 5", "3 4 5", "4 1 5"])], dim=3))   # the square: fine

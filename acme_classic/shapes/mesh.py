@@ -24,6 +24,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from . import polygon as _polygon
+
 
 @dataclass
 class Vertex:
@@ -113,9 +115,10 @@ def assemble(rd, obj, shape):
         if key in uses:
             rd.fail(e.line, f"edge {e.v1}-{e.v2} is listed twice (first at line {uses[key]})")
         uses[key] = e.line
+    points = {v.number: v.point for v in vertices}
     for poly in polygons.values():
         poly.loop = _loop(rd, poly)
-    points = {v.number: v.point for v in vertices}
+        _check_simple(rd, obj, poly, points)
     tris = []
     for poly in sorted(polygons.values(), key=lambda p: p.number):
         loop = [points[v] for v in poly.loop]
@@ -151,6 +154,33 @@ def _loop(rd, poly):
     if len(loop) != len(adjacent):
         rd.fail(poly.edges[0].line, f"polygon {poly.number}'s edges form more than one loop")
     return loop
+
+
+def _check_simple(rd, obj, poly, points):
+    """A polygon of four or more vertices whose edges cross (seen in its own
+    plane: the projection that drops the axis its normal is closest to) is
+    an error naming the two edges and the point (Newell's normal would
+    vanish for a bow tie, whose two halves cancel, so the plane is the
+    points' least-squares plane)."""
+    if len(poly.loop) < 4:
+        return
+    loop = [points[v] for v in poly.loop]
+    centred = np.array(loop) - np.mean(loop, axis=0)
+    normal = np.linalg.eigh(centred.T @ centred)[1][:, 0]    # the plane's normal: least spread
+    drop = int(np.argmax(np.abs(normal)))
+    keep = [a for a in range(3) if a != drop]
+    flat = [(p[keep[0]], p[keep[1]]) for p in loop]
+    hit = _polygon.crossing_edges(flat)
+    if hit is None:
+        return
+    i, j, point = hit
+    a, b = loop[i], loop[(i + 1) % len(loop)]
+    span = b[keep[0]] - a[keep[0]] if abs(b[keep[0]] - a[keep[0]]) > abs(b[keep[1]] - a[keep[1]]) else None
+    t = (point[0] - a[keep[0]]) / span if span else (point[1] - a[keep[1]]) / (b[keep[1]] - a[keep[1]])
+    where = tuple(a[c] + t * (b[c] - a[c]) for c in range(3))
+    text = _polygon.describe_crossing(loop, poly.loop, (i, j, where))
+    rd.fail(poly.edges[0].line, f"object '{obj.name}': mesh polygon {poly.number}'s {text}: a polygon's edges "
+            f"must not cross")
 
 
 def bounds(shape):
