@@ -30,7 +30,7 @@ import time
 
 import numpy as np
 
-from .frames import FrameError, frame_progress, list_frames, read_frame, run_frame_tool
+from .frames import FrameError, atomic, check_names, frame_progress, list_frames, read_run, run_frame_tool
 
 try:
     from PIL import Image, ImageDraw
@@ -217,7 +217,20 @@ class Renderer:
         image = Image.fromarray(buf.reshape(height, width, 3), "RGB")
         draw = ImageDraw.Draw(image)
         draw.text((6, 3), f"frame {frame.number}   t = {frame.time:.5g}", fill=CAPTION)
+        if self.colour_by == "class":
+            self._draw_key(draw)
         return image
+
+    def _draw_key(self, draw):
+        """The class colours' key, top right: a swatch and the thesis's name per class."""
+        width = self.size[0]
+        size, line = 8, 11
+        longest = max(len(name) for name, _ in CLASS_COLOURS.values())
+        left = width - 12 - size - 4 - 6 * longest
+        for row, (name, rgb) in enumerate(CLASS_COLOURS.values()):
+            y = 3 + row * line
+            draw.rectangle([left, y + 1, left + size, y + 1 + size], fill=rgb)
+            draw.text((left + size + 4, y), name, fill=CAPTION)
 
     def _draw_box(self, draw):
         proj = self.proj
@@ -240,15 +253,9 @@ def _parse_size(text):
     return w, h
 
 
-def _positive(text):
-    value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
-    return value
-
-
 def parser():
-    ap = argparse.ArgumentParser(
+    from .cli import Parser, positive
+    ap = Parser(
         prog="acme-animate", description="Animate the frame files of an acme-sim run with Pillow: an animated "
         "GIF (and with --png one PNG per frame) showing the scene box and every particle in its object's colour.",
         epilog="examples:\n  acme-animate frames/\n  acme-animate out/spheres --view iso --size 800x600 --png\n",
@@ -256,7 +263,7 @@ def parser():
     ap.add_argument("folder", metavar="DIR", help="folder of frameNNNN.txt files")
     ap.add_argument("-o", "--output", metavar="FILE", help="GIF to write (default DIR/animation.gif)")
     ap.add_argument("--size", type=_parse_size, default=(512, 512), metavar="WxH", help="image size (default 512x512)")
-    ap.add_argument("--fps", type=_positive, metavar="N",
+    ap.add_argument("--fps", type=positive, metavar="N",
                     help="frames per second (default: real time from the frames' simulated times, 2-50 fps)")
     ap.add_argument("--view", choices=["xy", "xz", "yz", "iso"], default="xy", help="projection of a 3D scene")
     ap.add_argument("--png", action="store_true", help="also write DIR/frameNNNN.png for every frame")
@@ -283,27 +290,32 @@ def animate(folder, output=None, size=(512, 512), fps=None, view="xy", png=False
     if not paths:
         raise FrameError(folder, None, "no frame files (frameNNNN.txt) in this folder" if os.path.isdir(folder)
                          else "no such folder")
-    output = output or os.path.join(folder, "animation.gif")
+    check_names(paths)
+    output = output_path(folder, output)
     renderer = None
     images, times = [], []
     start = time.monotonic()
-    for count, path in enumerate(paths, start=1):
-        frame = read_frame(path)
+    for count, frame in enumerate(read_run(paths), start=1):
         if renderer is None:
             renderer = Renderer(frame, size, view, colour_by)
         image = renderer.draw(frame)
         if png:
-            image.save(os.path.splitext(path)[0] + ".png")
+            with atomic(os.path.splitext(frame.path)[0] + ".png", "wb") as handle:
+                image.save(handle, format="PNG")
         images.append(image.quantize(colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE))
         times.append(frame.time)
         if progress:
             progress(count, len(paths), time.monotonic() - start)
     durations = _durations(times, fps)
-    tmp = os.path.join(os.path.dirname(os.path.abspath(output)), f".{os.path.basename(output)}.tmp")
-    images[0].save(tmp, format="GIF", save_all=True, append_images=images[1:], duration=durations,
-                   loop=0, disposal=1, optimize=False)
-    os.replace(tmp, output)
+    with atomic(output, "wb") as handle:
+        images[0].save(handle, format="GIF", save_all=True, append_images=images[1:], duration=durations,
+                       loop=0, disposal=1, optimize=False)
     return output, len(images)
+
+
+def output_path(folder, output=None):
+    """The GIF to write: ``output``, or ``DIR/animation.gif``."""
+    return output or os.path.join(folder, "animation.gif")
 
 
 def main(argv=None):
@@ -312,7 +324,7 @@ def main(argv=None):
     return run_frame_tool(
         "acme-animate",
         lambda: animate(args.folder, args.output, args.size, args.fps, args.view, args.png, progress, args.colour_by),
-        args.output or "the animation", lambda done: f"{done[1]} frames -> {done[0]}")
+        output_path(args.folder, args.output), lambda done: f"{done[1]} frames -> {done[0]}")
 
 
 if __name__ == "__main__":

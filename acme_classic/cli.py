@@ -11,8 +11,8 @@ import os
 import re
 import sys
 
-from .errors import OptionError, SceneError, UnstableError
-from .frames import STATS_NAME, list_frames
+from .errors import OptionError, SceneError, UnstableError, suggest
+from .frames import CHECKPOINT_NAME, FRAME_RE, PIECES_NAME, STATS_NAME
 from . import methods
 from .methods import METHODS
 from .scene import parse_scene
@@ -31,18 +31,63 @@ that method.  Scene, frame and stats formats: docs/FORMATS.md.
 """
 
 
-def _positive_int(text):
-    value = int(text)
-    if value < 1:
-        raise argparse.ArgumentTypeError(f"must be at least 1, got {text}")
+class Parser(argparse.ArgumentParser):
+    """argparse with errors as one line in the user's words (``acme-sim:
+    --frames must be a whole number ≥ 1, got 'abc'``), no usage dump, and the
+    nearest known option or choice suggested for a misspelt one."""
+
+    def error(self, message):
+        self.exit(2, f"{self.prog}: {self.reword(message)}\n")
+
+    def options(self):
+        return [o for action in self._actions for o in action.option_strings if o.startswith("--")]
+
+    def reword(self, message):
+        m = re.match(r"argument (\S+): (.*)$", message, re.S)
+        if m:
+            names, rest = m.groups()
+            name = max(names.split("/"), key=len)
+            choice = re.match(r"invalid choice: '?([^']*?)'? \(choose from (.*)\)$", rest, re.S)
+            if choice:
+                given, options = choice.group(1), [o.strip(" '\"") for o in choice.group(2).split(",")]
+                return f"{name} must be one of {', '.join(options)}, got '{given}'" + suggest(given, options)
+            return f"{name} {rest}"
+        m = re.match(r"unrecognized arguments: (.*)$", message, re.S)
+        if m:
+            word = m.group(1).split()[0]
+            if word.startswith("-"):
+                return f"unknown option '{word}'" + suggest(word.split("=")[0], self.options()) + \
+                    f" ({self.prog} --help lists them)"
+            return f"unexpected argument '{word}' ({self.prog} --help for usage)"
+        return f"{message} ({self.prog} --help for usage)"
+
+
+def whole(minimum=1):
+    """An argparse type: a whole number ≥ ``minimum``."""
+    def parse(text):
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or value < minimum:
+            raise argparse.ArgumentTypeError(f"must be a whole number ≥ {minimum}, got '{text}'")
+        return value
+    return parse
+
+
+def positive(text):
+    """An argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = None
+    if value is None or not 0 < value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a number > 0, got '{text}'")
     return value
 
 
-def _positive_float(text):
-    value = float(text)
-    if not value > 0 or value != value or value == float("inf"):
-        raise argparse.ArgumentTypeError(f"must be a positive number, got {text}")
-    return value
+_positive_int = whole(1)
+_positive_float = positive
 
 
 def _trace_option(name):
@@ -57,7 +102,7 @@ def _trace_option(name):
 
 
 def sim_parser():
-    ap = argparse.ArgumentParser(
+    ap = Parser(
         prog="acme-sim", description="Simulate an ACME scene (Younkin 1991): objects as particle lattices "
         "joined by springs, colliding, denting and breaking.  Writes one frame file per stored frame "
         "and stats.csv.", epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -83,7 +128,7 @@ def sim_parser():
                     "forces, chain, or all (several: grid,timestep); follows the linked engine")
     ap.add_argument("--trace-steps", metavar="FIRST[:LAST]", type=_trace_option("parse_steps"), default=(0, float("inf")),
                     help="trace the evaluations of these steps only (0 = before the first interval)")
-    ap.add_argument("--particle", metavar="ID", type=int,
+    ap.add_argument("--particle", metavar="ID", type=whole(0),
                     help="the particle whose forces --trace forces prints (default: the first colliding one)")
     ap.add_argument("--frame-data", choices=["positions", "full"], default="positions",
                     help="positions (the thesis's frame, the default) or full: each particle's velocity and class too, after "
@@ -103,6 +148,42 @@ def derived_files(folder):
         return []
     return [os.path.join(folder, n) for n in sorted(names)
             if n == "animation.gif" or re.fullmatch(r"frame\d{4,}\.png", n)]
+
+
+def _clear_output(folder, force):
+    """Make ``folder`` ready for a run: refuse one that holds frames without
+    ``force``, with it remove the old run's files (``run_files``).  Returns
+    the refusal's message, or None.  Nothing is removed unless everything
+    can be: a folder that cannot be written is refused as it is."""
+    old = run_files(folder)
+    if not old:
+        if os.path.exists(folder) and not os.path.isdir(folder):
+            return f"cannot write frames to {folder}: it is a file, not a folder"
+        return None
+    frames = [p for p in old if FRAME_RE.match(os.path.basename(p))]
+    if not force:
+        return (f"{folder} already holds {len(frames)} frame file(s); use --force to replace them, "
+                f"or -o to choose another folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"cannot replace the frames in {folder}: {os.strerror(13)} (the folder is not writable)"
+    for path in old:
+        try:
+            os.remove(path)
+        except OSError as exc:
+            return f"cannot remove {path}: {exc.strerror or exc}"
+    return None
+
+
+def run_files(folder):
+    """What a run (and acme-animate after it) left in ``folder``: frame files,
+    ``stats.csv``, ``pieces.csv``, the checkpoint, ``animation.gif`` and
+    ``frameNNNN.png``.  Anything else there is the user's and stays."""
+    try:
+        names = sorted(os.listdir(folder))
+    except OSError:
+        return []
+    keep = {STATS_NAME, PIECES_NAME, CHECKPOINT_NAME}
+    return [os.path.join(folder, n) for n in names if FRAME_RE.match(n) or n in keep] + derived_files(folder)
 
 
 def _err(message):
@@ -148,15 +229,10 @@ def _sim_main(argv):
         _err(str(exc))
         return 2
     folder = args.output
-    existing = list_frames(folder)
-    stats_path = os.path.join(folder, STATS_NAME)
-    if existing or os.path.exists(stats_path):
-        if not args.force:
-            _err(f"{folder} already holds {len(existing)} frame file(s); use --force to replace them, "
-                 f"or -o to choose another folder")
-            return 2
-        for path in existing + ([stats_path] if os.path.exists(stats_path) else []) + derived_files(folder):
-            os.remove(path)
+    refused = _clear_output(folder, args.force)
+    if refused:
+        _err(refused)
+        return 2
     progress = None if args.quiet else Progress(sim.frames)
 
     def warn(message):
@@ -176,7 +252,8 @@ def _sim_main(argv):
         _err(f"interrupted at step {sim.state.step}; the frames written so far are whole, in {folder}")
         return 130
     except OSError as exc:
-        _err(f"cannot write frames to {folder}: {exc.strerror or exc}")
+        _err(f"cannot write {exc.filename or folder}: {exc.strerror or exc}; the frames written so far are whole, "
+             f"in {folder}")
         return 2
     try:
         m = sim.methods
@@ -188,6 +265,30 @@ def _sim_main(argv):
     except BrokenPipeError:
         pass
     return 0
+
+
+def animate_main(argv=None):
+    """``acme-animate DIR``: the frames as an animated GIF (``animate``)."""
+    from .animate import main
+    return main(argv)
+
+
+def export_main(argv=None):
+    """``acme-export DIR``: the frames for OVITO, ASE, VMD or ParaView (``export``)."""
+    from .export import main
+    return main(argv)
+
+
+def sweep_main(argv=None):
+    """``acme-sweep SCENE --vary ...``: many runs on Dask (``sweep``)."""
+    from .sweep import main
+    return main(argv)
+
+
+def edit_main(argv=None):
+    """``acme-edit [SCENE]``: the scene editor in the browser (``edit``)."""
+    from .edit import main
+    return main(argv)
 
 
 if __name__ == "__main__":

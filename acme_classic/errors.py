@@ -9,6 +9,15 @@ and the command exits with status 2 before anything is written.
 """
 
 
+import difflib
+
+
+def suggest(word, known):
+    """``; did you mean 'velocity'?`` for the nearest of ``known``, or ''."""
+    near = difflib.get_close_matches(word.lower(), sorted(known), n=1, cutoff=0.6)
+    return f"; did you mean '{near[0]}'?" if near else ""
+
+
 class SceneError(Exception):
     """Bad scene input at ``path:line``."""
 

@@ -42,7 +42,7 @@ import numpy as np
 
 from .classes import (AFFECTED_INTERIOR, AFFECTED_INTERIOR_TEMP, AFFECTED_PERIPHERAL, AFFECTED_PERIPHERAL_TEMP,
                       COLLIDING, COLLIDING_INTERIOR, INTERIOR, PERIPHERAL)
-from .frames import FRAME_RE, FrameError, frame_progress, list_frames, read_frame, run_frame_tool
+from .frames import FrameError, check_names, frame_number, frame_progress, list_frames, read_run, run_frame_tool
 
 FORMATS = ("xyz", "vtk")
 
@@ -73,10 +73,6 @@ def parse_range(text):
     if first is not None and last is not None and last < first:
         raise ExportError(f"--frames {text}: the last frame comes before the first")
     return first, last
-
-
-def frame_number(path):
-    return int(FRAME_RE.match(os.path.basename(path)).group(1))
 
 
 def select(paths, frames):
@@ -208,17 +204,9 @@ def pvd(entries):
 
 
 def _frames(paths, progress, start):
-    """The frames of ``paths`` read one at a time, each checked against the
-    first (dimension, columns); progress after each is written."""
-    first = None
-    for count, path in enumerate(paths, start=1):
-        frame = read_frame(path)
-        first = first or frame
-        if frame.dim != first.dim:
-            raise FrameError(frame.path, 5, f"a {frame.dim}D frame among {first.dim}D ones ({first.path})")
-        if frame.full != first.full:
-            raise FrameError(frame.path, 1, f"{'with' if frame.full else 'without'} --frame-data full columns, "
-                             f"unlike {os.path.basename(first.path)}: make every frame of the folder in one run")
+    """The frames of ``paths`` read one at a time and checked to be one run's
+    (``frames.read_run``); progress after each is written."""
+    for count, frame in enumerate(read_run(paths), start=1):
         yield frame
         if progress:
             progress(count, len(paths), time.monotonic() - start)
@@ -232,6 +220,7 @@ def export(folder, output=None, fmt="xyz", frames=None, progress=None):
     if not paths:
         raise FrameError(folder, None, "no frame files (frameNNNN.txt) in this folder" if os.path.isdir(folder)
                          else "no such folder")
+    check_names(paths)
     chosen = select(paths, frames)
     if not chosen:
         raise ExportError(f"--frames selects none of the {len(paths)} frames "
@@ -293,7 +282,8 @@ def _export_vtk(paths, output, progress, start):
 
 def parser():
     import argparse
-    ap = argparse.ArgumentParser(
+    from .cli import Parser
+    ap = Parser(
         prog="acme-export", description="Convert the frame files of an acme-sim run for OVITO, ParaView, ASE or "
         "VMD: one extended-XYZ file with every frame (xyz), or one VTK PolyData file per frame and a .pvd "
         "collection (vtk).  Velocities and classes are exported when the frames were made with "
@@ -325,7 +315,8 @@ def main(argv=None):
         what = "positions, velocities, classes" if full else "positions (no --frame-data full: no velocities or classes)"
         return f"{n} frames -> {out}  [{what}]"
 
-    return run_frame_tool("acme-export", action, args.output or "the export", summary, errors=(ExportError,))
+    target = args.output or os.path.join(args.folder, "export.xyz" if args.format == "xyz" else "export.pvd")
+    return run_frame_tool("acme-export", action, target, summary, errors=(ExportError,))
 
 
 if __name__ == "__main__":

@@ -38,8 +38,12 @@ for separation (the chain algorithm of Figure 6) and redefining an object.
   every time the queue is exhausted it holds one piece; the next queue
   starts from another particle of the old object.  The old object leaves the
   object list and its voxel lists; each piece goes in as a whole object
-  named ``NAME.1``, ``NAME.2``, … in the order found, keeping the colour and
-  material.
+  named ``ROOT.K``, ROOT the scene object it came from and K counting up
+  over the run (the first split of ``a`` gives ``a.1``, ``a.2``; when ``a.1``
+  breaks later its pieces are ``a.3``, ``a.4`` …), keeping the colour and
+  material, so names stay short however often a piece breaks again.  Each
+  piece is logged (``RunState.pieces``: name, parent, step, time, particle
+  count), which ``pieces.csv`` records.
 
 Deviation (``separation full``, the default): the thesis reclassifies two
 disconnected interior particles as peripheral "if both ... are attached to
@@ -206,9 +210,12 @@ def find_pieces(obj):
     return pieces
 
 
-def redefine(world, obj, pieces, freed=None):
+def redefine(world, obj, pieces, freed=None, state=None, when=(0, 0.0)):
     """Replace ``obj`` in the object list by one object per piece.  ``freed``
-    (a dict) gets each particle's old object id and peripheral-ness."""
+    (a dict) gets each particle's old object id and peripheral-ness.  The
+    pieces are named ``ROOT.K`` from ``state``'s count of ROOT's pieces
+    (``RunState.piece_count``; without a state K counts from 1) and logged
+    in ``state.pieces`` with ``when`` = (step, time)."""
     if freed is not None:
         for p in obj.particles():
             freed.setdefault(p.id, (obj.id, peripheral(p.cls)))
@@ -216,11 +223,15 @@ def redefine(world, obj, pieces, freed=None):
     after = obj.prev
     world.objects.remove(obj)
     pmass = obj.mass / obj.n_particles
+    root = obj.spec.name
     made = []
     for number, particles in enumerate(pieces, start=1):
         piece = SimObject.__new__(SimObject)
         piece.__dict__.update(obj.__dict__)
-        piece.name = f"{obj.name}.{number}"
+        if state is not None:
+            state.piece_count[root] = number = state.piece_count.get(root, 0) + 1
+            state.pieces.append((f"{root}.{number}", obj.name, when[0], when[1], len(particles)))
+        piece.name = f"{root}.{number}"
         piece.id = world.next_oid
         world.next_oid += 1
         piece.prev = piece.next = piece.head = piece.tail = None
@@ -242,9 +253,10 @@ def redefine(world, obj, pieces, freed=None):
     return made
 
 
-def separate_broken_objects(world, check, observer=NULL):
-    """Test every flagged object for separation and redefine those that broke.
-    Returns the pieces made (new objects), in object-list order."""
+def separate_broken_objects(world, check, observer=NULL, when=(0, 0.0)):
+    """Test every flagged object for separation and redefine those that broke,
+    ``when`` = (step, time) of the interval that broke them.  Returns the
+    pieces made (new objects), in object-list order."""
     made = []
     thesis = world.methods["separation"] == "thesis"
     for obj in check.take_pending():
@@ -255,7 +267,7 @@ def separate_broken_objects(world, check, observer=NULL):
         count, _ = chain_count(obj, observer.chain_start(obj, broken), thesis)
         pieces = None
         if count < obj.n_peripheral:          # fewer reached than exist: broken
-            pieces = redefine(world, obj, find_pieces(obj), check.freed)
+            pieces = redefine(world, obj, find_pieces(obj), check.freed, check.state, when)
             made += pieces
         observer.chain_end(obj, count, pieces)
     return made

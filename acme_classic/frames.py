@@ -50,7 +50,10 @@ STATS_NAME = "stats.csv"
 BLOCK = 8192         # particles formatted at a time
 STATS_COLUMNS = ("frame", "step", "time", "dt", "kinetic", "potential", "momentum_x", "momentum_y",
                  "momentum_z", "objects", "particles", "springs", "broken", "dented",
-                 "colliding_pairs", "affected", "sleeping")
+                 "colliding_pairs", "affected", "sleeping", "dropped")
+PIECES_NAME = "pieces.csv"
+CHECKPOINT_NAME = "checkpoint.npz"    # the run's state at its last frame (``checkpoint``)
+PIECES_COLUMNS = ("piece", "parent", "step", "time", "particles")
 
 
 def frame_progress(prog, quiet=False):
@@ -79,7 +82,8 @@ def run_frame_tool(prog, action, target, summary, errors=()):
         sys.stderr.write(f"{prog}: {exc}\n")
         return 2
     except OSError as exc:
-        sys.stderr.write(f"{prog}: cannot write {target}: {exc.strerror or exc}\n")
+        where = _final_name(exc.filename) if exc.filename else target
+        sys.stderr.write(f"{prog}: cannot write {where}: {exc.strerror or exc}\n")
         return 2
     except KeyboardInterrupt:
         sys.stderr.write(f"{prog}: interrupted\n")
@@ -89,6 +93,14 @@ def run_frame_tool(prog, action, target, summary, errors=()):
     except BrokenPipeError:
         pass
     return 0
+
+
+def _final_name(path):
+    """The file a temporary ``.NAME.tmp`` (``atomic``) stands for."""
+    folder, name = os.path.split(path)
+    if name.startswith(".") and name.endswith(".tmp"):
+        return os.path.join(folder, name[1:-4])
+    return path
 
 
 class FrameError(Exception):
@@ -106,13 +118,19 @@ def frame_name(number, total):
 
 
 @contextlib.contextmanager
-def _atomic(path):
-    """A file to write that appears at ``path`` whole, or not at all."""
+def atomic(path, mode="w", encoding="ascii"):
+    """A file to write that appears at ``path`` whole, or not at all (a
+    failed write leaves neither the file nor its temporary behind)."""
     folder, name = os.path.split(path)
     tmp = os.path.join(folder, f".{name}.tmp")
-    with open(tmp, "w", encoding="ascii") as handle:
-        yield handle
-    os.replace(tmp, path)
+    try:
+        with open(tmp, mode, encoding=None if "b" in mode else encoding) as handle:
+            yield handle
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.remove(tmp)
+        raise
 
 
 def format_positions(positions, extra=None):
@@ -140,7 +158,7 @@ def write_frame(path, number, step, time, lo, hi, objects, full=False):
     if full:
         axes = "xyz"[:dim]
         magic += " # columns " + " ".join(axes) + " # " + " ".join("v" + a for a in axes) + " class"
-    with _atomic(path) as handle:
+    with atomic(path) as handle:
         handle.write(f"{magic}\nframe {number}\nstep {step}\ntime {time:.12g}\n"
                      + "extents " + " ".join(f"{x:.12g}" for x in (*lo, *hi)) + "\n"
                      + f"objects {len(objects)}\n")
@@ -166,21 +184,39 @@ def list_frames(folder):
     return [os.path.join(folder, name) for _, name in sorted(found)]
 
 
-class StatsWriter:
-    """Accumulates ``stats.csv`` rows and rewrites the file atomically."""
+def csv_line(values):
+    """One CSV line: whole numbers as they are, floats to 10 digits, text as it is."""
+    return ",".join(str(v) if isinstance(v, (int, np.integer, str)) else f"{v:.10g}" for v in values)
 
-    def __init__(self, folder):
-        self.path = os.path.join(folder, STATS_NAME)
-        self.rows = [",".join(STATS_COLUMNS)]
+
+class TableWriter:
+    """Accumulates the rows of a CSV table (``stats.csv``, ``pieces.csv``)
+    and rewrites the file atomically with every row so far."""
+
+    def __init__(self, folder, name, columns, rows=()):
+        self.path = os.path.join(folder, name)
+        self.columns = columns
+        self.rows = [",".join(columns), *rows]
 
     def add(self, row):
-        values = []
-        for key in STATS_COLUMNS:
-            v = row[key]
-            values.append(str(v) if isinstance(v, (int, np.integer)) else f"{v:.10g}")
-        self.rows.append(",".join(values))
-        with _atomic(self.path) as handle:
+        """Append a row (a dict by column, or a sequence in column order) and rewrite."""
+        values = [row[key] for key in self.columns] if isinstance(row, dict) else list(row)
+        self.rows.append(csv_line(values))
+        self.write()
+
+    def write(self):
+        with atomic(self.path) as handle:
             handle.write("\n".join(self.rows) + "\n")
+
+
+def stats_writer(folder, rows=()):
+    """The writer of ``stats.csv`` (SPEC §3)."""
+    return TableWriter(folder, STATS_NAME, STATS_COLUMNS, rows)
+
+
+def pieces_writer(folder, rows=()):
+    """The writer of ``pieces.csv``: a row per piece when it appears (SPEC §2)."""
+    return TableWriter(folder, PIECES_NAME, PIECES_COLUMNS, rows)
 
 
 def read_stats(folder):
@@ -281,6 +317,56 @@ def read_frame(path):
         objects.append((words[1], color, arr))
     return Frame(path, number, step, time, tuple(ext[:dim]), tuple(ext[dim:]), objects,
                  velocities if full else None, classes if full else None)
+
+
+def frame_number(path):
+    """The frame number a frame file's name gives."""
+    return int(FRAME_RE.match(os.path.basename(path)).group(1))
+
+
+def check_names(paths):
+    """The frame files of a folder (``list_frames``) must be numbered 0, 1,
+    2 … without gaps: one run's frames.  Raises FrameError naming the first
+    file that breaks the run."""
+    for expected, path in enumerate(paths):
+        number = frame_number(path)
+        if number != expected:
+            after = f"after {os.path.basename(paths[expected - 1])}" if expected else "as the first frame"
+            raise FrameError(path, None, f"frame {number} {after}: the frames of one run are numbered 0, 1, 2 … "
+                             f"(frames missing, or files of two runs in one folder)")
+
+
+def read_run(paths):
+    """The frames of ``paths`` read one at a time (``read_frame``), each
+    checked to continue the one before it: its number is its file name's and
+    the one before plus one, its time later, its dimension, extents and
+    columns the same.  Raises FrameError naming the first file that does not
+    (frames of two runs in one folder, say)."""
+    prev = None
+    for path in paths:
+        frame = read_frame(path)
+        if frame.number != frame_number(path):
+            raise FrameError(path, 2, f"says frame {frame.number}, but its name says frame {frame_number(path)}")
+        if prev is not None:
+            _check_continues(prev, frame)
+        yield frame
+        prev = frame
+
+
+def _check_continues(prev, frame):
+    before = os.path.basename(prev.path)
+    if frame.number != prev.number + 1:
+        raise FrameError(frame.path, 2, f"frame {frame.number} follows frame {prev.number} ({before}): frames are "
+                         f"missing, or the folder holds two runs")
+    if not frame.time > prev.time:
+        raise FrameError(frame.path, 4, f"time {frame.time:.12g} is not after {prev.time:.12g} in {before}: the "
+                         f"folder holds frames of two runs")
+    if (frame.lo, frame.hi) != (prev.lo, prev.hi):
+        what = f"a {frame.dim}D frame among {prev.dim}D ones" if frame.dim != prev.dim else "other extents"
+        raise FrameError(frame.path, 5, f"{what} than {before}: the folder holds frames of two runs")
+    if frame.full != prev.full:
+        raise FrameError(frame.path, 1, f"{'with' if frame.full else 'without'} --frame-data full columns, unlike "
+                         f"{before}: make every frame of the folder in one run")
 
 
 def _parse_block(path, block, start, n, dim):

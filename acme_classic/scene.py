@@ -34,7 +34,7 @@ import math
 import re
 from dataclasses import dataclass, field
 
-from .errors import SceneError
+from .errors import SceneError, suggest
 from .methods import METHODS, choose
 from .shapes import MODULES
 
@@ -248,7 +248,8 @@ def parse_scene_text(text, path="<scene>"):
             elif key in OBJECT_KEYWORDS or key in ALL_SHAPE_KEYWORDS or key == "shape":
                 rd.fail(lineno, f"'{key}' is an object attribute; it belongs inside an 'object NAME ... end' block")
             else:
-                rd.fail(lineno, f"unknown keyword '{tokens[0]}'")
+                rd.fail(lineno, f"unknown keyword '{tokens[0]}'"
+                        + suggest(key, GLOBAL_KEYWORDS | OBJECT_KEYWORDS | ALL_SHAPE_KEYWORDS | {"object"}))
             continue
 
         # Inside an object block.
@@ -268,7 +269,9 @@ def parse_scene_text(text, path="<scene>"):
         elif key in GLOBAL_KEYWORDS:
             rd.fail(lineno, f"'{key}' is a global directive; it belongs before the object blocks, not inside object '{current.name}'")
         else:
-            rd.fail(lineno, f"unknown keyword '{tokens[0]}' in object '{current.name}'")
+            shape_words = SHAPE_KEYWORDS.get(current.type, ALL_SHAPE_KEYWORDS)
+            rd.fail(lineno, f"unknown keyword '{tokens[0]}' in object '{current.name}'"
+                    + suggest(key, OBJECT_KEYWORDS | shape_words | {"end", "shape"}))
 
     if current is not None:
         rd.fail(current.line, f"object '{current.name}' has no 'end'")

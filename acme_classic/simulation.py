@@ -2,7 +2,7 @@
 
     scene = parse_scene("input/figure7_circles.dat")
     run = Simulation(scene)         # engine="numpy"; engine="linked" walks the lists
-    run.run("frames/")              # frame files + stats.csv
+    run.run("frames/")              # frame files + stats.csv + pieces.csv
     run.state.time, run.state.step  # the run's counters (state.RunState)
 
 "A count of the number of frames that has been generated is maintained.
@@ -13,19 +13,15 @@ with the user-supplied frame interval to see if the frame should be saved."
 interval) included, so a run is (N − 1)·K intervals in ``interval K`` mode,
 or lasts (N − 1)·T of simulated time in ``frame_time T`` mode.
 
-Instability (SPEC §1): after every interval the total energy (kinetic +
-elastic + gravitational) is compared with the largest value it had in the
-first interval; more than 100 times that, or anything non-finite, stops the
-run with ``UnstableError`` naming the step and the option that would help.
-The frames written so far stay.
-
-No silent wrong answers: two things that are not instabilities but mean the
-answer is wrong are reported once each (``warnings``, and the ``warn``
-callback, which acme-sim points at stderr) and the run goes on: particles of
-two objects closer than a quarter of a lattice spacing (a contact overrun),
-and a total energy more than 5% above its start (no force of the model adds
-energy: springs and bumpers are conservative or dissipative, gravity is
-counted in the total).
+What the run checks as it goes, and the advice it gives, is ``checks``:
+after every interval a non-finite value, a runaway energy or an interval
+shrunk to nothing stops the run with ``UnstableError`` (the frames written
+so far stay); a contact overrun, an energy gain, a start faster than the
+tested range and an object leaving the extents are warned of once each
+(``warnings``, and the ``warn`` callback, which acme-sim points at stderr).
+An object that leaves the extents entirely stops being simulated: it leaves
+the object list, so it no longer sets the interval, and the frames from then
+on leave it out.
 """
 
 import math
@@ -33,16 +29,15 @@ import os
 import sys
 import time as _time
 
+from . import checks
 from .engines import engine_class
 from .errors import UnstableError
-from .frames import StatsWriter, frame_name, write_frame
+from .frames import csv_line, frame_name, pieces_writer, stats_writer, write_frame
 from .model import build_world, check_memory
 from .observer import NULL
 
-RUNAWAY = 100.0
-SHRUNK = 1e-10     # an interval this much shorter than the first: particles are meeting
-OVERRUN = 0.25     # particles of two objects closer than this many spacings: warn
-GAIN = 1.05        # total energy above this many times its start: warn
+# Kept for callers that read them here.
+RUNAWAY, SHRUNK, OVERRUN, GAIN = checks.RUNAWAY, checks.SHRUNK, checks.OVERRUN, checks.GAIN
 
 
 class Simulation:
@@ -81,19 +76,24 @@ class Simulation:
             dt = self.engine.advance(self.t_next, t_left)
         except ArithmeticError as exc:      # the halving rule found no t: particles met
             w = self.state
-            raise UnstableError(w.step + 1, w.time, f"{exc}; two particles have met; " + self._remedy()) from None
+            raise UnstableError(w.step + 1, w.time, f"{exc}; two particles have met; " + self._advice("meeting")) \
+                from None
         self.t_next = 2.0 * dt
         if self.state.step == 1:
             self.dt_first = dt
-        elif dt < SHRUNK * self.dt_first and (not self.frame_time or dt < t_left):
+        elif dt < checks.SHRUNK * self.dt_first and (not self.frame_time or dt < t_left):
             w = self.state
             raise UnstableError(w.step, w.time,
                                 f"the time interval has shrunk to {dt:.3g}, {dt / self.dt_first:.1e} of the first "
                                 f"one: two particles are about to meet (d_min = "
-                                f"{self.engine.timestep_inputs().d_min:.3g}), e.g. a spring crushed by repeated "
-                                f"dents; raise 'dent', lower the impact speed, or give the objects more cells")
+                                f"{self.engine.timestep_inputs().d_min:.3g}); " + self._advice("meeting"))
         self._check()
+        if self.state.step % checks.DEPART_EVERY == 0:
+            self._departures()
         return dt
+
+    def _advice(self, cause):
+        return checks.advice(self.methods, list(self.world.objects), self.world.fraction, cause)
 
     def _check(self):
         w = self.state
@@ -101,19 +101,45 @@ class Simulation:
         if w.step <= 1:
             self.energy_ref = max(self.energy_ref, abs(energy))
         if not math.isfinite(energy):
-            raise UnstableError(w.step, w.time, "a position or velocity is no longer finite; " + self._remedy())
-        if w.step > 1 and energy > RUNAWAY * self.energy_ref and energy > 1e-300:
+            raise UnstableError(w.step, w.time, "a position or velocity is no longer finite; " + self._advice("runaway"))
+        if w.step > 1 and energy > checks.RUNAWAY * self.energy_ref and energy > 1e-300:
             raise UnstableError(w.step, w.time,
-                                f"total energy {energy:.4g} is more than {RUNAWAY:g}x its first-interval value "
-                                f"{self.energy_ref:.4g}; " + self._remedy())
-        closest = self.engine.summary.closest
-        if closest is not None and closest[0] < OVERRUN:
-            self._warn("overrun", f"particles of '{closest[1]}' and '{closest[2]}' {closest[0]:.2f} l apart "
-                       f"at step {w.step}", "under a quarter of a lattice spacing: the contact is overrun; "
-                       + self._contact_remedy())
-        if self.energy_start > 0 and energy > GAIN * self.energy_start:
+                                f"total energy {energy:.4g} is more than {checks.RUNAWAY:g}x its first-interval value "
+                                f"{self.energy_ref:.4g}; " + self._advice("runaway"))
+        self._overrun(self.engine.summary.closest)
+        if self.energy_start > 0 and energy > checks.GAIN * self.energy_start:
             self._warn("energy", f"total energy {energy / self.energy_start:.3g}x its start at step {w.step}",
-                       "nothing in the model adds energy; " + self._remedy(contact=True))
+                       "nothing in the model adds energy; " + self._advice("energy"))
+
+    def _overrun(self, closest, seen="at"):
+        if closest is not None and closest[0] < checks.OVERRUN:
+            self._warn("overrun", f"particles of '{closest[1]}' and '{closest[2]}' {closest[0]:.2f} l apart "
+                       f"{seen} step {self.state.step}", "under a quarter of a lattice spacing: the contact is "
+                       "overrun; " + self._advice("overrun"))
+
+    def _departures(self):
+        """Objects entirely outside the extents stop being simulated."""
+        w = self.world
+        for obj in self.engine.outside_objects():
+            self.engine.depart(obj)
+            self._warn(f"left {obj.name}", f"'{obj.name}' left the extents at step {self.state.step} "
+                       f"(t = {self.state.time:.6g})", "it is no longer simulated, and the frames from here on leave "
+                       "it out" if len(w.objects) else "no object is left in the extents")
+
+    def _start_checks(self):
+        """Warnings about the scene as it starts: impacts faster than the tested range."""
+        fast = checks.fast_pairs(self.world.objects)
+        if fast:
+            a, b, speed, c = fast[0]
+            more = f" (and {len(fast) - 1} more pair{'s' if len(fast) > 2 else ''})" if len(fast) > 1 else ""
+            self._warn("fast", f"'{a.name}' and '{b.name}' start approaching at up to {speed:.4g}, "
+                       f"{speed / c:.2g} of the wave speed c = {c:.4g} of the slower lattice{more}",
+                       f"the model is tested from 1% to {checks.FAST:.0%} of c; faster impacts can tunnel through or "
+                       f"crush the lattice: lower the speed or raise 'youngs'")
+        if self.world.friction_given and not self.world.contact_all:
+            self._warn("friction", "friction ignored",
+                       "the thesis's contact (contact peripheral, as --classic restores it) is frictionless; "
+                       "friction acts under --contact all")
 
     def _warn(self, kind, short, detail):
         """Say ``short: detail`` once (``warn``); ``warnings[kind]`` keeps ``short`` for the summary."""
@@ -121,25 +147,6 @@ class Simulation:
             self.warnings[kind] = short
             if self.warn:
                 self.warn(f"{short}: {detail}")
-
-    def _contact_remedy(self):
-        if self.methods["contact"] == "peripheral":
-            return "the thesis's contact between peripheral particles lets particles through: use --contact all"
-        return "give the objects more cells or lower the impact speed"
-
-    def _remedy(self, contact=False):
-        m = self.methods
-        tips = []
-        if m["timestep"] == "thesis":
-            tips.append("the thesis timestep rule ignores stiffness: use --timestep stable")
-        if m["integrator"] == "thesis":
-            tips.append("the thesis integrator gains energy every step: use --integrator verlet")
-        if contact and m["contact"] == "peripheral":
-            tips.append("the thesis's contact lets particles through and pieces meet inside each other: "
-                        "use --contact all")
-        if not tips:
-            tips.append(f"lower 'fraction' (now {self.world.fraction:g}) or give the objects more cells")
-        return "; ".join(tips)
 
     def advance_frame(self, number):
         """Step until frame ``number`` is due."""
@@ -168,28 +175,34 @@ class Simulation:
                 "momentum_x": mom[0], "momentum_y": mom[1], "momentum_z": mom[2],
                 "objects": m.objects, "particles": m.particles, "springs": m.springs,
                 "broken": w.broken, "dented": w.dented, "colliding_pairs": m.colliding_pairs,
-                "affected": m.affected, "sleeping": self.engine.sleeping_particles()}
+                "affected": m.affected, "sleeping": self.engine.sleeping_particles(),
+                "dropped": w.sleep_dropped}
 
-    def write(self, folder, number, stats):
+    def write(self, folder, number, stats, pieces=None):
         w, state = self.world, self.state
+        objects = self.frame_objects()
         write_frame(os.path.join(folder, frame_name(number, self.frames)), number, state.step, state.time,
-                    w.lo, w.hi, self.frame_objects(), full=self.full_frames)
+                    w.lo, w.hi, objects, full=self.full_frames)
         stats.add(self.stats_row(number))
+        if pieces is not None:
+            new = state.pieces[len(pieces.rows) - 1:]
+            pieces.rows.extend(csv_line(row) for row in new)
+            if new or number == 0:
+                pieces.write()
+        spacings = {obj.name: obj.spacing for obj in w.objects}
+        self._overrun(checks.closest_between_objects([(o[0], o[2]) for o in objects], spacings), "by")
 
     def run(self, folder, progress=None):
         """Store all frames in ``folder``; returns the number stored."""
-        if self.world.friction_given and not self.world.contact_all:
-            self._warn("friction", "friction ignored",
-                       "the thesis's contact (contact peripheral, as --classic restores it) is frictionless; "
-                       "friction acts under --contact all")
+        self._start_checks()
         os.makedirs(folder, exist_ok=True)
-        stats = StatsWriter(folder)
-        self.write(folder, 0, stats)
+        stats, pieces = stats_writer(folder), pieces_writer(folder)
+        self.write(folder, 0, stats, pieces)
         if progress:
             progress.update(1, self)
         for number in range(1, self.frames):
             self.advance_frame(number)
-            self.write(folder, number, stats)
+            self.write(folder, number, stats, pieces)
             if progress:
                 progress.update(number + 1, self)
         return self.frames

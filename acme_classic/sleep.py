@@ -20,25 +20,35 @@ died down moves as one rigid body until something touches it:
   fundamental vibration frequency, A = ``AMPLITUDE`` = 10⁻⁴: a vibration of
   amplitude 10⁻⁴ l has at most this kinetic energy) for ``WINDOW`` = 2
   fundamental periods on end (so the vibration's elastic half is small too)
-  is put to sleep.  The tolerance is set by the object's size and lattice,
-  not by its kinetic energy: what sleeping may get wrong is a frozen
-  vibration, which matters in spacings whatever the object's speed, and an
-  object at rest must be able to sleep too.  As it falls asleep its velocities become
-  the rigid field V + ω × r (momentum
-  and angular momentum unchanged to rounding; the K_int dropped, below K_tol,
-  is added to ``RunState.sleep_dropped``), its particles unaffected and its
-  springs unworked; its shape at that instant is kept, so a spinning object
-  keeps its centrifugal stretch.  The elastic energy frozen in that shape is
-  left out of ``potential`` while it sleeps (it is as small as the vibration
-  or, for a spinning object, the steady stretch).
+  may be put to sleep.  The amplitude bound is set by the object's size and
+  lattice, not by its kinetic energy: what sleeping gets wrong in the frames
+  is a frozen vibration, which matters in spacings whatever the object's
+  speed, and an object at rest must be able to sleep too.
+* **The energy bound.**  In a stiff object a vibration of 10⁻⁴ l can hold a
+  good share of the scene's energy (two circles of ``youngs 1e7`` meeting at
+  10⁻⁵ c ring with 5–8% of it at that amplitude), and falling asleep throws
+  the ringing's kinetic energy away.  So an object sleeps only when, through
+  the window, K_int also stays below ``ENERGY`` = 10⁻⁴ of the scene's energy
+  (kinetic + elastic, gravity left out: its zero is arbitrary) and, where the
+  object moves, of its own rigid kinetic energy ½MV² + ½ω·L.
+* **As it falls asleep** its velocities become the rigid field V + ω × r
+  (momentum and angular momentum unchanged to rounding; the K_int dropped,
+  below both bounds, is added to ``RunState.sleep_dropped``, SPEC §3
+  ``dropped``), its particles unaffected and its springs unworked; its shape
+  at that instant is kept, so a spinning object keeps its centrifugal
+  stretch.  The elastic energy frozen in that shape (``Engine.
+  object_spring_energy``) is counted in ``potential`` while it sleeps, so
+  kinetic + potential + dropped is the balance a user checks.
 * **Asleep**, the object's particles are placed on its rigid motion every
   interval: c(τ) = c₀ + V τ + ½ g τ², positions c(τ) + R(τ) r₀, velocities
   V + g τ + ω × R(τ) r₀.  In 2D R(τ) turns by ω τ, exact; in 3D the body turns
   with ω = R I₀⁻¹ Rᵀ L (torque-free, L constant), one Rodrigues rotation per
   interval (exact for a spin about a principal axis).
 * **Waking.**  A contact (a collision pair with another object, a fixed one
-  or a wall) wakes it after the force evaluation that found the contact,
-  with every particle affected again, as it was (a turning object needs its
+  or a wall) wakes it in the force evaluation that finds the contact, once
+  the contacts are known and before the internal springs are worked (so its
+  springs, and the frozen energy, are back in that evaluation), with every
+  particle affected again, as it was (a turning object needs its
   springs at once to hold it together, as a spinning object starts).  Its
   springs' hysteretic memory δ_m is kept through the sleep (the numpy
   engine's spring pass leaves the δ_m of springs it does not work alone, as
@@ -56,6 +66,7 @@ import numpy as np
 
 CHECK_EVERY = 10          # intervals between checks of an awake object
 AMPLITUDE = 1e-4          # vibration amplitude, in spacings, below which an object may sleep
+ENERGY = 1e-4             # ... and the share of the scene's (and its own rigid) energy its ringing may hold
 WINDOW = 2.0              # fundamental periods K_int must stay below the tolerance
 
 
@@ -102,6 +113,11 @@ def tolerance(obj, M, x):
     return 0.5 * M * (AMPLITUDE * l * omega_f) ** 2, WINDOW * 2.0 * math.pi / omega_f
 
 
+def rigid_energy(M, V, L, omega):
+    """½MV² + ½ω·L: the kinetic energy of the rigid motion."""
+    return 0.5 * M * float(np.dot(V, V)) + 0.5 * float(np.dot(np.atleast_1d(omega), np.atleast_1d(L)))
+
+
 def rotation(axis_angle):
     """Rodrigues: the rotation matrix of the rotation vector ``axis_angle``."""
     angle = float(np.linalg.norm(axis_angle))
@@ -115,8 +131,9 @@ def rotation(axis_angle):
 class Asleep:
     """One sleeping object's rigid motion since it fell asleep at ``t0``."""
 
-    def __init__(self, t0, c, V, r0, L, I, omega, gravity):
+    def __init__(self, t0, c, V, r0, L, I, omega, gravity, frozen=0.0):
         self.t0, self.c0, self.V, self.r0, self.L, self.omega = t0, c, V, r0, L, omega
+        self.frozen = frozen              # elastic energy held in its shape
         self.g = gravity
         self.dim = r0.shape[1]
         if self.dim == 3:
@@ -154,6 +171,15 @@ class Sleeper:
     def sleeping_particles(self):
         return sum(obj.n_particles for obj in self.engine.world.objects if obj.id in self.asleep)
 
+    def frozen_energy(self):
+        """The elastic energy frozen in the shapes of the sleeping objects."""
+        return sum(body.frozen for body in self.asleep.values())
+
+    def forget(self, obj):
+        """``obj`` left the scene (it left the extents)."""
+        self.asleep.pop(obj.id, None)
+        self.quiet_since.pop(obj.id, None)
+
     def place(self, t):
         """Positions and velocities of every sleeping object at time t."""
         for obj in self.engine.world.objects:
@@ -179,6 +205,7 @@ class Sleeper:
         live = {obj.id for obj in self.engine.world.objects}
         for key in [k for k in self.asleep if k not in live]:   # objects redefined since (a piece is new)
             del self.asleep[key]
+        scene = None
         for obj, act in self.engine.activity():
             if obj.fixed or obj.id in self.asleep or not act.n_affected or act.colliding:
                 self.quiet_since.pop(obj.id, None)
@@ -186,7 +213,11 @@ class Sleeper:
             m, x, v = self.engine.object_state(obj)
             motion = rigid_motion(m, x, v)
             k_tol, window = tolerance(obj, float(m.sum()), x)
-            if motion[-1] >= k_tol:
+            if scene is None:
+                scene = self.engine.kinetic + self.engine.potential()
+            c, V, L, I, omega, k_int = motion
+            own = rigid_energy(float(m.sum()), V, L, omega)
+            if k_int >= k_tol or k_int >= ENERGY * scene or (own > 0.0 and k_int >= ENERGY * own):
                 self.quiet_since.pop(obj.id, None)
                 continue
             since = self.quiet_since.setdefault(obj.id, t)
@@ -206,8 +237,10 @@ class Sleeper:
             m, x, v = self.engine.object_state(obj)
             motion = rigid_motion(m, x, v)
         c, V, L, I, omega, k_int = motion
-        body = Asleep(t, c, V, x - c, L, I, omega, np.array(self.engine.world.gravity, dtype=np.float64))
+        frozen = self.engine.object_spring_energy(obj)
+        body = Asleep(t, c, V, x - c, L, I, omega, np.array(self.engine.world.gravity, dtype=np.float64), frozen)
         self.asleep[obj.id] = body
+        self.engine.summary.energy -= frozen       # the last evaluation worked these springs: now they are frozen
         self.quiet_since.pop(obj.id, None)
         self.engine.state.sleep_dropped += k_int
         _, v_rigid = body.at(t)

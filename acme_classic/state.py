@@ -23,6 +23,12 @@ class RunState:
     dented: int = 0
     cracked: set = field(default_factory=set)      # bodies (scene objects) that have lost a spring
     sleep_dropped: float = 0.0      # internal kinetic energy removed when objects fell asleep (sleep.py)
+    piece_count: dict = field(default_factory=dict)   # scene object name -> pieces named after it so far
+    pieces: list = field(default_factory=list)        # (name, parent, step, time, particles) per piece made
+
+    def when(self, dt):
+        """(step, time) of the interval of length ``dt`` being stepped now."""
+        return self.step + 1 if dt else self.step, self.time + dt
 
 
 @dataclass

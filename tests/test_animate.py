@@ -142,3 +142,20 @@ def test_colour_by_class_needs_full_frames(tmp_path, capsys):
     assert main([str(tmp_path), "--quiet", "--colour-by", "class"]) == 2
     assert "--frame-data full" in capsys.readouterr().err
     assert not os.path.exists(tmp_path / "animation.gif")
+
+
+def test_colour_by_class_draws_a_key_of_every_class_colour(tmp_path):
+    """The key, top right: a swatch of each class's colour (the thesis's names beside them)."""
+    from acme_classic.animate import CLASS_COLOURS
+    pts = disc((20, 20), 4, 0.5)
+    objects = [("a", (200, 120, 40), pts, np.zeros_like(pts), np.full(len(pts), 2, np.int8))]
+    write_frame(os.path.join(tmp_path, "frame0000.txt"), 0, 0, 0.0, (0, 0), (40, 40), objects, full=True)
+    assert main([str(tmp_path), "--size", "400x300", "--quiet", "--colour-by", "class", "--png"]) == 0
+    image = np.asarray(Image.open(tmp_path / "frame0000.png").convert("RGB")).astype(int)
+    corner = image[:90, 200:]                                  # the key's corner, away from the disc
+    for name, rgb in CLASS_COLOURS.values():
+        hits = (np.abs(corner - np.array(rgb)).max(axis=2) <= 2).sum()
+        assert hits >= 30, (name, hits)                       # an 8-pixel swatch
+    assert main([str(tmp_path), "--size", "400x300", "--quiet", "--png", "-o", str(tmp_path / "t.gif")]) == 0
+    plain = np.asarray(Image.open(tmp_path / "frame0000.png").convert("RGB")).astype(int)[:90, 200:]
+    assert (np.abs(plain - np.array(CLASS_COLOURS[5][1])).max(axis=2) <= 2).sum() == 0    # no key without it

@@ -27,7 +27,7 @@ def test_frames_and_stats_layout(tmp_path):
     rc, out = run(tmp_path)
     assert rc == 0
     names = sorted(os.listdir(out))
-    assert names == [f"frame{i:04d}.txt" for i in range(6)] + ["stats.csv"]   # no temporary files left
+    assert names == [f"frame{i:04d}.txt" for i in range(6)] + ["pieces.csv", "stats.csv"]   # no temporary files left
     lines = (out / "frame0000.txt").read_text().splitlines()
     assert lines[:6] == ["ACME-FRAME 1", "frame 0", "step 0", "time 0", "extents 0 0 40 40", "objects 2"]
     assert lines[6].startswith("object left 200 50 50 ")
@@ -176,3 +176,64 @@ def test_precision_single_runs_and_says_so(tmp_path, capsys):
         sim_main([str(tmp_path / "scene.dat"), "-o", str(tmp_path / "lk"), "--engine", "linked", "--precision", "single"])
     assert exc.value.code == 2 and not (tmp_path / "lk").exists()
     assert "numpy engine" in capsys.readouterr().err
+
+
+def two_runs_in_one_folder(tmp_path, how):
+    """A folder holding the frames of two runs, as users have made them."""
+    import shutil
+    for sub in ("a", "b"):
+        (tmp_path / sub).mkdir()
+    rc, a = run(tmp_path / "a")
+    assert rc == 0
+    rc, b = run(tmp_path / "b", TWO.replace("extents 0 0 40 40", "extents 0 0 50 40") if how == "extents" else TWO)
+    assert rc == 0
+    if how == "appended":              # B's frames numbered on from A's: its time starts again at 0
+        for i, path in enumerate(list_frames(str(b))):
+            text = open(path).read().replace(f"frame {i}\n", f"frame {6 + i}\n", 1)
+            (a / f"frame{6 + i:04d}.txt").write_text(text)
+        return a, a / "frame0006.txt", "time 0 is not after"
+    if how == "extents":               # the same numbers, one file replaced by B's
+        shutil.copy(b / "frame0003.txt", a / "frame0003.txt")
+        return a, a / "frame0003.txt", "other extents than frame0002.txt"
+    shutil.copy(b / "frame0002.txt", a / "frame00000.txt")     # a 5-digit frame 0 (a longer run's)
+    return a, a / "frame00000.txt", "frame 0 after frame0000.txt"
+
+
+@pytest.mark.parametrize("how", ["appended", "extents", "two frame 0s"])
+@pytest.mark.parametrize("tool", ["acme-animate", "acme-export"])
+def test_a_folder_of_two_runs_is_refused_naming_the_first_file_that_breaks_it(tmp_path, capsys, how, tool):
+    from acme_classic.animate import main as animate
+    from acme_classic.export import main as export
+    folder, culprit, words = two_runs_in_one_folder(tmp_path, how)
+    capsys.readouterr()
+    main = animate if tool == "acme-animate" else export
+    assert main([str(folder), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"{tool}: {culprit}") and words in err, err
+    assert not [n for n in os.listdir(folder) if n.startswith(("animation", "export", "."))]
+
+
+def test_pieces_csv_names_every_piece_root_k_with_its_parent_step_time_and_size(tmp_path, engine):
+    """A brittle disc hit hard: every piece at any depth is ``disc.K``, K
+    counting up over the run, and ``pieces.csv`` has a row for each, its
+    parent a name that existed before it."""
+    from acme_classic.frames import PIECES_NAME
+    disc = circle("disc", (22, 20), 5, (0, 0), cells=12, youngs=300, restitution=1, fracture=0.05)
+    ball = circle("ball", (12, 20), 3, (30, 0), cells=8, youngs=3000, restitution=1)
+    rc, out = run(tmp_path, scene_text([disc, ball], frames=6, frame_time=0.04), "--engine", engine)
+    assert rc == 0
+    rows = [line.split(",") for line in (out / PIECES_NAME).read_text().splitlines()]
+    assert rows[0] == ["piece", "parent", "step", "time", "particles"]
+    pieces = rows[1:]
+    assert len(pieces) >= 3
+    assert [p[0] for p in pieces] == [f"disc.{k}" for k in range(1, len(pieces) + 1)]
+    seen = {"disc"}
+    for name, parent, step, time, particles in pieces:
+        assert parent in seen and int(particles) >= 1 and float(time) > 0 and int(step) > 0
+        seen.add(name)
+    assert any(p[1] != "disc" for p in pieces)                 # a piece broke again: still disc.K
+    last = read_frame(list_frames(str(out))[-1])
+    assert all(n == "ball" or (n.startswith("disc.") and n.count(".") == 1) for n, _, _ in last.objects)
+    total = {n: len(p) for n, _, p in last.objects}
+    sizes = {p[0]: int(p[4]) for p in pieces}
+    assert all(total[n] == sizes[n] for n in total if n != "ball")

@@ -179,3 +179,38 @@ def test_momentum_and_angular_momentum_through_sleep_and_wake(engine_name):
         slept = slept or "a" in asleep
         woke = woke or (slept and "a" not in asleep)
     assert slept and woke
+
+
+def stiff_pair():
+    """Two stiff circles (radius 6, 8 cells, youngs 1e5, e = 1) meeting slowly
+    (±0.5, v/c ≈ 5·10⁻⁴): their ringing after the contact is tiny in spacings
+    (below the amplitude bound) and a good share of the scene's energy."""
+    objs = [circle(name, (x, 20), 6, (v, 0), cells=8, youngs=1e5, restitution=1)
+            for name, x, v in (("a", 20.0, 0.5), ("b", 32.75, -0.5))]
+    return parse(scene_text(objs, extents=(0, 0, 80, 40), frames=21, frame_time=0.05))
+
+
+def test_sleep_drops_no_more_than_its_energy_bound_and_stats_balance_with_dropped(tmp_path, monkeypatch):
+    """With the amplitude bound alone both circles fall asleep 0.3 s after
+    they meet and K + P ends 1.5% low; with the energy bound nothing that
+    holds more than ``sleep.ENERGY`` of the energy is thrown away: in
+    ``stats.csv`` kinetic + potential + dropped stays at the start's."""
+    from acme_classic.frames import read_stats
+    balance = {}
+    for bound in ("amplitude only", "energy too"):
+        if bound == "amplitude only":
+            monkeypatch.setattr(sleep, "ENERGY", math.inf)
+        else:
+            monkeypatch.undo()
+        sim = Simulation(stiff_pair(), engine="numpy")
+        sim.run(str(tmp_path / bound.replace(" ", "_")))
+        rows = read_stats(str(tmp_path / bound.replace(" ", "_")))
+        e0 = rows[0]["kinetic"] + rows[0]["potential"]
+        assert rows[-1]["dropped"] == pytest.approx(sim.state.sleep_dropped, rel=1e-9, abs=1e-300)
+        balance[bound] = ([(r["kinetic"] + r["potential"]) / e0 for r in rows],
+                          [(r["kinetic"] + r["potential"] + r["dropped"]) / e0 for r in rows], rows[-1]["dropped"] / e0)
+    kp, kpd, dropped = balance["amplitude only"]
+    assert kp[-1] < 0.99 and kpd[-1] == pytest.approx(1.0, abs=2e-3)      # what it threw away, counted
+    kp, kpd, dropped = balance["energy too"]
+    assert dropped <= 2 * sleep.ENERGY
+    assert min(kpd) > 0.998 and max(kpd) < 1.002 and kp[-1] > 0.998

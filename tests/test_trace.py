@@ -63,8 +63,9 @@ def test_chain_trace_counts_agree_with_the_pieces_made():
         assert (int(reached) < int(total)) == (verdict == "broken")
     made = re.findall(r"'(rod[.\d]+)' \(", out.getvalue())
     names = {obj.name for obj in sim.world.objects}
-    leaves = {n for n in made if not any(m.startswith(n + ".") for m in made)}
-    assert leaves == names
+    broke_again = {parent for _, parent, _, _, _ in sim.state.pieces}
+    leaves = {n for n in made if n not in broke_again}
+    assert leaves == names and broke_again - {"rod"}           # pieces broke again, and kept short names
 
 
 def test_trace_options_are_checked(tmp_path, capsys):
@@ -75,7 +76,8 @@ def test_trace_options_are_checked(tmp_path, capsys):
         with pytest.raises(SystemExit) as exc:
             sim_main([path, "-o", out, "--quiet"] + argv)
         assert exc.value.code == 2
-        assert "acme-sim: error" in capsys.readouterr().err
+        err = capsys.readouterr().err
+        assert err.startswith("acme-sim: ") and len(err.strip().splitlines()) == 1, err
     assert not os.path.exists(out)
     assert parse_kinds("all") == set(parse_kinds("grid,voxels,collisions,timestep,forces,chain"))
     assert parse_steps("4") == (4, math.inf) and parse_steps("4:6") == (4, 6)

@@ -20,7 +20,7 @@ algorithms do; ``acme-sim --trace`` passes a ``trace.Tracer``.
 import math
 from dataclasses import dataclass
 
-from .. import timestep
+from .. import checks, timestep
 from ..observer import NULL
 from ..sleep import Sleeper
 from ..state import RunState
@@ -124,8 +124,6 @@ class Engine:
             sleeper.place(state.time + dt)         # sleeping objects move as rigid bodies (sleep.py)
         self.dt_now = dt
         self.evaluate()
-        if sleeper and sleeper.asleep:
-            sleeper.wake_touched()
         if self.verlet:
             self._kick(kick)
         if sleeper and sleeper.asleep:
@@ -139,9 +137,45 @@ class Engine:
             self._measure_motion()
         return dt
 
+    def wake_touched(self):
+        """Inside ``evaluate``, once the contacts are known and before the
+        internal springs are worked: wake the sleeping objects in contact, so
+        their springs are worked in this evaluation already (``sleep.py``)."""
+        if self.sleeper and self.sleeper.asleep:
+            self.sleeper.wake_touched()
+
     def sleeping_particles(self):
         """Particles of sleeping objects now (SPEC §3 ``sleeping``)."""
         return self.sleeper.sleeping_particles() if self.sleeper else 0
+
+    def frozen_energy(self):
+        """The elastic energy held in the shapes of sleeping objects (their
+        springs are not worked, so the force pass does not count it)."""
+        return self.sleeper.frozen_energy() if self.sleeper else 0.0
+
+    def potential(self):
+        """Elastic energy of every spring and bumper (SPEC §3 ``potential``)."""
+        return self.summary.energy + self.frozen_energy()
+
+    # -- objects that leave the extents ----------------------------------------------
+    def outside_objects(self):
+        """Movable objects whose every particle is outside the extents."""
+        w = self.world
+        out = []
+        for obj, _ in self.activity():
+            if not obj.fixed and checks.outside(self.object_state(obj)[1], w.lo, w.hi):
+                out.append(obj)
+        return out
+
+    def depart(self, obj):
+        """``obj`` stops being simulated: it leaves the object list (and the
+        voxel lists), so it no longer sets the interval nor appears in frames."""
+        w = self.world
+        if w.voxels is not None:
+            w.voxels.remove_object(obj)
+        w.objects.remove(obj)
+        if self.sleeper:
+            self.sleeper.forget(obj)
 
     # -- what the Sleeper (sleep.py) asks of an engine ------------------------------
     def object_state(self, obj):
@@ -149,6 +183,10 @@ class Engine:
         raise NotImplementedError
 
     def set_object_state(self, obj, x, v):
+        raise NotImplementedError
+
+    def object_spring_energy(self, obj):
+        """The elastic energy of ``obj``'s springs now (what falling asleep freezes)."""
         raise NotImplementedError
 
     def unaffect(self, obj):
@@ -170,7 +208,7 @@ class Engine:
     def energy(self):
         """Total energy now (kinetic + elastic + gravitational): the
         instability check's measure (SPEC §1)."""
-        return self.kinetic + self.summary.energy + self._gravitational()
+        return self.kinetic + self.potential() + self._gravitational()
 
     def measure(self):
         raise NotImplementedError

@@ -31,10 +31,11 @@ same position update with the velocity change split over both ends of the
 interval: symplectic, second order, energy bounded.
 """
 
+import math
 
 import numpy as np
 
-from .. import forces, timestep
+from .. import forces, laws, timestep
 from ..classes import (AFFECTED_OF, INTERIOR, PERIPHERAL, RELEASED_OF, SETTLED_OF, TEMPORARY_OF, UNAFFECTED_OF,
                        affected, colliding, colliding_of, peripheral)
 from ..fracture import SpringCheck, separate_broken_objects
@@ -120,6 +121,7 @@ class LinkedEngine(Engine):
         for obj in w.objects:
             act = self._activity[obj.id]
             act.colliding = obj.id in colliding
+        self.wake_touched()
         check = self.spring_check if self.spring_check.active else None
         for obj in w.objects:
             if not obj.fixed and self._activity[obj.id].springs_act:
@@ -127,7 +129,8 @@ class LinkedEngine(Engine):
         self.summary = summary
         self.observer.forces(w, self)
         if self.spring_check.pending:
-            for piece in separate_broken_objects(w, self.spring_check, self.observer):
+            for piece in separate_broken_objects(w, self.spring_check, self.observer,
+                                                  self.state.when(self.dt_now)):
                 self._count(piece)
 
     def _smooth_contacts(self, summary, broken, newly_cracked):
@@ -254,6 +257,17 @@ class LinkedEngine(Engine):
             p.pos[:] = xi
             p.vel[:] = vi
 
+    def object_spring_energy(self, obj):
+        total = 0.0
+        for s in obj.springs():
+            d = math.dist(s.a.pos, s.b.pos)
+            total += laws.spring_energy(d - s.rest, s.dm, s.k_comp, s.k_extn, self.hysteretic)
+        return total
+
+    def depart(self, obj):
+        super().depart(obj)
+        self._activity.pop(obj.id, None)
+
     def unaffect(self, obj):
         for p in obj.particles():
             p.cls = UNAFFECTED_OF.get(p.cls, p.cls)
@@ -297,7 +311,7 @@ class LinkedEngine(Engine):
                 if not obj.fixed:
                     for i, v in enumerate(p.vel):
                         momentum[i] += m * v
-        return Measure(kinetic=self.kinetic, potential=self.summary.energy,
+        return Measure(kinetic=self.kinetic, potential=self.potential(),
                        gravitational=self._gravitational(), momentum=tuple(momentum),
                        objects=len(w.objects), particles=particles, springs=springs,
                        colliding_pairs=self.collisions.pair_count(), affected=n_affected)

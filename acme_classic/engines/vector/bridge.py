@@ -51,7 +51,7 @@ class Bridge:
         """Test the objects that lost springs for separation (Figure 6) and
         redefine those in pieces, on the nodes; the arrays take the new objects."""
         self.sync()
-        separate_broken_objects(self.eng.world, self.check, self.eng.observer)
+        separate_broken_objects(self.eng.world, self.check, self.eng.observer, self.eng.state.when(self.eng.dt_now))
         self.eng.objects_changed()
 
     def sync(self):

@@ -24,8 +24,9 @@ import math
 
 import numpy as np
 
+from ... import laws
 from ...classes import (AFFECTED_INTERIOR, AFFECTED_OF, AFFECTED_PERIPHERAL, COLLIDING, INTERIOR,
-                        PERIPHERAL, UNAFFECTED_OF, affected, colliding)
+                        PERIPHERAL, UNAFFECTED_OF, UNDEFINED, affected, colliding)
 from ...forces import ForceSummary
 from ...objects import directions
 from ...observer import NULL
@@ -160,6 +161,7 @@ class VectorEngine(Engine):
         if w.boundary == "wall":
             self.contacts.walls(summary, colliding_objs)
         self.obj_colliding = colliding_objs
+        self.wake_touched()
         broken = self.springs.run(summary)
         if broken:
             self.bridge.break_springs(broken)
@@ -290,9 +292,9 @@ class VectorEngine(Engine):
         g = self.mov_g
         mom = [float(np.einsum("i,i->", self.mov_mass, self.qd[c, g])) for c in range(self.dim)]
         springs = sum(int(x.sum()) for x in self.alive)
-        return Measure(kinetic=self.kinetic, potential=self.summary.energy, gravitational=self._gravitational(),
+        return Measure(kinetic=self.kinetic, potential=self.potential(), gravitational=self._gravitational(),
                        momentum=tuple(float(x) for x in mom), objects=len(self.objs),
-                       particles=len(self.g_of_pid), springs=springs,
+                       particles=sum(len(p) for p in self.obj_pids), springs=springs,
                        colliding_pairs=len(self.pairs[0]), affected=int(affected(self.cls).sum()))
 
     def frame_objects(self, full=False):
@@ -336,16 +338,54 @@ class VectorEngine(Engine):
         self.q[:, g] = x.T
         self.qd[:, g] = v.T
 
+    def object_spring_energy(self, obj):
+        g = np.sort(self._nodes_of(obj))
+        lat = self._lattice_of(int(g[0]))
+        total = 0.0
+        for d, shift in enumerate(lat.shifts):
+            src = g[self.alive[d][g]]
+            if not len(src):
+                continue
+            diff = self.q[:, src + shift] - self.q[:, src]
+            delta = np.sqrt(np.einsum("ij,ij->j", diff, diff)) - (self.rest[d][src] if self.rest is not None
+                                                                   else lat.rest0[d])
+            kc, ke = np.full(len(src), lat.kc[d]), np.full(len(src), lat.ke[d])
+            if self.hysteretic:
+                energy = laws.tension_hysteretic_array(delta, self.dm[d][src].astype(np.float64), kc, ke)[2]
+            else:
+                energy = laws.tension_thesis_array(delta, kc, ke)[1]
+            total += float(energy.sum())
+        return total
+
+    def _lattice_of(self, g):
+        for lat in self.lattices:
+            if lat.off <= g < lat.off + lat.size:
+                return lat
+        raise KeyError(g)
+
+    def depart(self, obj):
+        g = self._nodes_of(obj)
+        super().depart(obj)
+        lat = self._lattice_of(int(g.min()))
+        lat.n -= len(g)
+        self.cls[g] = UNDEFINED
+        self.qd[:, g] = 0.0
+        self.a[:, g] = 0.0
+        self.mass_g[g] = 0.0
+        for alive in self.alive:
+            alive[g] = False               # every spring of the object starts at one of its nodes
+        self.objects_changed()
+        self.contacts.peripherals_changed()
+
     def _reclass(self, obj, mapping):
         g = self._nodes_of(obj)
         cls = self.cls[g]
         for old, new in mapping.items():
             cls[cls == old] = new
         self.cls[g] = cls
-        lo = int(g.min())
-        for lat in self.lattices:
-            if lat.off <= lo < lat.off + lat.size and lat.movable:
-                lat.all_affected = int(affected(self.cls[lat.segment]).sum()) == lat.n
+        lat = self._lattice_of(int(g.min()))
+        if lat.movable:
+            lat.all_affected = int(affected(self.cls[lat.segment]).sum()) == lat.n
         self._count_affected()
 
     def unaffect(self, obj):
