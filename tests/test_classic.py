@@ -17,6 +17,7 @@ and, with them, the thesis's reading of the details those methods carry.
 import glob
 import os
 
+import numpy as np
 import pytest
 
 from acme_classic import methods
@@ -56,7 +57,7 @@ def test_classic_uses_the_thesis_reading_on_every_shipped_scene(path):
     # (4.4): k_max is the objects' own constant k = Y·l
     k_objects = max(spec.youngs * obj.spacing for spec, obj in zip(scene.objects, world.objects))
     assert sim.engine.timestep_inputs().k_max == pytest.approx(k_objects, rel=1e-12)
-    default = Simulation(scene, engine="numpy")                     # the stiffest constant in use
+    default = Simulation(scene, engine="numpy", methods=methods.defaults())     # the stiffest constant in use
     assert default.engine.timestep_inputs().k_max == max(o.material.k_max for o in default.world.objects)
     if os.path.basename(path) in BIG:
         return
@@ -116,3 +117,34 @@ def test_the_thesis_exposure_rule():
         assert obj.n_peripheral == 32 + len(found[separation])
     assert found["thesis"] == {(1, 1), (2, 1)}
     assert found["full"] == {(1, 1), (2, 1), (4, 4), (5, 4)}
+
+
+def test_figure7_classic_shows_the_thesis_figure_under_its_own_methods(tmp_path):
+    """``input/figure7_classic.dat``: the thesis's Figure 7 under ``classic
+    yes``, to its end with exit 0: the circles touch, deform near the point
+    of impact (the near side flattens, the far side keeps its curve) and
+    part, the total energy within 5% of its start in every frame."""
+    from acme_classic.cli import sim_main
+    from acme_classic.frames import list_frames, read_frame, read_stats
+    out = tmp_path / "f7"
+    assert sim_main([os.path.join(ROOT, "input", "figure7_classic.dat"), "-o", str(out), "--quiet"]) == 0
+    rows = read_stats(str(out))
+    e0 = rows[0]["kinetic"] + rows[0]["potential"]
+    energy = [(r["kinetic"] + r["potential"]) / e0 for r in rows]
+    assert max(energy) < 1.05 and min(energy) > 0.99, energy
+    touching = [r["frame"] for r in rows if r["colliding_pairs"]]
+    assert touching and rows[-1]["colliding_pairs"] == 0 and touching[-1] < rows[-1]["frame"]
+    widths = []
+    for path in list_frames(str(out)):
+        (_, _, left), _ = read_frame(path).objects
+        widths.append(np.ptp(left[:, 0]))
+    deepest = int(np.argmin(widths))
+    spacing = 12 / 24
+    assert deepest in touching and widths[deepest] < widths[0] - 0.8 * spacing     # flattened by most of a spacing
+    (_, _, start), _ = read_frame(list_frames(str(out))[0]).objects
+    (_, _, now), _ = read_frame(list_frames(str(out))[deepest]).objects
+    u = now - start
+    u -= u.mean(axis=0)                                   # the circle's motion as a whole taken out
+    size = np.sqrt((u * u).sum(axis=1))
+    near, far = start[:, 0] > np.percentile(start[:, 0], 80), start[:, 0] < np.percentile(start[:, 0], 20)
+    assert size[near].mean() > 2 * size[far].mean()      # most of the deformation near the point of impact

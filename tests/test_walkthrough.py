@@ -34,7 +34,7 @@ def test_command_prints_what_the_page_shows(command, expected):
 # Every 1991 failure of SPEC's methods table, on a tiny scene, failing: the flag
 # that selects the 1991 method and what the console block around it prints.
 FAILURES = {
-    "integrator": ("--integrator thesis", "the thesis integrator gains energy every step"),
+    "integrator": ("--integrator thesis", "the thesis's integrator gains energy every step"),
     "damping": ("--damping thesis", "energy 4 -> 4.00038"),       # e = 0.8 never acts
     "timestep": ("--timestep thesis", "unstable at step 4"),
     "springs": ("--springs axial", "block: 36 particles, extent 5.23 x 2.29, shear dx/dy +0.807"),  # folded flat
