@@ -1,0 +1,234 @@
+"""What the editor's page asks the server (``acme-edit``'s JSON API), and
+the one rule for files: only the scene file the editor was given, or a new
+file it creates in the folder it started in, is ever written; nothing
+outside that folder is read (but the scene given).
+
+    GET  /api/scene?file=REL    a scene file's text, version and scene (default: the one given)
+    GET  /api/files             the .dat files under the start folder
+    GET  /api/new?dim=2|3       the text of a new scene
+    POST /api/edit              an edit of the page's text (``edits``)
+    POST /api/template          an object block to paste, {"text", "kind"}
+    POST /api/lattice           {"text", "name"}: the particles the cutter makes of an object
+    POST /api/check             {"text"}: the start checks that fail (``start_checks``)
+    POST /api/save              {"file", "text", "base"} or {"name", "text"}: write the scene
+    POST /api/run · GET /api/run · POST /api/run/stop · GET /api/run/animation.gif   (``runs``)
+
+A version is a hash of a file's bytes.  The page sends the version it
+loaded with each save; a save whose version is not the file's current one
+(another tab or another program saved in between) is refused with 409, and
+the page says so: no save is lost silently.
+"""
+
+import hashlib
+import os
+import re
+import threading
+
+from .. import creation
+from ..document import SceneText
+from . import edits, start_checks, templates
+from .edits import Refused, parse, string
+from .geometry import GridCache, lattice_json, scene_json
+from .runs import Runner
+
+NEW_NAME_RE = re.compile(r"^[A-Za-z0-9_\-][A-Za-z0-9_.\-]*\.dat$")
+SKIP_DIRS = {"frames", "node_modules", "__pycache__"}
+MAX_FILES = 300
+
+
+def version_of(data):
+    """The version of a file's bytes (None: no file)."""
+    return None if data is None else hashlib.sha256(data).hexdigest()[:20]
+
+
+def _read(full):
+    try:
+        with open(full, "rb") as handle:
+            return handle.read()
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        raise Refused(403, f"cannot read {os.path.basename(full)}: {exc.strerror}") from None
+
+
+def _write_atomic(full, data):
+    """Write ``full`` under a temporary name beside it and rename: a scene on disk is always whole."""
+    tmp = os.path.join(os.path.dirname(full), f".{os.path.basename(full)}.acme-edit.tmp")
+    with open(tmp, "wb") as handle:
+        handle.write(data)
+    if os.path.exists(full):
+        os.chmod(tmp, os.stat(full).st_mode & 0o7777)
+    os.replace(tmp, full)
+
+
+class Editor:
+    """The server's side of the page: files, versions, edits, lattices, checks, runs."""
+
+    def __init__(self, root, scene_path=None):
+        self.root = os.path.realpath(root)
+        self.scene_path = os.path.realpath(scene_path) if scene_path else None
+        self.scene_file = None
+        if scene_path:
+            inside = os.path.commonpath([self.scene_path, self.root]) == self.root
+            self.scene_file = os.path.relpath(self.scene_path, self.root) if inside else os.path.abspath(scene_path)
+        self.created = set()
+        self.lock = threading.Lock()
+        self.cache = GridCache()
+        self.runner = Runner(self.root)
+
+    # -- files ---------------------------------------------------------------------
+    def resolve(self, rel):
+        """The full path of a file the page names (relative to the start
+        folder): refused when absolute, with '..', outside the folder
+        (symbolic links followed) or not a .dat file."""
+        if rel is None or rel == self.scene_file:
+            if self.scene_path is None:
+                raise Refused(400, "no scene file yet: save it under a new name")
+            return self.scene_path
+        if not isinstance(rel, str) or not rel or "\0" in rel or "\\" in rel:
+            raise Refused(400, "'file' must be a path relative to the start folder")
+        if os.path.isabs(rel) or rel.startswith("~"):
+            raise Refused(403, f"refused: '{rel}' is an absolute path; files are named relative to the start folder")
+        if ".." in rel.split("/"):
+            raise Refused(403, f"refused: '{rel}' has '..'; only files under the start folder are read")
+        full = os.path.realpath(os.path.join(self.root, rel))
+        if os.path.commonpath([full, self.root]) != self.root:
+            raise Refused(403, f"refused: '{rel}' leads outside the start folder")
+        if not full.endswith(".dat"):
+            raise Refused(403, f"refused: '{rel}' is not a .dat scene file")
+        return full
+
+    def display(self, full):
+        if full == self.scene_path:
+            return self.scene_file
+        return os.path.relpath(full, self.root)
+
+    def writable(self, full):
+        return full == self.scene_path or full in self.created
+
+    def files(self, query):
+        found = []
+        for here, dirs, names in os.walk(self.root):
+            depth = os.path.relpath(here, self.root).count(os.sep)
+            dirs[:] = sorted(d for d in dirs if not d.startswith(".") and d not in SKIP_DIRS and depth < 3)
+            found += [os.path.relpath(os.path.join(here, n), self.root) for n in sorted(names) if n.endswith(".dat")]
+            if len(found) >= MAX_FILES:
+                break
+        if self.scene_file and self.scene_file not in found:
+            found.insert(0, self.scene_file)
+        return {"files": found[:MAX_FILES], "scene": self.scene_file}
+
+    def _page(self, file, text, version, writable):
+        out = {"file": file, "version": version, "writable": writable, "text": text}
+        try:
+            out.update(self._scene_of(text, file))
+        except Refused as exc:
+            out["error"], out["line"] = exc.message, exc.extra.get("line")
+        return out
+
+    def _scene_of(self, text, file):
+        scene = parse(text, file or "<new scene>")
+        return {"scene": scene_json(scene, SceneText(text))}
+
+    def load(self, query):
+        if self.scene_path is None and not query.get("file"):
+            return self._page(None, templates.new_scene(2), None, False)
+        full = self.resolve(query.get("file"))
+        data = _read(full)
+        if data is None and full != self.scene_path:
+            raise Refused(404, f"no file {query.get('file')}")
+        try:
+            text = templates.new_scene(2) if data is None else data.decode("utf-8")
+        except UnicodeDecodeError:
+            raise Refused(422, f"{self.display(full)}: scene file is not UTF-8 text") from None
+        return self._page(self.display(full), text, version_of(data), self.writable(full))
+
+    def new(self, query):
+        dim = query.get("dim", "2")
+        if dim not in ("2", "3"):
+            raise Refused(400, "'dim' must be 2 or 3")
+        return self._page(None, templates.new_scene(int(dim)), None, False)
+
+    # -- what the page asks about its text -------------------------------------------
+    def edit(self, body):
+        text, file = string(body, "text"), self._file_label(body)
+        new, scene, selected = edits.apply_edit(text, file, body)
+        return {"text": new, "scene": scene_json(scene, SceneText(new)), "selected": selected}
+
+    def _file_label(self, body):
+        file = body.get("file")
+        return file if isinstance(file, str) and file else "<new scene>"
+
+    def template(self, body):
+        scene = parse(string(body, "text"), self._file_label(body))
+        return {"block": edits.new_block(scene, string(body, "kind"))}
+
+    def lattice(self, body):
+        scene = parse(string(body, "text"), self._file_label(body))
+        name = string(body, "name")
+        spec = next((o for o in scene.objects if o.name == name), None)
+        if spec is None:
+            raise Refused(404, f"no object '{name}' in the scene")
+        estimate = creation.estimate_particles(spec, "thesis")
+        if estimate > start_checks.PARTICLE_LIMIT:
+            raise Refused(422, f"object '{name}': its grid holds up to {estimate:,} nodes, too many to draw "
+                          f"(more than {start_checks.PARTICLE_LIMIT:,})")
+        grid = self.cache.grid(spec, scene.methods()["cutter"])
+        if isinstance(grid, Exception):
+            raise Refused(422, f"object '{name}': {grid}")
+        return dict(lattice_json(spec, grid), cutter=scene.methods()["cutter"])
+
+    def check(self, body):
+        scene = parse(string(body, "text"), self._file_label(body))
+        return {"problems": start_checks.start_checks(scene, self.cache)}
+
+    # -- saving ----------------------------------------------------------------------
+    def save(self, body):
+        text = string(body, "text")
+        name = string(body, "name", required=False)
+        data = text.encode("utf-8")
+        with self.lock:
+            if name:
+                full = self._create(name.strip(), text, data)
+            else:
+                full = self.resolve(string(body, "file"))
+                if not self.writable(full):
+                    raise Refused(403, f"{self.display(full)} is read-only here (acme-edit writes only the scene "
+                                  "it was given and new files): save it under a new name")
+                parse(text, self.display(full))
+                current = version_of(_read(full))
+                if current != body.get("base"):
+                    raise Refused(409, f"{self.display(full)} has changed since this page loaded it (saved from "
+                                  "another tab or program): reload it to see that version, or save yours under a "
+                                  "new name", version=current)
+                _write_atomic(full, data)
+        return {"file": self.display(full), "version": version_of(data), "writable": True}
+
+    def _create(self, name, text, data):
+        if not NEW_NAME_RE.match(name) or ".." in name:
+            raise Refused(403, f"refused: '{name}' is not a new file name here (NAME.dat in the start folder: "
+                          "letters, digits, _ - ., no '/' or '..')")
+        full = os.path.join(self.root, name)
+        parse(text, name)
+        try:
+            fd = os.open(full, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
+        except FileExistsError:
+            raise Refused(409, f"{name} exists already: choose another name") from None
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+        self.created.add(full)
+        return full
+
+    # -- runs --------------------------------------------------------------------------
+    def run(self, body):
+        text = string(body, "text")
+        scene = parse(text, self._file_label(body))
+        file = body.get("file") if isinstance(body.get("file"), str) else None
+        stem = re.sub(r"[^A-Za-z0-9_.\-]", "_", os.path.splitext(os.path.basename(file or "untitled"))[0])
+        return self.runner.start(text, stem or "untitled", scene.frames, "xy" if scene.dim == 2 else "iso")
+
+    def run_status(self, query):
+        return self.runner.status()
+
+    def run_stop(self, body):
+        return self.runner.stop()
