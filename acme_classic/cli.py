@@ -11,6 +11,7 @@ import os
 import re
 import sys
 
+from .checkpoint import CheckpointError
 from .errors import OptionError, SceneError, UnstableError, suggest
 from .frames import CHECKPOINT_NAME, FRAME_RE, PIECES_NAME, STATS_NAME
 from . import methods
@@ -134,7 +135,11 @@ def sim_parser():
                     help="positions (the thesis's frame, the default) or full: each particle's velocity and class too, after "
                     "a '#' on its line (for acme-animate --colour-by class; docs/FORMATS.md)")
     ap.add_argument("--force", action="store_true", help="replace frames already in the output folder (their "
-                    "stats.csv, and the animation.gif and frameNNNN.png acme-animate made from them, go too)")
+                    "stats.csv, pieces.csv and checkpoint, and the animation.gif and frameNNNN.png acme-animate made "
+                    "from them, go too)")
+    ap.add_argument("--resume", action="store_true", help="continue the run in the output folder from its last "
+                    "whole frame (its checkpoint); the frames are the same to the bit as a run never stopped. The "
+                    "scene file and the flags must be the run's")
     ap.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     return ap
 
@@ -215,21 +220,23 @@ def _sim_main(argv):
     args.engine = args.engine or DEFAULT_ENGINE
     if args.precision != "double" and args.engine != "numpy":
         ap.error(f"--precision {args.precision} is the numpy engine's (the linked engine is float64 throughout)")
+    if args.resume and args.force:
+        ap.error("--resume continues the run in the output folder, --force replaces it: give one of them")
+    folder = args.output
     try:
         scene = parse_scene(args.scene)
         sim = Simulation(scene, engine=args.engine, classic=args.classic,
                          methods={key: getattr(args, key) for key in METHODS},
                          frames=args.frames, interval=args.interval, frame_time=args.frame_time,
                          frame_data=args.frame_data, precision=args.precision,
-                         **({"observer": tracer} if tracer else {}))
+                         resume=folder if args.resume else None, **({"observer": tracer} if tracer else {}))
     except SceneError as exc:
         sys.stderr.write(f"{exc}\n")
         return 2
-    except OptionError as exc:          # an option that the scene makes wrong (--particle)
+    except (OptionError, CheckpointError) as exc:      # an option the scene makes wrong (--particle), a checkpoint
         _err(str(exc))
         return 2
-    folder = args.output
-    refused = _clear_output(folder, args.force)
+    refused = None if args.resume else _clear_output(folder, args.force)
     if refused:
         _err(refused)
         return 2
@@ -249,7 +256,8 @@ def _sim_main(argv):
         return 3
     except KeyboardInterrupt:
         sys.stderr.write("\n")
-        _err(f"interrupted at step {sim.state.step}; the frames written so far are whole, in {folder}")
+        _err(f"interrupted at step {sim.state.step}; the frames written so far are whole, in {folder} "
+             f"(--resume goes on from the last one)")
         return 130
     except OSError as exc:
         _err(f"cannot write {exc.filename or folder}: {exc.strerror or exc}; the frames written so far are whole, "
@@ -258,7 +266,8 @@ def _sim_main(argv):
     try:
         m = sim.methods
         said = f"  (warning: {'; '.join(sim.warnings.values())})" if sim.warnings else ""
-        print(f"{stored} frames, {sim.state.step} steps, t = {sim.state.time:.6g}, "
+        resumed = f"resumed from frame {sim.resumed_from}, " if sim.resumed_from is not None else ""
+        print(f"{stored} frames, {resumed}{sim.state.step} steps, t = {sim.state.time:.6g}, "
               f"{sim.world.particle_count()} particles, energy {sim.energy_start:.6g} -> {sim.engine.energy():.6g} "
               f"-> {folder}  [{methods.describe(m)}{', single precision' if args.precision == 'single' else ''}]"
               f"{said}")

@@ -51,6 +51,16 @@ class ForceSummary:
         self.bumpers = 0
         self.closest = None         # (d / l, name, name): the nearest two particles of different objects
 
+    def to_json(self):
+        return {k: getattr(self, k) for k in self.__slots__}
+
+    @classmethod
+    def from_json(cls, d):
+        summary = cls()
+        for k, v in d.items():
+            setattr(summary, k, tuple(v) if k == "closest" and v is not None else v)
+        return summary
+
 
 def bumper_constants(mat_a, mat_b):
     """(5.2): (k_comp, k_extn) of two objects' bumper springs in series."""

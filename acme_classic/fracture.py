@@ -137,6 +137,21 @@ class SpringCheck:
         self.broken_pairs, self.freed, self.newly_cracked = [], {}, set()
         return events
 
+    def record(self):
+        """The events not yet taken, as plain data (``state.State.events``)."""
+        return {"pending": [obj.id for obj in self.pending], "broken_pairs": [list(p) for p in self.broken_pairs],
+                "freed": [[pid, oid, bool(per)] for pid, (oid, per) in self.freed.items()],
+                "newly_cracked": sorted(self.newly_cracked)}
+
+    def restore(self, events):
+        """Take back ``record``'s events (the objects flagged by id in the world's list)."""
+        by_id = {obj.id: obj for obj in self.world.objects}
+        self.pending = [by_id[i] for i in events.get("pending", ()) if i in by_id]
+        self._pending_ids = {obj.id for obj in self.pending}
+        self.broken_pairs = [tuple(p) for p in events.get("broken_pairs", ())]
+        self.freed = {pid: (oid, per) for pid, oid, per in events.get("freed", ())}
+        self.newly_cracked = set(events.get("newly_cracked", ()))
+
 
 def expose(world, p):
     """An interior particle a fracture exposed becomes peripheral (ch. 5)."""

@@ -137,6 +137,7 @@ class Scene:
     objects: list = field(default_factory=list)
     lines: dict = field(default_factory=dict)
     last_line: int = 1
+    text: str = ""                   # the file as read (a checkpoint is checked against it)
 
     def methods(self, classic_flag=False, overrides=None):
         """The methods in force (``methods.choose``): defaults, then the
@@ -205,7 +206,7 @@ def parse_scene(path):
 def parse_scene_text(text, path="<scene>"):
     """Parse scene text; ``path`` is used in error messages."""
     rd = _Reader(path)
-    scene = Scene(path=path)
+    scene = Scene(path=path, text=text)
     current = None          # ObjectSpec being read
     shape = None            # its current Shape
     names = {}

@@ -29,8 +29,8 @@ import os
 import sys
 import time as _time
 
-from . import checks
-from .engines import engine_class
+from . import checkpoint, checks
+from .engines import engine_class, make_engine
 from .errors import UnstableError
 from .frames import csv_line, frame_name, pieces_writer, stats_writer, write_frame
 from .model import build_world, check_memory
@@ -41,9 +41,12 @@ RUNAWAY, SHRUNK, OVERRUN, GAIN = checks.RUNAWAY, checks.SHRUNK, checks.OVERRUN, 
 
 
 class Simulation:
+    """A run of one scene: ``run(folder)`` stores its frames; ``resume``
+    (a folder with a checkpoint) takes a run up where it stopped."""
+
     def __init__(self, scene, engine="numpy", classic=False, methods=None,
                  frames=None, interval=None, frame_time=None, observer=NULL, warn=None, frame_data="positions",
-                 precision="double"):
+                 precision="double", resume=None):
         self.scene = scene
         self.methods = scene.methods(classic, methods)
         self.frames = frames if frames is not None else scene.frames
@@ -53,38 +56,68 @@ class Simulation:
             self.interval, self.frame_time = scene.interval, frame_time
         else:
             self.interval, self.frame_time = scene.interval, scene.frame_time
+        self.engine_name, self.precision, self.frame_data = engine, precision, frame_data
+        self.full_frames = frame_data == "full"
+        self.warn = warn
         cls = engine_class(engine)
-        if precision != "double" and engine != "numpy":
-            raise ValueError(f"precision {precision} is the numpy engine's (the linked engine is float64 throughout)")
+        record = self._checkpoint(resume) if resume else None
         check_memory(scene, cls.BYTES_PER_PARTICLE, engine)
         self.world = build_world(scene, self.methods)
         observer.built(self.world)
-        self.engine = cls(self.world, observer, precision=precision) if precision != "double" else \
-            cls(self.world, observer)
-        self.state = self.engine.state          # time, step, dt, broken, dented
-        self.energy_start = self.engine.energy()
-        self.energy_ref = abs(self.energy_start)
-        self.warnings = {}          # kind -> message, each said once
-        self.warn = warn
-        self.full_frames = frame_data == "full"
-        self.t_next = self.frame_time if self.frame_time else 1.0
+        self.engine = make_engine(engine, self.world, observer, precision, record and record[1:])
+        self.state = self.engine.state          # the run's counters (state.RunState)
+        if record:
+            self.state.__dict__.update(record[0].__dict__)
+            self.stats_rows = self._resumed_rows
+        else:
+            self.state.energy_start = self.engine.energy()
+            self.state.energy_ref = abs(self.state.energy_start)
+            self.state.t_next = self.frame_time if self.frame_time else 1.0
+            self.stats_rows = []
+
+    # What the run's counters are, read where the run loop reads them.
+    energy_start = property(lambda self: self.state.energy_start)
+    warnings = property(lambda self: self.state.warnings)
+
+    def manifest(self):
+        """What a checkpoint of this run is checked against: the scene file's
+        text and every flag that changes the frames."""
+        return {"scene": checkpoint.scene_hash(self.scene.text), "scene_path": self.scene.path,
+                "flags": {"engine": self.engine_name, "methods": self.methods, "frames": self.frames,
+                          "interval": self.interval, "frame_time": self.frame_time, "frame_data": self.frame_data,
+                          "precision": self.precision}}
+
+    def _checkpoint(self, folder):
+        """(RunState, State, ContactState) of ``folder``'s checkpoint, checked
+        to be this run's (``checkpoint.CheckpointError`` otherwise)."""
+        meta, run, state, contact = checkpoint.read(folder)
+        why = checkpoint.mismatch(meta, self.manifest())
+        if why:
+            raise checkpoint.CheckpointError(f"cannot resume the run in {folder}: {why}")
+        self._resumed_rows = meta["stats"]
+        return run, state, contact
+
+    @property
+    def resumed_from(self):
+        """The frame a resumed run started from (None for a fresh run)."""
+        return getattr(self, "_resumed_frame", None)
 
     # -- stepping ------------------------------------------------------------
     def step(self, t_left=math.inf):
         """One time interval, with the instability check; returns its t."""
         try:
-            dt = self.engine.advance(self.t_next, t_left)
+            dt = self.engine.advance(self.state.t_next, t_left)
         except ArithmeticError as exc:      # the halving rule found no t: particles met
             w = self.state
             raise UnstableError(w.step + 1, w.time, f"{exc}; two particles have met; " + self._advice("meeting")) \
                 from None
-        self.t_next = 2.0 * dt
-        if self.state.step == 1:
-            self.dt_first = dt
-        elif dt < checks.SHRUNK * self.dt_first and (not self.frame_time or dt < t_left):
-            w = self.state
+        w = self.state
+        w.t_next = 2.0 * dt
+        if w.step == 1:
+            w.dt_first = dt
+        elif dt < checks.SHRUNK * w.dt_first and (not self.frame_time or dt < t_left):
             raise UnstableError(w.step, w.time,
-                                f"the time interval has shrunk to {dt:.3g}, {dt / self.dt_first:.1e} of the first "
+                                f"the time interval has shrunk to {dt:.3g}, {dt / w.dt_first:.1e} of the first "
                                 f"one: two particles are about to meet (d_min = "
                                 f"{self.engine.timestep_inputs().d_min:.3g}); " + self._advice("meeting"))
         self._check()
@@ -99,16 +132,16 @@ class Simulation:
         w = self.state
         energy = self.engine.energy()
         if w.step <= 1:
-            self.energy_ref = max(self.energy_ref, abs(energy))
+            w.energy_ref = max(w.energy_ref, abs(energy))
         if not math.isfinite(energy):
             raise UnstableError(w.step, w.time, "a position or velocity is no longer finite; " + self._advice("runaway"))
-        if w.step > 1 and energy > checks.RUNAWAY * self.energy_ref and energy > 1e-300:
+        if w.step > 1 and energy > checks.RUNAWAY * w.energy_ref and energy > 1e-300:
             raise UnstableError(w.step, w.time,
                                 f"total energy {energy:.4g} is more than {checks.RUNAWAY:g}x its first-interval value "
-                                f"{self.energy_ref:.4g}; " + self._advice("runaway"))
+                                f"{w.energy_ref:.4g}; " + self._advice("runaway"))
         self._overrun(self.engine.summary.closest)
-        if self.energy_start > 0 and energy > checks.GAIN * self.energy_start:
-            self._warn("energy", f"total energy {energy / self.energy_start:.3g}x its start at step {w.step}",
+        if w.energy_start > 0 and energy > checks.GAIN * w.energy_start:
+            self._warn("energy", f"total energy {energy / w.energy_start:.3g}x its start at step {w.step}",
                        "nothing in the model adds energy; " + self._advice("energy"))
 
     def _overrun(self, closest, seen="at"):
@@ -143,8 +176,8 @@ class Simulation:
 
     def _warn(self, kind, short, detail):
         """Say ``short: detail`` once (``warn``); ``warnings[kind]`` keeps ``short`` for the summary."""
-        if kind not in self.warnings:
-            self.warnings[kind] = short
+        if kind not in self.state.warnings:
+            self.state.warnings[kind] = short
             if self.warn:
                 self.warn(f"{short}: {detail}")
 
@@ -179,6 +212,8 @@ class Simulation:
                 "dropped": w.sleep_dropped}
 
     def write(self, folder, number, stats, pieces=None):
+        """Frame ``number``, its stats row, the pieces so far and the
+        checkpoint, in that order (each file whole or not at all)."""
         w, state = self.world, self.state
         objects = self.frame_objects()
         write_frame(os.path.join(folder, frame_name(number, self.frames)), number, state.step, state.time,
@@ -191,16 +226,26 @@ class Simulation:
                 pieces.write()
         spacings = {obj.name: obj.spacing for obj in w.objects}
         self._overrun(checks.closest_between_objects([(o[0], o[2]) for o in objects], spacings), "by")
+        state.frame = number
+        record = self.engine.record()
+        checkpoint.write(folder, dict(self.manifest(), stats=stats.rows[1:]), state, *record)
 
     def run(self, folder, progress=None):
-        """Store all frames in ``folder``; returns the number stored."""
-        self._start_checks()
+        """Store all frames in ``folder`` (a resumed run: the ones after its
+        checkpoint's); returns the number stored."""
         os.makedirs(folder, exist_ok=True)
-        stats, pieces = stats_writer(folder), pieces_writer(folder)
-        self.write(folder, 0, stats, pieces)
+        first = self.state.frame + 1
+        stats = stats_writer(folder, self.stats_rows)
+        pieces = pieces_writer(folder, [csv_line(row) for row in self.state.pieces])
+        if first == 0:
+            self._start_checks()
+            self.write(folder, 0, stats, pieces)
+            first = 1
+        else:
+            self._resumed_frame = first - 1
         if progress:
-            progress.update(1, self)
-        for number in range(1, self.frames):
+            progress.update(first, self)
+        for number in range(first, self.frames):
             self.advance_frame(number)
             self.write(folder, number, stats, pieces)
             if progress:

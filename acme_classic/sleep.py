@@ -140,6 +140,30 @@ class Asleep:
             self.I0_inv = np.linalg.inv(I) if np.linalg.det(I) > 0 else np.zeros((3, 3))
             self.R, self.t_R = np.eye(3), t0
 
+    def arrays(self):
+        """The arrays that say where it is (``restore`` takes them back)."""
+        out = {"c0": self.c0, "V": self.V, "r0": self.r0, "L": np.atleast_1d(self.L),
+               "omega": np.atleast_1d(self.omega), "g": self.g}
+        if self.dim == 3:
+            out.update(I0_inv=self.I0_inv, R=self.R)
+        return {k: np.asarray(v, dtype=np.float64) for k, v in out.items()}
+
+    def scalars(self):
+        return {"t0": self.t0, "frozen": self.frozen, "t_R": getattr(self, "t_R", self.t0)}
+
+    @classmethod
+    def restore(cls, arrays, scalars):
+        body = cls.__new__(cls)
+        body.t0, body.frozen = scalars["t0"], scalars["frozen"]
+        body.c0, body.V, body.r0, body.g = arrays["c0"], arrays["V"], arrays["r0"], arrays["g"]
+        body.dim = body.r0.shape[1]
+        if body.dim == 2:
+            body.L, body.omega = float(arrays["L"][0]), float(arrays["omega"][0])
+        else:
+            body.L, body.omega = arrays["L"], arrays["omega"]
+            body.I0_inv, body.R, body.t_R = arrays["I0_inv"], arrays["R"], scalars["t_R"]
+        return body
+
     def at(self, t):
         """Positions and velocities (n, dim) at time t."""
         tau = t - self.t0
@@ -174,6 +198,18 @@ class Sleeper:
     def frozen_energy(self):
         """The elastic energy frozen in the shapes of the sleeping objects."""
         return sum(body.frozen for body in self.asleep.values())
+
+    def record(self, st):
+        """Write the sleeping objects and the quiet clocks into ``st`` (``state.State``)."""
+        from .state import Asleep as Record
+        st.asleep = [Record(oid, body.arrays(), body.scalars()) for oid, body in self.asleep.items()]
+        st.quiet_since = dict(self.quiet_since)
+        st.sleep_steps = self.steps
+
+    def restore(self, st):
+        self.asleep = {rec.oid: Asleep.restore(rec.arrays, rec.scalars) for rec in st.asleep}
+        self.quiet_since = {int(k): v for k, v in st.quiet_since.items()}
+        self.steps = st.sleep_steps
 
     def forget(self, obj):
         """``obj`` left the scene (it left the extents)."""

@@ -25,7 +25,8 @@ def frames_hash(tmp_path, text, engine, name):
     Simulation(parse(text), engine=engine).run(str(out))
     h = hashlib.sha256()
     for f in sorted(out.iterdir()):
-        h.update(f.name.encode() + f.read_bytes())
+        if f.name != "checkpoint.npz":        # the outputs, not the resume state (its zip has timestamps)
+            h.update(f.name.encode() + f.read_bytes())
     return h.hexdigest()
 
 

@@ -27,7 +27,7 @@ def test_frames_and_stats_layout(tmp_path):
     rc, out = run(tmp_path)
     assert rc == 0
     names = sorted(os.listdir(out))
-    assert names == [f"frame{i:04d}.txt" for i in range(6)] + ["pieces.csv", "stats.csv"]   # no temporary files left
+    assert names == ["checkpoint.npz"] + [f"frame{i:04d}.txt" for i in range(6)] + ["pieces.csv", "stats.csv"]   # no temporaries
     lines = (out / "frame0000.txt").read_text().splitlines()
     assert lines[:6] == ["ACME-FRAME 1", "frame 0", "step 0", "time 0", "extents 0 0 40 40", "objects 2"]
     assert lines[6].startswith("object left 200 50 50 ")

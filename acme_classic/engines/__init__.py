@@ -18,6 +18,7 @@ def engine_class(name):
         raise ValueError(f"unknown engine '{name}' (choose from {', '.join(ENGINES)})") from None
 
 
-def make_engine(name, world, observer=None):
-    cls = engine_class(name)
-    return cls(world) if observer is None else cls(world, observer)
+def make_engine(name, world, observer=None, precision="double", record=None):
+    """One constructor for both: ``record`` (``Engine.record()``'s pair) takes up a run where it was."""
+    from ..observer import NULL
+    return engine_class(name)(world, observer or NULL, precision=precision, record=record)

@@ -35,13 +35,15 @@ import math
 
 import numpy as np
 
-from .. import forces, laws, timestep
+from .. import checkpoint, forces, laws, timestep
 from ..classes import (AFFECTED_OF, INTERIOR, PERIPHERAL, RELEASED_OF, SETTLED_OF, TEMPORARY_OF, UNAFFECTED_OF,
                        affected, colliding, colliding_of, peripheral)
 from ..fracture import SpringCheck, separate_broken_objects
 from ..objects import count_springs
 from ..observer import NULL
 from ..state import Activity
+from ..forces import ForceSummary
+from ..state import ContactState, Table
 from ..voxels import CollisionList, detect_collisions, find_pairs
 from .base import Engine, Measure
 
@@ -52,7 +54,9 @@ class LinkedEngine(Engine):
     name = "linked"
     BYTES_PER_PARTICLE = 3700      # measured on the 60-cell sphere pair (README "Speed and memory")
 
-    def __init__(self, world, observer=NULL):
+    def __init__(self, world, observer=NULL, precision="double", record=None):
+        if precision != "double":
+            raise ValueError(f"precision {precision} is the numpy engine's (the linked engine is float64 throughout)")
         super().__init__(world, observer)
         if not world.has_nodes:
             world.make_nodes()
@@ -64,11 +68,15 @@ class LinkedEngine(Engine):
         self.slips = {}                 # (id, body) -> tangential stretch ξ of a smoothed bumper (friction)
         self.wall_slips = {}            # (id, axis, side) -> ξ of a wall bumper (friction)
         self.spring_check = SpringCheck(world, self.state)
-        self.collisions = None
+        self.collisions = CollisionList()
         self.summary = None
         self.kinetic = 0.0
         self.s_max = 0.0
         self._activity = {}             # object id -> Activity
+        self.n_ids = world.particle_count()    # particle ids 0 .. n_ids − 1, whatever leaves later
+        if record is not None:
+            self.restore(*record)
+            return
         present = {}
         for obj in world.objects:
             self._count(obj)
@@ -79,6 +87,57 @@ class LinkedEngine(Engine):
                 self.spring_check.newly_cracked.add(obj.body)     # its overlaps store nothing
         self._measure_motion()
         self.evaluate()
+
+    # -- the records (state.State, state.ContactState) ------------------------
+    def record(self):
+        w = self.world
+        st = checkpoint.empty_state(self.n_ids, w.dim, len(checkpoint.half_slots(w)), self.hysteretic,
+                                    any(obj.material.dent > 0 for obj in w.objects))
+        checkpoint.nodes_record(w, st)
+        for rec in st.objects:
+            rec.colliding = self._activity[rec.oid].colliding
+        st.summary = self.summary.to_json()
+        st.events = self.spring_check.record()
+        st.extra["voxels"] = checkpoint.voxel_order(w)
+        if self.sleeper:
+            self.sleeper.record(st)
+        return st, self.contact_state()
+
+    def contact_state(self):
+        """The contacts' history as ``state.ContactState`` (its dicts, keyed alike)."""
+        dim = self.world.dim
+        tables = {"bumpers": Table.from_dict({k: (v,) for k, v in self.bumper_state.items()}, ("dm",), 2),
+                  "young": Table.from_dict({k: (v,) for k, v in self.young.items()}, ("rest",), 2),
+                  "smooth": Table.from_dict({k: (dm, off, tuple(self.slips.get(k, (0.0,) * dim)), float(k in self.slips))
+                                             for k, (dm, off) in self.keys.items()}, ("dm", "offset", "xi", "held"), 2),
+                  "cores": Table.from_dict(self.cores, ("dm", "rest"), 2),
+                  "walls": Table.from_dict({k: (self.wall_state.get(k, 0.0), tuple(self.wall_slips.get(k, (0.0,) * dim)),
+                                                float(k in self.wall_slips))
+                                            for k in {**self.wall_state, **self.wall_slips}}, ("dm", "xi", "held"), 3)}
+        return ContactState(tables)
+
+    def restore(self, st, contact):
+        """Take up the run ``st`` and ``contact`` record (a checkpoint)."""
+        w = self.world
+        checkpoint.restore_nodes(w, st)
+        colliding = {rec.oid: rec.colliding for rec in st.objects}
+        for obj in w.objects:
+            self._count(obj)
+            self._activity[obj.id].colliding = colliding[obj.id]
+        self.summary = ForceSummary.from_json(st.summary)
+        self.spring_check.restore(st.events)
+        self.bumper_state = {k: v[0] for k, v in contact.table("bumpers").to_dict(("dm",)).items()}
+        self.young = {k: v[0] for k, v in contact.table("young").to_dict(("rest",)).items()}
+        smooth = contact.table("smooth").to_dict(("dm", "offset", "xi", "held"))
+        self.keys = {k: (dm, off) for k, (dm, off, _, _) in smooth.items()}
+        self.slips = {k: list(xi) for k, (_, _, xi, held) in smooth.items() if held}
+        self.cores = contact.table("cores").to_dict(("dm", "rest"))
+        walls = contact.table("walls").to_dict(("dm", "xi", "held"))
+        self.wall_state = {k: dm for k, (dm, _, _) in walls.items()}
+        self.wall_slips = {k: list(xi) for k, (_, xi, held) in walls.items() if held}
+        if self.sleeper:
+            self.sleeper.restore(st)
+        self._measure_motion()
 
     def _count(self, obj, hit=False):
         """An object's activity from its particles' classes."""

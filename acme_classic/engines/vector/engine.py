@@ -32,7 +32,7 @@ from ...objects import directions
 from ...observer import NULL
 from ...state import Activity
 from ..base import Engine, Measure
-from . import layout
+from . import bridge, layout
 from .bridge import Bridge
 from .contacts import Contacts
 from .field import SmoothContacts
@@ -47,7 +47,7 @@ class VectorEngine(Engine):
 
     PRECISIONS = ("double", "single")
 
-    def __init__(self, world, observer=NULL, precision="double"):
+    def __init__(self, world, observer=NULL, precision="double", record=None):
         super().__init__(world, observer)
         if precision not in self.PRECISIONS:
             raise ValueError(f"unknown precision '{precision}' (choose from {', '.join(self.PRECISIONS)})")
@@ -88,8 +88,15 @@ class VectorEngine(Engine):
         self.objects_changed()
         self.contacts = Contacts(self)
         self.field = SmoothContacts(self) if world.contact_all else None
+        if record is not None:
+            bridge.restore(self, *record)
+            return
         self._measure_motion()
         self.evaluate()
+
+    def record(self):
+        """(state.State, state.ContactState) of the run now (a checkpoint)."""
+        return bridge.record(self)
 
     def affected_mask(self):
         return affected(self.cls)

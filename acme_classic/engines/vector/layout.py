@@ -64,7 +64,7 @@ class Lattice:
         self.axial = [k == 1 for k in orders]
         self.movable = not obj.fixed
         self.dent, self.fracture = mat.dent, mat.fracture
-        self.n = int((grid.cell != UNDEFINED).sum())
+        self.n = self.n0 = int((grid.cell != UNDEFINED).sum())     # particles now, and at creation
         self.invm = self.n / obj.spec.mass        # 1/m: every particle of an object has mass m
         self.first_pid = obj.first_pid
         self.all_affected = False
