@@ -22,15 +22,13 @@ classification (frames made with ``acme-sim --frame-data full``).
 This is the only module that imports Pillow; the simulator core never does.
 """
 
-import argparse
 import math
 import os
-import sys
 import time
 
 import numpy as np
 
-from .frames import FrameError, atomic, check_names, frame_progress, list_frames, read_run, run_frame_tool
+from .frames import FrameError, atomic, check_names, list_frames, read_run
 
 try:
     from PIL import Image, ImageDraw
@@ -243,37 +241,6 @@ class Renderer:
                     draw.line([(x[i], y[i]), (x[j], y[j])], fill=BOX, width=1)
 
 
-def _parse_size(text):
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"size must be WxH, like 640x480, got '{text}'") from None
-    if not (16 <= w <= 8192 and 16 <= h <= 8192):
-        raise argparse.ArgumentTypeError(f"size must be between 16x16 and 8192x8192, got '{text}'")
-    return w, h
-
-
-def parser():
-    from .cli import Parser, positive
-    ap = Parser(
-        prog="acme-animate", description="Animate the frame files of an acme-sim run with Pillow: an animated "
-        "GIF (and with --png one PNG per frame) showing the scene box and every particle in its object's colour.",
-        epilog="examples:\n  acme-animate frames/\n  acme-animate out/spheres --view iso --size 800x600 --png\n",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("folder", metavar="DIR", help="folder of frameNNNN.txt files")
-    ap.add_argument("-o", "--output", metavar="FILE", help="GIF to write (default DIR/animation.gif)")
-    ap.add_argument("--size", type=_parse_size, default=(512, 512), metavar="WxH", help="image size (default 512x512)")
-    ap.add_argument("--fps", type=positive, metavar="N",
-                    help="frames per second (default: real time from the frames' simulated times, 2-50 fps)")
-    ap.add_argument("--view", choices=["xy", "xz", "yz", "iso"], default="xy", help="projection of a 3D scene")
-    ap.add_argument("--png", action="store_true", help="also write DIR/frameNNNN.png for every frame")
-    ap.add_argument("--colour-by", "--color-by", choices=COLOUR_BY, default="thesis",
-                    help="thesis: each object's colour, pieces their parent's (default); piece: every object its "
-                    "own hue; class: each particle by its classification (frames from --frame-data full)")
-    ap.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    return ap
-
-
 def _durations(times, fps):
     """Per-frame GIF durations in ms."""
     if fps:
@@ -316,16 +283,3 @@ def animate(folder, output=None, size=(512, 512), fps=None, view="xy", png=False
 def output_path(folder, output=None):
     """The GIF to write: ``output``, or ``DIR/animation.gif``."""
     return output or os.path.join(folder, "animation.gif")
-
-
-def main(argv=None):
-    args = parser().parse_args(argv)
-    progress = frame_progress("acme-animate", args.quiet)
-    return run_frame_tool(
-        "acme-animate",
-        lambda: animate(args.folder, args.output, args.size, args.fps, args.view, args.png, progress, args.colour_by),
-        output_path(args.folder, args.output), lambda done: f"{done[1]} frames -> {done[0]}")
-
-
-if __name__ == "__main__":
-    sys.exit(main())

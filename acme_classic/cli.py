@@ -1,41 +1,50 @@
-"""Command-line entry points (SPEC §4).
+"""The commands (SPEC §4), in one place: ``acme-sim``, ``acme-animate`` and
+``acme-export`` with their options, the one progress reporter they share,
+and the doors to ``acme-sweep`` (``sweep``) and ``acme-edit`` (``edit``).
 
-``acme-sim SCENE``: simulate a scene file into a folder of frame files and
-``stats.csv``.  Exit status 0 on success, 2 on bad input (``FILE:LINE:
-message``, nothing written), 3 when the run becomes unstable (the frames so
-far stay), 130 on Ctrl-C (the frames so far stay whole).
+Every command: ``main(argv=None) -> int``; errors one line on stderr in the
+user's words (``acme-sim: --frames must be a whole number ≥ 1, got 'abc'``,
+``scene.dat:14: restitution must be in (0, 1], got 1.7``), the nearest
+option, choice or keyword suggested for a misspelt one; progress on stderr;
+a one-line summary on stdout; exit 0 done, 2 bad input or an output that
+cannot be written (the path and the reason, nothing half-written), 3 an
+unstable run (acme-sim: the frames so far stay), 130 Ctrl-C.
 """
 
 import argparse
+import math
 import os
 import re
 import sys
+import time
 
+from . import methods
 from .checkpoint import CheckpointError
 from .errors import OptionError, SceneError, UnstableError, suggest
-from .frames import CHECKPOINT_NAME, FRAME_RE, PIECES_NAME, STATS_NAME
-from . import methods
+from .frames import CHECKPOINT_NAME, FRAME_RE, PIECES_NAME, STATS_NAME, FrameError
 from .methods import METHODS
 from .scene import parse_scene
 
 DEFAULT_ENGINE = "numpy"
 
-EPILOG = """\
+SIM_EPILOG = """\
 examples:
   acme-sim input/figure7_circles.dat            frames into frames/
   acme-sim input/ball_drop.dat -o out/drop --classic --force
   acme-sim input/figure7_circles.dat --frames 20 --frame-time 0.05
+  acme-sim input/two_spheres_60.dat -o out/s60 --resume     after it died
 
 Flags override the scene's directives.  --classic restores every 1991 method
 choice (the methods above); a single method flag given with it still wins for
-that method.  Scene, frame and stats formats: docs/FORMATS.md.
+that method.  Scene, frame and stats formats, every flag: docs/FORMATS.md.
 """
 
 
+# -- options -------------------------------------------------------------------------
+
 class Parser(argparse.ArgumentParser):
-    """argparse with errors as one line in the user's words (``acme-sim:
-    --frames must be a whole number ≥ 1, got 'abc'``), no usage dump, and the
-    nearest known option or choice suggested for a misspelt one."""
+    """argparse with errors as one line in the user's words, no usage dump,
+    and the nearest known option or choice suggested for a misspelt one."""
 
     def error(self, message):
         self.exit(2, f"{self.prog}: {self.reword(message)}\n")
@@ -87,8 +96,15 @@ def positive(text):
     return value
 
 
-_positive_int = whole(1)
-_positive_float = positive
+def image_size(text):
+    """An argparse type: WxH pixels, each 16 to 8192."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be WxH, like 640x480, got '{text}'") from None
+    if not (16 <= w <= 8192 and 16 <= h <= 8192):
+        raise argparse.ArgumentTypeError(f"must be between 16x16 and 8192x8192, got '{text}'")
+    return w, h
 
 
 def _trace_option(name):
@@ -105,95 +121,164 @@ def _trace_option(name):
 def sim_parser():
     ap = Parser(
         prog="acme-sim", description="Simulate an ACME scene (Younkin 1991): objects as particle lattices "
-        "joined by springs, colliding, denting and breaking.  Writes one frame file per stored frame "
-        "and stats.csv.", epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("scene", help="scene file (see README, 'Scene files')")
-    ap.add_argument("-o", "--output", default="frames", metavar="DIR", help="output folder (default: frames)")
-    ap.add_argument("--engine", choices=["linked", "numpy"],
-                    help=f"stepper: linked (the thesis's lists, the readable reference) or numpy (the same "
-                    f"frames, vectorised); default {DEFAULT_ENGINE}")
-    ap.add_argument("--precision", choices=["double", "single"], default="double",
-                    help="numpy engine: single works the spring pass in float32 (positions, velocities and "
-                    "sums stay float64), faster on big scenes, its frames no longer within 1e-9 of the "
-                    "linked engine's (README, 'Speed and memory'); default double")
-    ap.add_argument("--frames", type=_positive_int, metavar="N", help="frames to store, frame 0 included")
-    ap.add_argument("--interval", type=_positive_int, metavar="K", help="store a frame every K time intervals")
-    ap.add_argument("--frame-time", type=_positive_float, metavar="T", help="store a frame every T of simulated time")
-    ap.add_argument("--classic", action="store_true", help="every 1991 method choice at once: "
-                    + ", ".join(f"{k} {c}" for k, (_, _, c) in METHODS.items())
-                    + " (README: 'Where the 1991 methods fail', and what --classic does not restore)")
+        "joined by springs, colliding, denting and breaking.  Writes one frame file per stored frame, "
+        "stats.csv, pieces.csv and a checkpoint to resume from.", epilog=SIM_EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    add = ap.add_argument
+    add("scene", help="scene file (docs/FORMATS.md)")
+    add("-o", "--output", default="frames", metavar="DIR", help="output folder (default: frames)")
+    add("--engine", choices=["linked", "numpy"], help="stepper: linked (the thesis's lists, the readable "
+        f"reference) or numpy (the same frames, on arrays); default {DEFAULT_ENGINE}")
+    add("--precision", choices=["double", "single"], default="double", help="numpy engine: single works the "
+        "spring pass in float32 (positions, velocities and sums stay float64); default double")
+    add("--frames", type=whole(1), metavar="N", help="frames to store, frame 0 included")
+    add("--interval", type=whole(1), metavar="K", help="store a frame every K time intervals")
+    add("--frame-time", type=positive, metavar="T", help="store a frame every T of simulated time")
+    add("--classic", action="store_true", help="every 1991 method choice at once: "
+        + ", ".join(f"{k} {c}" for k, (_, _, c) in METHODS.items()))
     for key, (choices, default, classic) in METHODS.items():
-        ap.add_argument(f"--{key}", choices=choices, help=f"default {default}; 1991: {classic}")
-    ap.add_argument("--trace", metavar="WHAT", type=_trace_option("parse_kinds"),
-                    help="print what the 1991 algorithms do, on stdout: grid, voxels, collisions, timestep, "
-                    "forces, chain, or all (several: grid,timestep); follows the linked engine")
-    ap.add_argument("--trace-steps", metavar="FIRST[:LAST]", type=_trace_option("parse_steps"), default=(0, float("inf")),
-                    help="trace the evaluations of these steps only (0 = before the first interval)")
-    ap.add_argument("--particle", metavar="ID", type=whole(0),
-                    help="the particle whose forces --trace forces prints (default: the first colliding one)")
-    ap.add_argument("--frame-data", choices=["positions", "full"], default="positions",
-                    help="positions (the thesis's frame, the default) or full: each particle's velocity and class too, after "
-                    "a '#' on its line (for acme-animate --colour-by class; docs/FORMATS.md)")
-    ap.add_argument("--force", action="store_true", help="replace frames already in the output folder (their "
-                    "stats.csv, pieces.csv and checkpoint, and the animation.gif and frameNNNN.png acme-animate made "
-                    "from them, go too)")
-    ap.add_argument("--resume", action="store_true", help="continue the run in the output folder from its last "
-                    "whole frame (its checkpoint); the frames are the same to the bit as a run never stopped. The "
-                    "scene file and the flags must be the run's")
-    ap.add_argument("--quiet", action="store_true", help="no progress line on stderr")
+        add(f"--{key}", choices=choices, help=f"default {default}; 1991: {classic}")
+    add("--trace", metavar="WHAT", type=_trace_option("parse_kinds"), help="print what the 1991 algorithms do, "
+        "on stdout: grid, voxels, collisions, timestep, forces, chain, or all (several: grid,timestep); "
+        "follows the linked engine")
+    add("--trace-steps", metavar="FIRST[:LAST]", type=_trace_option("parse_steps"), default=(0, float("inf")),
+        help="trace the evaluations of these steps only (0 = before the first interval)")
+    add("--particle", metavar="ID", type=whole(0), help="the particle whose forces --trace forces prints "
+        "(default: the first colliding one)")
+    add("--frame-data", choices=["positions", "full"], default="positions", help="positions (the thesis's "
+        "frame, the default) or full: each particle's velocity and class too, after a '#' on its line")
+    add("--force", action="store_true", help="replace frames already in the output folder (their stats.csv, "
+        "pieces.csv and checkpoint, and the animation.gif and frameNNNN.png acme-animate made, go too)")
+    add("--resume", action="store_true", help="continue the run in the output folder from its last whole "
+        "frame (its checkpoint): the same frames to the bit as a run never stopped; the scene file and the "
+        "flags must be the run's")
+    add("--quiet", action="store_true", help="no progress line on stderr")
     return ap
 
 
-def derived_files(folder):
-    """What acme-animate made from the frames being replaced (its default
-    names only): ``animation.gif`` and ``frameNNNN.png``."""
+def animate_parser():
+    from .animate import COLOUR_BY
+    ap = Parser(
+        prog="acme-animate", description="Animate the frame files of an acme-sim run with Pillow: an animated "
+        "GIF (and with --png one PNG per frame) showing the scene box and every particle in its object's colour.",
+        epilog="examples:\n  acme-animate frames/\n  acme-animate out/spheres --view iso --size 800x600 --png\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    add = ap.add_argument
+    add("folder", metavar="DIR", help="folder of frameNNNN.txt files (one run's)")
+    add("-o", "--output", metavar="FILE", help="GIF to write (default DIR/animation.gif)")
+    add("--size", type=image_size, default=(512, 512), metavar="WxH", help="image size (default 512x512)")
+    add("--fps", type=positive, metavar="N", help="frames per second (default: real time from the frames' "
+        "simulated times, 2-50 fps)")
+    add("--view", choices=["xy", "xz", "yz", "iso"], default="xy", help="projection of a 3D scene")
+    add("--png", action="store_true", help="also write DIR/frameNNNN.png for every frame")
+    add("--colour-by", "--color-by", choices=COLOUR_BY, default="thesis", help="thesis: each object's colour, "
+        "pieces their parent's (default); piece: every object its own hue; class: each particle by its "
+        "classification, with a key (frames from --frame-data full)")
+    add("--quiet", action="store_true", help="no progress on stderr")
+    return ap
+
+
+def export_parser():
+    from .export import FORMATS
+    ap = Parser(
+        prog="acme-export", description="Convert the frame files of an acme-sim run for OVITO, ParaView, ASE or "
+        "VMD: one extended-XYZ file with every frame (xyz), or one VTK PolyData file per frame and a .pvd "
+        "collection (vtk).  Velocities and classes are exported when the frames were made with "
+        "acme-sim --frame-data full; otherwise positions, object names and colours.",
+        epilog="examples:\n  acme-export frames/                      # frames/export.xyz\n"
+               "  acme-export frames/ --format vtk          # frames/export.pvd + frames/export/*.vtp\n"
+               "  acme-export out/spheres -o spheres.xyz --frames 10:20\n",
+        formatter_class=argparse.RawDescriptionHelpFormatter)
+    add = ap.add_argument
+    add("folder", metavar="DIR", help="folder of frameNNNN.txt files (one run's)")
+    add("-o", "--output", metavar="FILE", help="file to write (default DIR/export.xyz, or DIR/export.pvd with "
+        "its .vtp files in DIR/export/)")
+    add("--format", choices=FORMATS, default="xyz", help="xyz (extended XYZ, default) or vtk (.vtp + .pvd)")
+    add("--frames", metavar="A:B", help="only frames A to B (frame numbers, both included; A: or :B leave an "
+        "end open; N one frame)")
+    add("--quiet", action="store_true", help="no progress on stderr")
+    return ap
+
+
+# -- progress and the frame tools' errors ---------------------------------------------
+
+class Progress:
+    """The progress line on stderr: ``prog: done/total what  detail  rate
+    left``, rewritten in place on a terminal, a line every ``every`` seconds
+    (and at the end) otherwise."""
+
+    def __init__(self, prog, total, what="frames", stream=None, every=5.0):
+        self.prog, self.total, self.what = prog, total, what
+        self.stream = stream or sys.stderr
+        self.start = self.last = time.monotonic()
+        self.first = None
+        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
+        self.every = 0.2 if self.tty else every
+
+    def update(self, done, detail=""):
+        now = time.monotonic()
+        if self.first is None:
+            self.first, self.start = done, now
+        final = done >= self.total
+        if not final and now - self.last < self.every:
+            return
+        self.last = now
+        elapsed = now - self.start
+        rate = (done - self.first) / elapsed if elapsed > 0 and done > self.first else 0.0
+        left = (self.total - done) / rate if rate > 0 else math.nan
+        text = (f"{self.prog}: {self.what[:-1]} {done}/{self.total}  {detail + '  ' if detail else ''}"
+                f"{rate:.3g} {self.what}/s  " + (f"{left:.0f} s left" if math.isfinite(left) else "-- s left"))
+        self.stream.write("\r" + text.ljust(100) + ("\n" if final else "") if self.tty else text + "\n")
+        self.stream.flush()
+
+    def interrupt(self):
+        """Before a warning or an error line: end the line being rewritten."""
+        if self.tty:
+            self.stream.write("\n")
+
+
+def run_frame_tool(prog, action, target, summary, errors=()):
+    """Run a frames tool's ``action()``: a malformed frame (``FrameError``, or
+    one of ``errors``) or an output that cannot be written is exit 2 with one
+    line on stderr, Ctrl-C 130; on success ``summary(result)`` on stdout."""
     try:
-        names = os.listdir(folder)
-    except OSError:
-        return []
-    return [os.path.join(folder, n) for n in sorted(names)
-            if n == "animation.gif" or re.fullmatch(r"frame\d{4,}\.png", n)]
-
-
-def _clear_output(folder, force):
-    """Make ``folder`` ready for a run: refuse one that holds frames without
-    ``force``, with it remove the old run's files (``run_files``).  Returns
-    the refusal's message, or None.  Nothing is removed unless everything
-    can be: a folder that cannot be written is refused as it is."""
-    old = run_files(folder)
-    if not old:
-        if os.path.exists(folder) and not os.path.isdir(folder):
-            return f"cannot write frames to {folder}: it is a file, not a folder"
-        return None
-    frames = [p for p in old if FRAME_RE.match(os.path.basename(p))]
-    if not force:
-        return (f"{folder} already holds {len(frames)} frame file(s); use --force to replace them, "
-                f"or -o to choose another folder")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        return f"cannot replace the frames in {folder}: {os.strerror(13)} (the folder is not writable)"
-    for path in old:
-        try:
-            os.remove(path)
-        except OSError as exc:
-            return f"cannot remove {path}: {exc.strerror or exc}"
-    return None
-
-
-def run_files(folder):
-    """What a run (and acme-animate after it) left in ``folder``: frame files,
-    ``stats.csv``, ``pieces.csv``, the checkpoint, ``animation.gif`` and
-    ``frameNNNN.png``.  Anything else there is the user's and stays."""
+        result = action()
+    except (FrameError,) + tuple(errors) as exc:
+        sys.stderr.write(f"{prog}: {exc}\n")
+        return 2
+    except OSError as exc:
+        where = _final_name(exc.filename) if exc.filename else target
+        sys.stderr.write(f"{prog}: cannot write {where}: {exc.strerror or exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        sys.stderr.write(f"{prog}: interrupted\n")
+        return 130
     try:
-        names = sorted(os.listdir(folder))
-    except OSError:
-        return []
-    keep = {STATS_NAME, PIECES_NAME, CHECKPOINT_NAME}
-    return [os.path.join(folder, n) for n in names if FRAME_RE.match(n) or n in keep] + derived_files(folder)
+        print(summary(result))
+    except BrokenPipeError:
+        pass
+    return 0
 
 
-def _err(message):
-    sys.stderr.write(f"acme-sim: {message}\n")
+def _final_name(path):
+    """The file a temporary ``.NAME.tmp`` (``frames.atomic``) stands for."""
+    folder, name = os.path.split(path)
+    if name.startswith(".") and name.endswith(".tmp"):
+        return os.path.join(folder, name[1:-4])
+    return path
 
+
+def frame_progress(prog, quiet):
+    """The frame tools' progress callback ``(done, total, elapsed)``."""
+    bar = {}
+
+    def progress(done, total, elapsed):
+        if not quiet:
+            bar.setdefault("p", Progress(prog, total, every=2.0)).update(done)
+    return progress
+
+
+# -- acme-sim ----------------------------------------------------------------------------
 
 def sim_main(argv=None):
     try:
@@ -204,10 +289,31 @@ def sim_main(argv=None):
         return 130
 
 
+def _err(message):
+    sys.stderr.write(f"acme-sim: {message}\n")
+
+
 def _sim_main(argv):
     ap = sim_parser()
     args = ap.parse_args(argv)
-    from .simulation import Progress, Simulation
+    tracer = _check_options(ap, args)
+    try:
+        sim = _simulation(args, tracer)
+    except SceneError as exc:
+        sys.stderr.write(f"{exc}\n")
+        return 2
+    except (OptionError, CheckpointError) as exc:      # an option the scene makes wrong (--particle), a checkpoint
+        _err(str(exc))
+        return 2
+    refused = None if args.resume else clear_output(args.output, args.force)
+    if refused:
+        _err(refused)
+        return 2
+    return _run(sim, args)
+
+
+def _check_options(ap, args):
+    """Options that contradict each other; the tracer ``--trace`` asks for."""
     tracer = None
     if args.trace:
         from .trace import Tracer
@@ -222,36 +328,36 @@ def _sim_main(argv):
         ap.error(f"--precision {args.precision} is the numpy engine's (the linked engine is float64 throughout)")
     if args.resume and args.force:
         ap.error("--resume continues the run in the output folder, --force replaces it: give one of them")
+    return tracer
+
+
+def _simulation(args, tracer):
+    from .simulation import Simulation
+    return Simulation(parse_scene(args.scene), engine=args.engine, classic=args.classic,
+                      methods={key: getattr(args, key) for key in METHODS},
+                      frames=args.frames, interval=args.interval, frame_time=args.frame_time,
+                      frame_data=args.frame_data, precision=args.precision,
+                      resume=args.output if args.resume else None, **({"observer": tracer} if tracer else {}))
+
+
+def _run(sim, args):
     folder = args.output
-    try:
-        scene = parse_scene(args.scene)
-        sim = Simulation(scene, engine=args.engine, classic=args.classic,
-                         methods={key: getattr(args, key) for key in METHODS},
-                         frames=args.frames, interval=args.interval, frame_time=args.frame_time,
-                         frame_data=args.frame_data, precision=args.precision,
-                         resume=folder if args.resume else None, **({"observer": tracer} if tracer else {}))
-    except SceneError as exc:
-        sys.stderr.write(f"{exc}\n")
-        return 2
-    except (OptionError, CheckpointError) as exc:      # an option the scene makes wrong (--particle), a checkpoint
-        _err(str(exc))
-        return 2
-    refused = None if args.resume else _clear_output(folder, args.force)
-    if refused:
-        _err(refused)
-        return 2
-    progress = None if args.quiet else Progress(sim.frames)
+    bar = None if args.quiet else Progress("acme-sim", sim.frames)
+
+    def progress(done, sim):
+        w = sim.state
+        bar.update(done, f"t={w.time:.6g}  step {w.step}  particles {sim.world.particle_count()}")
 
     def warn(message):
-        if progress and progress.tty:
-            sys.stderr.write("\n")
+        if bar:
+            bar.interrupt()
         _err(f"warning: {message}")
     sim.warn = warn
     try:
-        stored = sim.run(folder, progress)
+        stored = sim.run(folder, progress if bar else None)
     except UnstableError as exc:
-        if progress and progress.tty:
-            sys.stderr.write("\n")
+        if bar:
+            bar.interrupt()
         _err(f"{exc}; frames written so far are in {folder}")
         return 3
     except KeyboardInterrupt:
@@ -263,30 +369,88 @@ def _sim_main(argv):
         _err(f"cannot write {exc.filename or folder}: {exc.strerror or exc}; the frames written so far are whole, "
              f"in {folder}")
         return 2
+    said = f"  (warning: {'; '.join(sim.warnings.values())})" if sim.warnings else ""
+    resumed = f"resumed from frame {sim.resumed_from}, " if sim.resumed_from is not None else ""
+    single = ", single precision" if args.precision == "single" else ""
     try:
-        m = sim.methods
-        said = f"  (warning: {'; '.join(sim.warnings.values())})" if sim.warnings else ""
-        resumed = f"resumed from frame {sim.resumed_from}, " if sim.resumed_from is not None else ""
         print(f"{stored} frames, {resumed}{sim.state.step} steps, t = {sim.state.time:.6g}, "
               f"{sim.world.particle_count()} particles, energy {sim.energy_start:.6g} -> {sim.engine.energy():.6g} "
-              f"-> {folder}  [{methods.describe(m)}{', single precision' if args.precision == 'single' else ''}]"
-              f"{said}")
+              f"-> {folder}  [{methods.describe(sim.methods)}{single}]{said}")
     except BrokenPipeError:
         pass
     return 0
 
 
+def clear_output(folder, force):
+    """Make ``folder`` ready for a run: refuse one that holds frames without
+    ``force``, with it remove the old run's files (``run_files``).  Returns
+    the refusal's message, or None.  Nothing is removed unless everything
+    can be: a folder that cannot be written is refused as it is."""
+    old = run_files(folder)
+    if not old:
+        if os.path.exists(folder) and not os.path.isdir(folder):
+            return f"cannot write frames to {folder}: it is a file, not a folder"
+        return None
+    frames = [p for p in old if FRAME_RE.match(os.path.basename(p))]
+    if not force:
+        return (f"{folder} already holds {len(frames)} frame file(s); use --force to replace them, "
+                f"--resume to go on with them, or -o to choose another folder")
+    if not os.access(folder, os.W_OK | os.X_OK):
+        return f"cannot replace the frames in {folder}: {os.strerror(13)} (the folder is not writable)"
+    for path in old:
+        try:
+            os.remove(path)
+        except OSError as exc:
+            return f"cannot remove {path}: {exc.strerror or exc}"
+    return None
+
+
+def run_files(folder):
+    """What a run (and acme-animate after it) left in ``folder``: frame files,
+    ``stats.csv``, ``pieces.csv``, the checkpoint, their temporaries,
+    ``animation.gif`` and ``frameNNNN.png``.  Anything else stays."""
+    try:
+        names = sorted(os.listdir(folder))
+    except OSError:
+        return []
+    ours = {STATS_NAME, PIECES_NAME, CHECKPOINT_NAME, "animation.gif"}
+    return [os.path.join(folder, n) for n in names
+            if FRAME_RE.match(n) or re.fullmatch(r"frame\d{4,}\.png", n) or n in ours
+            or (n.startswith(".") and n.endswith(".tmp") and (n[1:-4] in ours or FRAME_RE.match(n[1:-4])))]
+
+
+# -- acme-animate, acme-export -------------------------------------------------------------
+
 def animate_main(argv=None):
     """``acme-animate DIR``: the frames as an animated GIF (``animate``)."""
-    from .animate import main
-    return main(argv)
+    from .animate import animate, output_path
+    args = animate_parser().parse_args(argv)
+    progress = frame_progress("acme-animate", args.quiet)
+    return run_frame_tool(
+        "acme-animate",
+        lambda: animate(args.folder, args.output, args.size, args.fps, args.view, args.png, progress, args.colour_by),
+        output_path(args.folder, args.output), lambda done: f"{done[1]} frames -> {done[0]}")
 
 
 def export_main(argv=None):
     """``acme-export DIR``: the frames for OVITO, ASE, VMD or ParaView (``export``)."""
-    from .export import main
-    return main(argv)
+    from .export import ExportError, export, parse_range
+    args = export_parser().parse_args(argv)
+    progress = frame_progress("acme-export", args.quiet)
 
+    def action():
+        frames = parse_range(args.frames) if args.frames else None
+        return export(args.folder, args.output, args.format, frames, progress)
+
+    def summary(done):
+        out, n, full = done
+        what = "positions, velocities, classes" if full else "positions (no --frame-data full: no velocities or classes)"
+        return f"{n} frames -> {out}  [{what}]"
+    target = args.output or os.path.join(args.folder, "export.xyz" if args.format == "xyz" else "export.pvd")
+    return run_frame_tool("acme-export", action, target, summary, errors=(ExportError,))
+
+
+# -- the other doors ---------------------------------------------------------------------
 
 def sweep_main(argv=None):
     """``acme-sweep SCENE --vary ...``: many runs on Dask (``sweep``)."""

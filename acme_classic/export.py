@@ -35,14 +35,13 @@ standard library and numpy only.
 import math
 import os
 import shutil
-import sys
 import time
 
 import numpy as np
 
 from .classes import (AFFECTED_INTERIOR, AFFECTED_INTERIOR_TEMP, AFFECTED_PERIPHERAL, AFFECTED_PERIPHERAL_TEMP,
                       COLLIDING, COLLIDING_INTERIOR, INTERIOR, PERIPHERAL)
-from .frames import FrameError, check_names, frame_number, frame_progress, list_frames, read_run, run_frame_tool
+from .frames import FrameError, check_names, frame_number, list_frames, read_run
 
 FORMATS = ("xyz", "vtk")
 
@@ -278,46 +277,3 @@ def _export_vtk(paths, output, progress, start):
         if os.path.exists(tmp_pvd):
             os.remove(tmp_pvd)
     return output, len(paths), frame.full
-
-
-def parser():
-    import argparse
-    from .cli import Parser
-    ap = Parser(
-        prog="acme-export", description="Convert the frame files of an acme-sim run for OVITO, ParaView, ASE or "
-        "VMD: one extended-XYZ file with every frame (xyz), or one VTK PolyData file per frame and a .pvd "
-        "collection (vtk).  Velocities and classes are exported when the frames were made with "
-        "acme-sim --frame-data full; otherwise positions, object names and colours.",
-        epilog="examples:\n  acme-export frames/                      # frames/export.xyz\n"
-               "  acme-export frames/ --format vtk          # frames/export.pvd + frames/export/*.vtp\n"
-               "  acme-export out/spheres -o spheres.xyz --frames 10:20\n",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("folder", metavar="DIR", help="folder of frameNNNN.txt files")
-    ap.add_argument("-o", "--output", metavar="FILE",
-                    help="file to write (default DIR/export.xyz, or DIR/export.pvd with its .vtp files in DIR/export/)")
-    ap.add_argument("--format", choices=FORMATS, default="xyz", help="xyz (extended XYZ, default) or vtk (.vtp + .pvd)")
-    ap.add_argument("--frames", metavar="A:B", help="only frames A to B (frame numbers, both included; A: or :B "
-                    "leave an end open; N one frame)")
-    ap.add_argument("--quiet", action="store_true", help="no progress on stderr")
-    return ap
-
-
-def main(argv=None):
-    args = parser().parse_args(argv)
-    progress = frame_progress("acme-export", args.quiet)
-
-    def action():
-        frames = parse_range(args.frames) if args.frames else None
-        return export(args.folder, args.output, args.format, frames, progress)
-
-    def summary(done):
-        out, n, full = done
-        what = "positions, velocities, classes" if full else "positions (no --frame-data full: no velocities or classes)"
-        return f"{n} frames -> {out}  [{what}]"
-
-    target = args.output or os.path.join(args.folder, "export.xyz" if args.format == "xyz" else "export.pvd")
-    return run_frame_tool("acme-export", action, target, summary, errors=(ExportError,))
-
-
-if __name__ == "__main__":
-    sys.exit(main())

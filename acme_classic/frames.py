@@ -37,10 +37,8 @@ raises ``FrameError`` naming the file and line of anything malformed.
 """
 
 import contextlib
-import math
 import os
 import re
-import sys
 
 import numpy as np
 
@@ -54,53 +52,6 @@ STATS_COLUMNS = ("frame", "step", "time", "dt", "kinetic", "potential", "momentu
 PIECES_NAME = "pieces.csv"
 CHECKPOINT_NAME = "checkpoint.npz"    # the run's state at its last frame (``checkpoint``)
 PIECES_COLUMNS = ("piece", "parent", "step", "time", "particles")
-
-
-def frame_progress(prog, quiet=False):
-    """A progress callback ``(done, total, elapsed)`` for the tools that walk
-    a folder of frames: a line on stderr every 2 s and at the end."""
-    last = [-math.inf]
-
-    def progress(done, total, elapsed):
-        if quiet or (done < total and elapsed - last[0] < 2.0):
-            return
-        last[0] = elapsed
-        rate = done / elapsed if elapsed > 0 else 0.0
-        left = (total - done) / rate if rate > 0 else 0.0
-        sys.stderr.write(f"{prog}: {done}/{total} frames  {rate:.3g} frames/s  {left:.0f} s left\n")
-    return progress
-
-
-def run_frame_tool(prog, action, target, summary, errors=()):
-    """Run a frames tool's ``action()`` the way acme-sim runs: a malformed
-    frame (``FrameError``, or one of ``errors``) or an output that cannot be
-    written is exit 2 with one line on stderr, Ctrl-C 130; on success
-    ``summary(result)`` is printed on stdout (a closed pipe is not an error)."""
-    try:
-        result = action()
-    except (FrameError,) + tuple(errors) as exc:
-        sys.stderr.write(f"{prog}: {exc}\n")
-        return 2
-    except OSError as exc:
-        where = _final_name(exc.filename) if exc.filename else target
-        sys.stderr.write(f"{prog}: cannot write {where}: {exc.strerror or exc}\n")
-        return 2
-    except KeyboardInterrupt:
-        sys.stderr.write(f"{prog}: interrupted\n")
-        return 130
-    try:
-        print(summary(result))
-    except BrokenPipeError:
-        pass
-    return 0
-
-
-def _final_name(path):
-    """The file a temporary ``.NAME.tmp`` (``atomic``) stands for."""
-    folder, name = os.path.split(path)
-    if name.startswith(".") and name.endswith(".tmp"):
-        return os.path.join(folder, name[1:-4])
-    return path
 
 
 class FrameError(Exception):

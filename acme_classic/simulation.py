@@ -26,8 +26,6 @@ on leave it out.
 
 import math
 import os
-import sys
-import time as _time
 
 from . import checkpoint, checks
 from .engines import engine_class, make_engine
@@ -232,7 +230,8 @@ class Simulation:
 
     def run(self, folder, progress=None):
         """Store all frames in ``folder`` (a resumed run: the ones after its
-        checkpoint's); returns the number stored."""
+        checkpoint's); ``progress(frames done, self)`` after each.  Returns
+        the number of frames."""
         os.makedirs(folder, exist_ok=True)
         first = self.state.frame + 1
         stats = stats_writer(folder, self.stats_rows)
@@ -244,42 +243,10 @@ class Simulation:
         else:
             self._resumed_frame = first - 1
         if progress:
-            progress.update(first, self)
+            progress(first, self)
         for number in range(first, self.frames):
             self.advance_frame(number)
             self.write(folder, number, stats, pieces)
             if progress:
-                progress.update(number + 1, self)
+                progress(number + 1, self)
         return self.frames
-
-
-class Progress:
-    """A progress line on stderr: frames done, simulated time, particles,
-    rate, time left.  Rewritten in place on a terminal, one line every few
-    seconds otherwise."""
-
-    def __init__(self, total, stream=None):
-        self.total = total
-        self.stream = stream or sys.stderr
-        self.start = _time.monotonic()
-        self.last = 0.0
-        self.tty = hasattr(self.stream, "isatty") and self.stream.isatty()
-
-    def update(self, done, sim):
-        now = _time.monotonic()
-        final = done >= self.total
-        if not final and now - self.last < (0.2 if self.tty else 5.0):
-            return
-        self.last = now
-        elapsed = now - self.start
-        rate = (done - 1) / elapsed if elapsed > 0 and done > 1 else 0.0
-        left = (self.total - done) / rate if rate > 0 else float("nan")
-        w = sim.state
-        text = (f"frame {done}/{self.total}  t={w.time:.6g}  step {w.step}  "
-                f"particles {sim.world.particle_count()}  {rate:.3g} frames/s  "
-                + (f"{left:.0f} s left" if math.isfinite(left) else "-- s left"))
-        if self.tty:
-            self.stream.write("\r" + text.ljust(100) + ("\n" if final else ""))
-        else:
-            self.stream.write(text + "\n")
-        self.stream.flush()

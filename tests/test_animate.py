@@ -7,7 +7,8 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from acme_classic.animate import Projector, main
+from acme_classic.animate import Projector
+from acme_classic.cli import animate_main as main
 from acme_classic.frames import write_frame
 
 

@@ -9,8 +9,8 @@ import os
 import pytest
 
 from acme_classic import cli
-from acme_classic.animate import main as animate_main
-from acme_classic.export import main as export_main
+from acme_classic.cli import animate_main
+from acme_classic.cli import export_main
 from acme_classic.frames import list_frames
 
 from helpers import circle, scene_text

@@ -12,7 +12,8 @@ import vtk
 from vtk.util.numpy_support import vtk_to_numpy
 
 from acme_classic.cli import sim_main
-from acme_classic.export import CLASS_NAME, main as export_main
+from acme_classic.cli import export_main
+from acme_classic.export import CLASS_NAME
 from acme_classic.frames import list_frames, read_frame
 
 from helpers import circle, scene_text

@@ -202,8 +202,8 @@ def two_runs_in_one_folder(tmp_path, how):
 @pytest.mark.parametrize("how", ["appended", "extents", "two frame 0s"])
 @pytest.mark.parametrize("tool", ["acme-animate", "acme-export"])
 def test_a_folder_of_two_runs_is_refused_naming_the_first_file_that_breaks_it(tmp_path, capsys, how, tool):
-    from acme_classic.animate import main as animate
-    from acme_classic.export import main as export
+    from acme_classic.cli import animate_main as animate
+    from acme_classic.cli import export_main as export
     folder, culprit, words = two_runs_in_one_folder(tmp_path, how)
     capsys.readouterr()
     main = animate if tool == "acme-animate" else export

@@ -42,7 +42,7 @@ def test_runaway_energy_and_shrinking_intervals_stop_the_run(monkeypatch):
     sim.step()
     def tiny(t_start, t_left=None):
         sim.state.step += 1
-        return 1e-12 * sim.dt_first
+        return 1e-12 * sim.state.dt_first
 
     monkeypatch.setattr(sim.engine, "advance", tiny)
     with pytest.raises(UnstableError, match="shrunk to"):
