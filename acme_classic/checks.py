@@ -58,11 +58,6 @@ CAUSES = {
 }
 
 
-def wave_speed(obj):
-    """c = l·√(k/m) of an object's lattice, k = Y·l (5.1), m its particle mass."""
-    return obj.spacing * math.sqrt(obj.material.bumper_comp * obj.n_particles / obj.mass)
-
-
 def advice(methods, objects, fraction, cause):
     """What would help, in this run, with ``cause`` ('meeting', 'runaway',
     'energy', 'overrun'): the 1991 methods in force that can be behind it,
@@ -98,7 +93,7 @@ def fast_pairs(objects):
             if float(gap @ (vb - va)) >= 0.0 and not rim:
                 continue                              # moving apart, or side by side
             rel = float(np.linalg.norm(vb - va)) + rim
-            c = min(wave_speed(a), wave_speed(b))
+            c = min(a.wave_speed, b.wave_speed)
             if rel > FAST * c:
                 out.append((a, b, rel, c))
     return sorted(out, key=lambda t: -t[2] / t[3])

@@ -70,6 +70,8 @@ import math
 
 import numpy as np
 
+from . import laws
+
 SUPPORT = 2.0            # kernel support H / l
 CORE = 0.5               # rest length of the core bumper, per spacing
 
@@ -172,6 +174,33 @@ def young_rest(rest, d, d_t):
 
 def young_rest_array(rest, d, d_t):
     return np.minimum(d_t, np.maximum(rest, d))
+
+
+def smooth_constants(kc_a, kc_b, ke_a, ke_b):
+    """(k_comp, k_extn) of a smoothed bumper: half the thesis's series
+    constants (5.2) of the two objects, since a's bumper in B's field and b's
+    in A's act together.  Numbers or arrays."""
+    return 0.5 * laws.series(kc_a, kc_b), 0.5 * laws.series(ke_a, ke_b)
+
+
+def wall_rest(d_t):
+    """A wall bumper's rest length: half the collision tolerance, one bumper
+    spring where two objects meet with two (``boundary wall``)."""
+    return 0.5 * d_t
+
+
+def wall_stiffness(dim, k_extn):
+    """A wall-touching particle's added row (Gershgorin): one bumper of
+    ``k_extn`` per wall of the box it may press, 2·dim of them."""
+    return 2 * dim * k_extn
+
+
+def contributor_bound(k_extn, tension, g1, dsdr, d2sdr2, row=0.0):
+    """A smoothed bumper's share of the stiffness of one particle b of the
+    body it presses (``stiffness_bound``'s other half), 2·k·(Σ ds/dr)·(ds/dr)_b
+    + |T|·(d²s/dr²)_b, added to b's ``row`` so far (term by term, the order
+    the linked engine's rows are summed in).  Numbers or arrays."""
+    return row + 2.0 * k_extn * g1 * dsdr + abs(tension) * d2sdr2
 
 
 def stiffness_bound(k_extn, tension, g1, g2):

@@ -237,7 +237,7 @@ def redefine(world, obj, pieces, freed=None, state=None, when=(0, 0.0)):
     world.voxels.remove_object(obj)
     after = obj.prev
     world.objects.remove(obj)
-    pmass = obj.mass / obj.n_particles
+    pmass = obj.particle_mass
     root = obj.spec.name
     made = []
     for number, particles in enumerate(pieces, start=1):

@@ -52,6 +52,12 @@ def lattice_constants(youngs, spacing, dim, diagonal):
     return {1: 22.0 / 35.0 * k, 2: 6.0 / 35.0 * k, 3: 6.0 / 35.0 * k}
 
 
+def rest_length(spacing, order):
+    """A spring's length at creation: l·√order (axial l, face diagonal √2·l,
+    body diagonal √3·l)."""
+    return spacing * math.sqrt(order)
+
+
 def crossing_springs(dim, order):
     """How many spring directions of neighbour ``order`` cross a lattice plane
     (normal along an axis): of the C(dim, k)·2^(k−1) directions of order k,
@@ -106,10 +112,6 @@ class Material:
     k_max: float
     dent: float
     fracture: float
-
-    @property
-    def e2(self):
-        return self.restitution ** 2
 
 
 def material_of(spec, spacing, dim, diagonal):

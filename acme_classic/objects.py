@@ -47,7 +47,7 @@ import numpy as np
 
 from . import classes
 from .classes import INTERIOR, PERIPHERAL, UNDEFINED
-from .materials import material_of
+from .materials import material_of, rest_length
 
 
 def directions(dim, diagonal):
@@ -153,6 +153,22 @@ class SimObject:
         self.head = self.tail = None             # particle list
         self.peripheral_head = None              # peripheral list
         self.peripheral_tail = None
+
+    @property
+    def particle_mass(self):
+        """m: every particle of an object has the same mass, M / n."""
+        return self.mass / self.n_particles
+
+    @property
+    def inverse_mass(self):
+        """1/m = n / M, what the force passes multiply by."""
+        return self.n_particles / self.mass
+
+    @property
+    def wave_speed(self):
+        """c = l·√(k/m) of the object's lattice, k = Y·l (5.1): the speed of a
+        wave along its axial springs."""
+        return self.spacing * math.sqrt(self.material.bumper_comp * self.inverse_mass)
 
     def append(self, particle):
         particle.prev = self.tail
@@ -337,7 +353,7 @@ def define_particles(obj):
     idx, pos, vel, cls = initial_particles(obj)
     indices = [tuple(int(i) for i in ix) for ix in zip(*idx)]
     n = len(indices)
-    pmass = obj.spec.mass / n
+    pmass = obj.particle_mass                     # n_particles is the grid's count here
     k_sums = lattice_k_sums(grid.cell != UNDEFINED, dirs, mat.k_extn)
     obj.n_particles = obj.n_peripheral = 0
     by_index = {}
@@ -357,7 +373,7 @@ def define_particles(obj):
             if q is None:
                 continue
             order = order_of(off)
-            s = Spring(p, q, d, grid.spacing * math.sqrt(order), mat.k_comp[order], mat.k_extn[order], order == 1)
+            s = Spring(p, q, d, rest_length(grid.spacing, order), mat.k_comp[order], mat.k_extn[order], order == 1)
             p.neighbours[d], p.springs[d] = q, s
             q.neighbours[d ^ 1], q.springs[d ^ 1] = p, s
     return list(obj.particles())

@@ -27,8 +27,9 @@ class Observer:
     def collisions(self, world, collisions):
         """The collision list of this evaluation (ch. 3)."""
 
-    def forces(self, world, engine):
-        """Every acceleration of this evaluation is found (ch. 5)."""
+    def forces(self, world, engine, solution=None):
+        """Every acceleration of this evaluation is found (ch. 5); ``solution``
+        is the smoothed bumpers' ``bumpers.Solution`` (contact all)."""
 
     def chain_start(self, obj, broken=()):
         """A separation test of ``obj`` begins (Figure 6), after the springs

@@ -107,7 +107,7 @@ def rigid_motion(m, x, v):
 def tolerance(obj, M, x):
     """K_tol = ½ M (A·l·ω_f)², ω_f = π c / D, and the window 2·2π/ω_f."""
     l = obj.spacing
-    c = l * math.sqrt(obj.material.bumper_comp * obj.n_particles / obj.mass)
+    c = obj.wave_speed
     D = max(max(float(np.ptp(x[:, k])) for k in range(x.shape[1])), l)
     omega_f = math.pi * c / D
     return 0.5 * M * (AMPLITUDE * l * omega_f) ** 2, WINDOW * 2.0 * math.pi / omega_f

@@ -74,6 +74,13 @@ def stability_cap(omega2_max):
     return SAFETY * 2.0 / math.sqrt(omega2_max)
 
 
+def omega2_bound(k_sum, particles, mass):
+    """ω² ≤ 2·Σk/m, m = M/n: the Gershgorin bound of the stiffest particle of
+    an object of ``particles`` particles and mass M whose springs sum to
+    ``k_sum`` (k_extn, the stiffer constant)."""
+    return 2.0 * k_sum * particles / mass
+
+
 def velocity_spread(velocities):
     """s_max bound: the diagonal of the bounding box of the velocity vectors."""
     lo = hi = None

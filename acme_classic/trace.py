@@ -31,7 +31,7 @@ import sys
 from . import contact, creation, laws, timestep
 from .classes import NAME, affected
 from .errors import OptionError
-from .forces import bonded, bumper_constants
+from .forces import bumper_constants
 from .objects import count_springs
 from .observer import Observer
 from .scene import TYPE_NAMES
@@ -95,6 +95,7 @@ class Tracer(Observer):
         self.particle = particle
         self.first, self.last = steps
         self.step = 0
+        self.collision_list = None      # the last evaluation's collision list (ch. 3), as the engine reported it
 
     def step_started(self, step):
         self.step = step
@@ -157,7 +158,7 @@ class Tracer(Observer):
                            for order, k in sorted(mat.k_comp.items()))
             self.say(f"  defined: {obj.n_particles} particles (ids {obj.first_pid}..{obj.first_pid + obj.n_particles - 1} "
                      f"in the grid's order, x slowest), {count_springs(grid, obj.directions)} springs, "
-                     f"m = {_g(obj.mass / obj.n_particles)} each")
+                     f"m = {_g(obj.particle_mass)} each")
             self.say(f"  springs: {ks}; bumper k = Y*l = {_g(mat.bumper_comp)}")
 
     def _scanline(self, spec, grid):
@@ -201,6 +202,7 @@ class Tracer(Observer):
                 self.say(f"  voxel {v}  " + " | ".join(parts))
 
     def collisions(self, world, collisions):
+        self.collision_list = collisions
         if not self.on("collisions"):
             return
         elements = list(collisions)
@@ -253,10 +255,10 @@ class Tracer(Observer):
             self.say(f"  t = {_g(dt)}{note}")
 
     # -- ch. 5 ----------------------------------------------------------------
-    def forces(self, world, engine):
+    def forces(self, world, engine, solution=None):
         if not self.on("forces"):
             return
-        p = self._chosen(world, engine)
+        p = self._chosen(world)
         if p is None:
             if self.step == self.first:
                 self.say(f"forces at step {self.step}: no colliding particle yet (choose one with --particle ID)")
@@ -267,21 +269,21 @@ class Tracer(Observer):
         if obj.fixed:
             self.say("  a fixed object: it never moves")
             return
-        for text, _ in force_terms(world, engine, p):
+        for text, _ in force_terms(world, engine, p, solution, self.collision_list):
             self.say("  " + text)
         if world.boundary == "wall":
             self.say("  (wall bumpers, if touching, are in the engine's a)")
-        total = sum_forces(world, engine, p)
+        total = sum_forces(world, engine, p, solution, self.collision_list)
         self.say(f"  sum f = {_vec(total)};  a = sum f / m = {_vec([x / p.mass for x in total])};  "
                  f"engine's a = {_vec(p.acc)}")
 
-    def _chosen(self, world, engine):
+    def _chosen(self, world):
         if self.particle is not None:
             for p in world.particles():
                 if p.id == self.particle:
                     return p
             return None
-        for el in engine.collisions or ():
+        for el in self.collision_list or ():
             for a, b, d in el.pairs:
                 return a if not a.obj.fixed else b
         return None
@@ -313,11 +315,12 @@ class Tracer(Observer):
                                                     f"{piece.n_peripheral} peripheral)" for piece in pieces))
 
 
-def force_terms(world, engine, p):
+def force_terms(world, engine, p, solution=None, collisions=None):
     """Figure 5 for particle ``p`` after the linked engine's evaluation:
     [(description, force vector or None)], one per neighbour spring (None:
     not computed, the spring is at rest), bumper spring and gravity.  The
-    tensions come from ``laws``, the same functions the engine calls."""
+    tensions come from ``laws``, the same functions the engine calls; under
+    ``contact all`` the bumpers' from the evaluation's ``bumpers.Solution``."""
     obj = p.obj
     terms = []
     computed = dict((o.id, act) for o, act in engine.activity())[obj.id].springs_act
@@ -338,120 +341,91 @@ def force_terms(world, engine, p):
         terms.append((f"spring {label:<6} to {q.id:<5} d = {dist:<10.6g} rest {s.rest:<8.6g} "
                       f"d-l = {_g4(delta):<10} T = {_g4(t):<10} f = {_vec(f)}", f))
     if world.contact_all:
-        terms += smooth_terms(world, engine, p)
+        terms += smooth_terms(world, p, solution)
     else:
-        for el in engine.collisions or ():
-            kc, ke = bumper_constants(el.obj_a.material, el.obj_b.material)
-            for a, b, dist in el.pairs:
-                if p is not a and p is not b:
-                    continue
-                other = b if p is a else a
-                key = (a.id, b.id) if a.id < b.id else (b.id, a.id)
-                rest = engine.young.get(key, world.d_t)
-                t = laws.tension(dist - rest, engine.bumper_state.get(key, 0.0), kc, ke, hysteretic)[0]
-                f = [t / dist * (y - x) for x, y in zip(p.pos, other.pos)] if dist else zero
-                young = f" (young, rest {_g(rest)})" if rest < world.d_t else ""
-                terms.append((f"bumper with {other.id:<4} ('{other.obj.name}') d = {dist:<10.6g} d_t {_g(world.d_t)}{young}  "
-                              f"k_new = {_g(kc)} T = {_g4(t):<10} f = {_vec(f)}", f))
+        terms += point_terms(world, engine, p, collisions)
     if any(world.gravity):
         g = [p.mass * x for x in world.gravity]
         terms.append((f"gravity m*g = {_vec(g)}", g))
     return terms
 
 
-def smooth_field(world, cracked):
-    """Every smoothed bumper's field (``contact``), recomputed pair by pair
-    over all particles: {(pid, body): [φ, the body's object, [(q, d, ds/dr)]]}."""
-    ps = list(world.particles())
-    slot_of = {off: d for d, off in enumerate(world.objects.head.directions)}
-    field = {}
-    for i, a in enumerate(ps):
-        for b in ps[i + 1:]:
-            if a.obj is b.obj and a.obj.body not in cracked:
+def point_terms(world, engine, p, collisions):
+    """Figure 5's bumper terms under ``contact peripheral``: (5.3) with each
+    particle of the collision pair lists that p is in."""
+    history = engine.contact_state()
+    young = history.table("young").to_dict(("rest",))
+    state = history.table("bumpers").to_dict(("dm",))
+    zero, terms = [0.0] * world.dim, []
+    for el in collisions or ():
+        kc, ke = bumper_constants(el.obj_a.material, el.obj_b.material)
+        for a, b, dist in el.pairs:
+            if p is not a and p is not b:
                 continue
-            if a.obj.body == b.obj.body and bonded(a, b, slot_of):
-                continue
-            d = math.dist(a.pos, b.pos)
-            for x, y in ((a, b), (b, a)):
-                if d < contact.SUPPORT * y.obj.spacing:
-                    w, w1, _ = contact.weights(d, y.obj.spacing, world.dim)
-                    entry = field.setdefault((x.id, y.obj.body), [0.0, y.obj, []])
-                    entry[0] += w
-                    entry[2].append((y, d, w1))
-    return field
-
-
-def smooth_terms(world, engine, p):
-    """Figure 5's bumper terms under ``contact all``: p's own smoothed bumpers
-    (pressed by another body, or its own when cracked), its share of the
-    bumpers it presses, and its core bumpers."""
-    cracked = engine.state.cracked
-    if getattr(engine, "_trace_field", (None,))[0] != engine.state.step:
-        engine._trace_field = (engine.state.step, smooth_field(world, cracked))
-    field = engine._trace_field[1]
-    hysteretic = engine.hysteretic
-    terms = []
-
-    def tension_of(key, x, body_obj, phi):
-        s = contact.depth(phi, body_obj.spacing, world.dim)
-        dm, offset = engine.keys.get(key, (0.0, 0.0))
-        c = s - offset
-        if c <= 0.0:
-            return None, s, offset
-        kc, ke = bumper_constants(x.obj.material, body_obj.material)
-        return laws.tension(-c, dm, 0.5 * kc, 0.5 * ke, hysteretic)[0], s, offset
-
-    for (pid, body), (phi, body_obj, contrib) in sorted(field.items(), key=lambda kv: kv[0][1]):
-        if pid != p.id:
-            continue
-        t, s, offset = tension_of((pid, body), p, body_obj, phi)
-        if t is None:
-            continue
-        f = [0.0] * world.dim
-        for q, d, w1 in contrib:
-            tp = contact.pair_tension(t, w1)
-            f = [x + tp / d * (y - z) for x, y, z in zip(f, q.pos, p.pos)]
-        terms.append((f"bumper in the field of '{body_obj.name}': phi = {_g4(phi)}, depth s = {_g4(s)}, "
-                      f"offset {_g4(offset)}, T = {_g4(t)}, through {len(contrib)} pairs: f = {_vec(f)}", f))
-    shares = {}
-    for (qid, body), (phi, body_obj, contrib) in field.items():
-        if qid == p.id:
-            continue
-        for q_, d, w1 in contrib:
-            if q_ is not p:
-                continue
-            owner = _particle(world, qid)
-            t, _, _ = tension_of((qid, body), owner, body_obj, phi)
-            if t is None:
-                continue
-            tp = contact.pair_tension(t, w1)
-            entry = shares.setdefault(owner.obj.name, [0, [0.0] * world.dim])
-            entry[0] += 1
-            entry[1] = [a + tp / d * (y - z) for a, y, z in zip(entry[1], owner.pos, p.pos)]
-    for name, (n, f) in sorted(shares.items()):
-        terms.append((f"pressing {n} bumper(s) of '{name}': f = {_vec(f)}", f))
-    for (ia, ib), (dm, rest) in sorted(engine.cores.items()):
-        if p.id not in (ia, ib):
-            continue
-        q = _particle(world, ib if ia == p.id else ia)
-        d = math.dist(p.pos, q.pos)
-        kc, ke = bumper_constants(p.obj.material, q.obj.material)
-        t = laws.tension(d - rest, dm, kc, ke, hysteretic)[0]
-        f = [t / d * (y - z) for y, z in zip(q.pos, p.pos)] if d else [0.0] * world.dim
-        terms.append((f"core bumper with {q.id} d = {_g(d)} rest {_g(rest)} T = {_g4(t)} f = {_vec(f)}", f))
+            other = b if p is a else a
+            key = (a.id, b.id) if a.id < b.id else (b.id, a.id)
+            rest = young.get(key, (world.d_t,))[0]
+            t = laws.tension(dist - rest, state.get(key, (0.0,))[0], kc, ke, engine.hysteretic)[0]
+            f = [t / dist * (y - x) for x, y in zip(p.pos, other.pos)] if dist else zero
+            mark = f" (young, rest {_g(rest)})" if rest < world.d_t else ""
+            terms.append((f"bumper with {other.id:<4} ('{other.obj.name}') d = {dist:<10.6g} d_t {_g(world.d_t)}{mark}  "
+                          f"k_new = {_g(kc)} T = {_g4(t):<10} f = {_vec(f)}", f))
     return terms
 
 
-def _particle(world, pid):
-    for p in world.particles():
-        if p.id == pid:
-            return p
-    raise KeyError(pid)
+def _along(t, d, frm, to):
+    """The force T/d·(to − frm) a pair's tension T puts on the particle at ``frm``."""
+    return [t / d * (y - x) for x, y in zip(frm, to)] if d else [0.0] * len(frm)
 
 
-def sum_forces(world, engine, p):
+def _add(f, g):
+    return [a + b for a, b in zip(f, g)]
+
+
+def smooth_terms(world, p, solution):
+    """Figure 5's bumper terms under ``contact all``, from the evaluation's
+    ``bumpers.Solution`` (the same stages the engine applied): p's own
+    smoothed bumpers (pressed by another body, or its own when cracked), its
+    share of the bumpers it presses, its core bumpers, and the friction of
+    every tangential spring whose fit p is in."""
+    if solution is None:
+        return []
+    terms, shares, dim = [], {}, world.dim
+    for bumper, pr, tn, hold, _ in solution.bumpers:
+        if tn is None:
+            continue
+        if bumper.p is p:
+            f = [0.0] * dim
+            for c in bumper.contrib:
+                f = _add(f, _along(contact.pair_tension(tn.t, c.dsdr), c.d, p.pos, c.q.pos))
+            terms.append((f"bumper in the field of '{bumper.body.name}': phi = {_g4(bumper.phi)}, depth s = "
+                          f"{_g4(pr.s)}, offset {_g4(pr.offset)}, T = {_g4(tn.t)}, through {len(bumper.contrib)} "
+                          f"pairs: f = {_vec(f)}", f))
+        for c in bumper.contrib:
+            if c.q is p:
+                entry = shares.setdefault(bumper.p.obj.name, [0, [0.0] * dim])
+                entry[0] += 1
+                entry[1] = _add(entry[1], _along(contact.pair_tension(tn.t, c.dsdr), c.d, p.pos, bumper.p.pos))
+    for name, (n, f) in sorted(shares.items()):
+        terms.append((f"pressing {n} bumper(s) of '{name}': f = {_vec(f)}", f))
+    for rec in solution.cores:
+        if p in rec.pair:
+            q = rec.pair[1] if rec.pair[0] is p else rec.pair[0]
+            f = _along(rec.t, rec.d, p.pos, q.pos)
+            terms.append((f"core bumper with {q.id} d = {_g(rec.d)} rest {_g(rec.rest)} T = {_g4(rec.t)} "
+                          f"f = {_vec(f)}", f))
+    for bumper, _, _, hold, _ in solution.bumpers:
+        for q, a in (hold.shares if hold else ()):
+            if q is p:
+                f = [x * p.mass for x in a]
+                terms.append((f"friction at the contact of particle {bumper.p.id}'s bumper in '{bumper.body.name}': "
+                              f"f = {_vec(f)}", f))
+    return terms
+
+
+def sum_forces(world, engine, p, solution=None, collisions=None):
     total = [0.0] * world.dim
-    for _, f in force_terms(world, engine, p):
+    for _, f in force_terms(world, engine, p, solution, collisions):
         if f is not None:
             total = [x + y for x, y in zip(total, f)]
     return total

@@ -15,6 +15,8 @@ from acme_classic.scene import parse_scene
 from acme_classic.simulation import Simulation
 from acme_classic.trace import Tracer, parse_kinds, parse_steps, sum_forces
 
+from helpers import circle, parse, scene_text
+
 REPO = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
@@ -25,18 +27,37 @@ def scene(name):
 def test_figure5_forces_on_every_particle_sum_to_the_engines_acceleration():
     """Recomputing each particle's forces neighbour by neighbour (Figure 5)
     gives the acceleration the linked engine stored, in and out of contact."""
-    for methods in ({}, {"damping": "thesis", "springs": "axial"}):
+    for methods in ({}, {"damping": "thesis", "springs": "axial"}, {"contact": "peripheral"}):
         sim = Simulation(scene("walk_circles.dat"), engine="linked", methods=methods)
         checked = colliding = 0
         for _ in range(12):
             sim.step()
             sim.engine.evaluate()              # same positions: classes as of this evaluation
             for p in sim.world.particles():
-                a = [f / p.mass for f in sum_forces(sim.world, sim.engine, p)]
+                total = sum_forces(sim.world, sim.engine, p, sim.engine.solution, sim.engine.collisions)
+                a = [f / p.mass for f in total]
                 assert all(math.isclose(x, y, rel_tol=1e-9, abs_tol=1e-9) for x, y in zip(a, p.acc)), (p.id, a, p.acc)
                 checked += 1
                 colliding += p.cls == COLLIDING
         assert checked == 12 * sim.world.particle_count() and colliding > 0
+
+
+def test_figure5_sums_to_the_engines_acceleration_with_friction_too():
+    """Two spinning circles graze each other with μ = 0.5: every particle's
+    terms, friction included, sum to the acceleration the engine applied."""
+    from acme_classic.trace import force_terms
+    text = scene_text([circle("a", (14, 20), 4, (3, 0), cells=8, friction=0.5, spin=1),
+                       circle("b", (26, 22.5), 4, (-3, 0), cells=8, friction=0.5, spin=-1)], frames=2, frame_time=1)
+    sim = Simulation(parse(text), engine="linked")
+    rubbed = 0
+    while sim.state.time < 1.0 and rubbed < 40:
+        sim.step()
+        for p in sim.world.particles():
+            terms = force_terms(sim.world, sim.engine, p, sim.engine.solution, sim.engine.collisions)
+            total = [sum(f[c] for _, f in terms if f is not None) for c in range(2)]
+            assert all(math.isclose(x / p.mass, y, rel_tol=1e-9, abs_tol=1e-9) for x, y in zip(total, p.acc)), p.id
+            rubbed += any(text.startswith("friction") for text, _ in terms)
+    assert rubbed >= 40
 
 
 def test_grid_map_shows_every_particle_once():

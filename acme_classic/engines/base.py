@@ -94,13 +94,13 @@ class Engine:
             # the stable rule the stiffest constant in use.
             k_max = max(k_max, obj.material.k_max if self.stable else obj.material.bumper_comp)
             if not obj.fixed:
-                m_min = min(m_min, obj.mass / obj.n_particles)
+                m_min = min(m_min, obj.particle_mass)
                 springs_act = springs_act or act.springs_act
         if not math.isfinite(m_min):
             m_min = 1.0
         for obj, _ in activity:
             if not obj.fixed:
-                omega2 = max(omega2, 2.0 * obj.k_sum_max * obj.n_particles / obj.mass)
+                omega2 = max(omega2, timestep.omega2_bound(obj.k_sum_max, obj.n_particles, obj.mass))
         gravity = math.sqrt(sum(x * x for x in w.gravity))
         return timestep.TimestepInputs(d_min, d_max, self.s_max, k_max, m_min, gravity, omega2,
                                        springs_act, s.contact_gap)

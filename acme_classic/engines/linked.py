@@ -35,7 +35,7 @@ import math
 
 import numpy as np
 
-from .. import checkpoint, forces, laws, timestep
+from .. import bumpers, checkpoint, forces, laws, timestep
 from ..classes import (AFFECTED_OF, INTERIOR, PERIPHERAL, RELEASED_OF, SETTLED_OF, TEMPORARY_OF, UNAFFECTED_OF,
                        affected, colliding, colliding_of, peripheral)
 from ..fracture import SpringCheck, separate_broken_objects
@@ -69,6 +69,7 @@ class LinkedEngine(Engine):
         self.wall_slips = {}            # (id, axis, side) -> ξ of a wall bumper (friction)
         self.spring_check = SpringCheck(world, self.state)
         self.collisions = CollisionList()
+        self.solution = None            # the smoothed bumpers' last ``bumpers.Solution`` (contact all)
         self.summary = None
         self.kinetic = 0.0
         self.s_max = 0.0
@@ -172,11 +173,11 @@ class LinkedEngine(Engine):
             self.observer.voxels(w)
             self.observer.collisions(w, self.collisions)
             summary.contact_gap = self.collisions.gap - w.d_t
-            forces.bumper_forces(self.collisions, w.d_t, self.hysteretic, self.bumper_state, self.young, summary)
+            bumpers.point_bumpers(self.collisions, w.d_t, self.hysteretic, self.bumper_state, self.young, summary)
         colliding = self.collisions.object_ids()
         if w.boundary == "wall":
-            colliding |= forces.wall_forces(w.objects, w.lo, w.hi, w.d_t, self.hysteretic, self.wall_state, summary,
-                                            self.wall_slips if w.friction else None, self.dt_now)
+            colliding |= bumpers.wall_forces(w.objects, w.lo, w.hi, w.d_t, self.hysteretic, self.wall_state, summary,
+                                             self.wall_slips if w.friction else None, self.dt_now)
         for obj in w.objects:
             act = self._activity[obj.id]
             act.colliding = obj.id in colliding
@@ -186,22 +187,25 @@ class LinkedEngine(Engine):
             if not obj.fixed and self._activity[obj.id].springs_act:
                 forces.internal_forces(obj, self.hysteretic, summary, check)
         self.summary = summary
-        self.observer.forces(w, self)
+        self.observer.forces(w, self, self.solution)
         if self.spring_check.pending:
             for piece in separate_broken_objects(w, self.spring_check, self.observer,
                                                   self.state.when(self.dt_now)):
                 self._count(piece)
 
     def _smooth_contacts(self, summary, broken, newly_cracked):
-        """``contact all``: the smoothed bumpers (``forces.smooth_bumper_forces``)
-        and the collision list of the pairs they push through."""
+        """``contact all``: the smoothed bumpers, solved stage by stage
+        (``bumpers.solve``) and applied, and the collision list of the pairs
+        they push through."""
         w = self.world
         for p in w.particles():
             if colliding(p.cls):
                 p.cls = RELEASED_OF[p.cls]
         pairs = find_pairs(w.voxels, w.voxels.clip, self.state.cracked)
-        elements = forces.smooth_bumper_forces(pairs, w, self.keys, self.cores, (broken, newly_cracked),
-                                               self.state.cracked, self.hysteretic, summary, self.slips, self.dt_now)
+        self.solution = bumpers.solve(pairs, w, (self.keys, self.cores, self.slips), (broken, newly_cracked),
+                                      self.hysteretic, summary, self.dt_now)
+        self.keys, self.cores, self.slips = self.solution.keys, self.solution.cores_kept, self.solution.slips
+        elements = bumpers.apply(self.solution, summary)
         collisions = CollisionList()
         collisions.gap = min((d for a, b, d in pairs if a.obj.id != b.obj.id), default=w.voxels.clip)
         for (ida, idb), (oa, ob, found) in sorted(elements.items()):
@@ -276,7 +280,7 @@ class LinkedEngine(Engine):
             if obj.fixed:
                 velocities.append((0.0,) * obj.dim)
                 continue
-            m = obj.mass / obj.n_particles
+            m = obj.particle_mass
             for p in obj.particles():
                 v = p.vel
                 kinetic += 0.5 * m * sum(x * x for x in v)
@@ -293,7 +297,7 @@ class LinkedEngine(Engine):
         for obj in w.objects:
             if obj.fixed:
                 continue
-            m = obj.mass / obj.n_particles
+            m = obj.particle_mass
             for p in obj.particles():
                 total += m * sum(g * (r - x) for g, r, x in zip(w.gravity, ref, p.pos))
         return total
@@ -308,7 +312,7 @@ class LinkedEngine(Engine):
     # -- sleep.py's questions -------------------------------------------------------
     def object_state(self, obj):
         ps = list(obj.particles())
-        return (np.full(len(ps), obj.mass / obj.n_particles), np.array([p.pos for p in ps], dtype=np.float64),
+        return (np.full(len(ps), obj.particle_mass), np.array([p.pos for p in ps], dtype=np.float64),
                 np.array([p.vel for p in ps], dtype=np.float64))
 
     def set_object_state(self, obj, x, v):
@@ -360,7 +364,7 @@ class LinkedEngine(Engine):
         springs = n_affected = particles = 0
         for obj in w.objects:
             particles += obj.n_particles
-            m = obj.mass / obj.n_particles
+            m = obj.particle_mass
             for p in obj.particles():
                 if affected(p.cls):
                     n_affected += 1

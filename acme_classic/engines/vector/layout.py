@@ -30,11 +30,11 @@ Arrays (G grid nodes of all lattices, N particles, D half directions):
     rest[d]       D × (G,) float64  its rest length (only when an object dents)
 """
 
-import math
 
 import numpy as np
 
 from ...classes import UNDEFINED
+from ...materials import rest_length
 from ...objects import initial_particles, lattice_k_sums, order_of
 
 
@@ -60,12 +60,12 @@ class Lattice:
         orders = [order_of(o) for o in half_dirs]
         self.kc = [mat.k_comp[k] for k in orders]
         self.ke = [mat.k_extn[k] for k in orders]
-        self.rest0 = [obj.spacing * math.sqrt(k) for k in orders]
+        self.rest0 = [rest_length(obj.spacing, k) for k in orders]
         self.axial = [k == 1 for k in orders]
         self.movable = not obj.fixed
         self.dent, self.fracture = mat.dent, mat.fracture
         self.n = self.n0 = int((grid.cell != UNDEFINED).sum())     # particles now, and at creation
-        self.invm = self.n / obj.spec.mass        # 1/m: every particle of an object has mass m
+        self.invm = obj.inverse_mass              # 1/m: every particle of an object has mass m
         self.first_pid = obj.first_pid
         self.all_affected = False
 
@@ -119,7 +119,7 @@ def fill_from_grids(eng):
         pids = lat.first_pid + np.arange(n)
         eng.pid_of[g] = pids
         eng.g_of_pid[pids] = g
-        eng.mass_g[g] = obj.spec.mass / n
+        eng.mass_g[g] = obj.particle_mass
         sums = lattice_k_sums(obj.grid.cell != UNDEFINED, obj.directions, obj.material.k_extn)
         eng.ksum[g] = sums[idx]
 
