@@ -18,18 +18,17 @@ twins are ``engines/vector/contacts.py`` and ``field.py``).
 * ``boundary wall``: ``wall_forces``, one bumper spring per wall, rest d_t/2.
 * Friction (thesis ch. 7's future module): where an object has μ > 0, every
   pressing bumper keeps a tangential spring at its contact point
-  (``contact.slip``, the bodies' velocities there from ``contact.fit_weights``).
+  (``friction``: the laws and the stage).
 
 Every tension T < 0 pushes; accumulation orders (of energies, stiffness rows
 and accelerations) are fixed by the lists, so a run is the same to the bit
 however it is resumed.
 """
 
-import math
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-from . import contact, laws
+from . import contact, friction, laws
 from .classes import COLLIDING
 from .forces import bonded, bumper_constants, note_closest, push, stiffer
 
@@ -130,22 +129,13 @@ class Core(NamedTuple):
     energy: float
 
 
-class Hold(NamedTuple):
-    """A tangential spring's interval: new ξ, energy, the accelerations it
-    gives [(particle, a vector)] and the stiffness rows [(particle, k)]."""
-
-    xi: list
-    energy: float
-    shares: list
-    rows: list
-
-
 @dataclass
 class Solution:
     """Everything the smoothed bumpers of one evaluation do, in order."""
 
     cores: list                                   # Core, in the pairs' order
-    bumpers: list                                 # (Bumper, Press, Tension or None, Hold or None, (own row, Σ ds/dr))
+    bumpers: list                                 # (Bumper, Press, Tension or None, friction.Hold or None,
+                                                  #  (own row, Σ ds/dr))
     pairs: dict                                   # (id, id) -> [a, b, d, T] pushed through, in order
     gap: float                                    # distance to the nearest new contact
     keys: dict                                    # the bumpers' new (δ_m, offset)
@@ -263,7 +253,7 @@ def solve(pairs, world, history, events, hysteretic, summary, dt):
         hold = None
         mu = min(bumper.p.obj.friction, bumper.body.friction) if world.friction else 0.0
         if mu > 0.0:
-            hold = friction(bumper, tn, mu, slips.get(bumper.key), dt)
+            hold = friction.bumper_hold(bumper, tn, mu, slips.get(bumper.key), dt)
             new_slips[bumper.key] = hold.xi
         for c in bumper.contrib:
             p, q = bumper.p, c.q
@@ -290,7 +280,7 @@ def apply(solution, summary):
         if not bumper.p.obj.fixed:
             extra[bumper.p] = extra.get(bumper.p, 0.0) + own
         if hold is not None:
-            apply_hold(hold, summary, extra)
+            friction.apply_hold(hold, summary, extra)
         for c in bumper.contrib:
             if not c.q.obj.fixed:
                 extra[c.q] = contact.contributor_bound(tn.ke, tn.t, g1, c.dsdr, c.d2sdr2, extra.get(c.q, 0.0))
@@ -307,109 +297,13 @@ def apply(solution, summary):
     return elements
 
 
-# -- friction: a tangential spring at each pressing bumper's contact point --------------
-
-def _near(p):
-    """p and its lattice neighbours whose springs are still there."""
-    return [p] + [q for q, s in zip(p.neighbours, p.springs) if q is not None and s is not None]
-
-
-def _lattice_fit(p, x_c):
-    """The particles of p's own body that carry its motion to x_c (``_near``),
-    with their ``contact.fit_weights``."""
-    near = _near(p)
-    return near, contact.fit_weights([q.pos for q in near], [1.0] * len(near), x_c)
-
-
-def hold(fits, n, xi, dt, kc, ke, cap):
-    """The tangential spring at a contact point (``contact.slip``): ``fits``
-    are [(particles, fit weights γ, sign)], sign +1 for the body the bumper's
-    particle belongs to and −1 for the one it presses (absent for a wall);
-    the relative displacement is Σ sign·Σγ·v times t, the contact point's
-    effective mass 1/Σγ²/m over movable particles, and f (times the sign)
-    is shared by the weights.  A ``Hold``; nothing is applied."""
-    dim = len(n)
-    du = [0.0] * dim
-    inv_m = 0.0                                  # 1 / the contact point's effective mass
-    spread = 0.0                                 # Σ|γ|: the Gershgorin row of the combination
-    for near, gammas, sign in fits:
-        for q, g in zip(near, gammas):
-            for c in range(dim):
-                du[c] += sign * g * q.vel[c]
-            if not q.obj.fixed:
-                inv_m += g * g / q.mass
-            spread += abs(g)
-    du = [x * dt for x in du]
-    k_t = contact.FRICTION_STIFFNESS * kc
-    c_t = contact.dashpot(k_t, kc, ke, 1.0 / inv_m, dt) if inv_m > 0.0 else 0.0
-    xi, f, energy = contact.slip(xi if xi is not None else [0.0] * dim, du, n, k_t, cap, c_t)
-    shares, row_k = [], []
-    for near, gammas, sign in fits:
-        for q, g in zip(near, gammas):
-            if not q.obj.fixed:
-                inv = sign * g / q.mass
-                shares.append((q, [f[c] * inv for c in range(dim)]))
-                row_k.append((q, abs(g) * spread * k_t))
-    return Hold(xi, energy, shares, row_k)
-
-
-def apply_hold(h, summary, extra):
-    """A ``Hold``'s energy, accelerations and stiffness rows, in its order."""
-    summary.energy += h.energy
-    for (q, a), (_, k) in zip(h.shares, h.rows):
-        acc = q.acc
-        for c in range(len(a)):
-            acc[c] += a[c]
-        extra[q] = extra.get(q, 0.0) + k
-
-
-def friction(bumper, tn, mu, xi, dt):
-    """Stage 6: a smoothed bumper's tangential spring (``hold``) at the
-    contact point x_c = x_p + (l/2)·n, n along Σ (ds/dr)_b·(x_b − x_p)/d (into
-    B), the normal force |T|·|that|; A's and B's velocities there from their
-    linear fits (``contact.fit_weights``): A's over p and its lattice
-    neighbours, B's over the particles p presses and theirs."""
-    p = bumper.p
-    dim = len(p.pos)
-    grad = [0.0] * dim
-    for c in bumper.contrib:
-        if c.d > 0.0:
-            for k in range(dim):
-                grad[k] += c.dsdr * (c.q.pos[k] - p.pos[k]) / c.d
-    size = math.sqrt(sum(g * g for g in grad))
-    if size == 0.0:
-        return Hold([0.0] * dim, 0.0, [], [])
-    n = [g / size for g in grad]
-    half = 0.5 * p.obj.spacing
-    x_c = [p.pos[k] + half * n[k] for k in range(dim)]
-    theirs, shares = [], []
-    for c in bumper.contrib:
-        near = _near(c.q)
-        theirs.extend(near)
-        shares.extend([c.w / len(near)] * len(near))
-    beta = contact.fit_weights([q.pos for q in theirs], shares, x_c)
-    return hold([_lattice_fit(p, x_c) + (1.0,), (theirs, beta, -1.0)], n, xi, dt, tn.kc, tn.ke,
-                mu * abs(tn.t) * size)
-
-
-def _wall_friction(p, axis, side, gap, t, mu, kc, ke, xi, dt):
-    """A wall bumper's tangential spring (``hold``), at the point of the
-    wall it presses, the particle's velocity there from its body's linear
-    fit; the wall does not move."""
-    n = [0.0] * len(p.pos)
-    n[axis] = -1.0 if side == 0 else 1.0         # into the wall
-    x_c = list(p.pos)
-    x_c[axis] += gap * n[axis]
-    return hold([_lattice_fit(p, x_c) + (1.0,)], n, xi, dt, kc, ke, mu * abs(t))
-
-
 # -- boundary wall ----------------------------------------------------------------------
 
 def wall_forces(objects, lo, hi, d_t, hysteretic, state, summary, slips=None, dt=0.0):
     """Bumper springs against the box walls (``boundary wall``).  Returns the
     ids of the objects touching a wall (their touching particles collide).
     ``slips`` (where friction acts): (id, axis, side) -> the wall bumper's
-    tangential stretch ξ (``contact.slip``, μ the object's), updated."""
+    tangential stretch ξ (``friction.slip``, μ the object's), updated."""
     rest = contact.wall_rest(d_t)
     kept, kept_slips, extra = {}, {}, {}
     touching_objects = set()
@@ -454,7 +348,7 @@ def _wall_bumpers(p, lo, hi, rest, kc, ke, mu, hysteretic, state, slips, dt, kep
             p.acc[axis] += push_ if side == 0 else -push_
             touching = True
             if mu > 0.0:
-                h = _wall_friction(p, axis, side, gap, t, mu, kc, ke, slips.get(key), dt)
-                apply_hold(h, summary, extra)
+                h = friction.wall_hold(p, axis, side, gap, t, mu, kc, ke, slips.get(key), dt)
+                friction.apply_hold(h, summary, extra)
                 kept_slips[key] = h.xi
     return touching

@@ -77,8 +77,8 @@ class SpringCheck:
     def __init__(self, world, state):
         self.world = world
         self.state = state
-        self.plastic = world.methods["dents"] == "plastic"
-        self.thesis_exposure = world.methods["separation"] == "thesis"
+        self.plastic = world.use.plastic
+        self.thesis_exposure = not world.use.full_separation
         self.active = any(obj.material.dent > 0 or obj.material.fracture > 0 for obj in world.objects)
         self.pending = []
         self._pending_ids = set()
@@ -273,7 +273,7 @@ def separate_broken_objects(world, check, observer=NULL, when=(0, 0.0)):
     ``when`` = (step, time) of the interval that broke them.  Returns the
     pieces made (new objects), in object-list order."""
     made = []
-    thesis = world.methods["separation"] == "thesis"
+    thesis = not world.use.full_separation
     for obj in check.take_pending():
         if not obj.n_particles:
             continue

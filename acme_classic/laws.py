@@ -140,6 +140,15 @@ def tension_thesis_array(delta, kc, ke):
     return t, 0.5 * t * delta
 
 
+def tension_array(delta, dm, kc, ke, hysteretic):
+    """Either law on arrays: (T, new δ_m, energy); the thesis law keeps δ_m
+    as it is (``dm`` may then be None).  The array twin of ``tension``."""
+    if hysteretic:
+        return tension_hysteretic_array(delta, dm, kc, ke)
+    t, energy = tension_thesis_array(delta, kc, ke)
+    return t, dm, energy
+
+
 def spring_energy(delta, dm, k_comp, k_extn, hysteretic):
     """Elastic energy of a spring in its current state, without changing it."""
     return tension(delta, dm, k_comp, k_extn, hysteretic)[2]

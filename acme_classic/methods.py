@@ -9,6 +9,8 @@ README "Where the 1991 methods fail" says why each default, with numbers;
 each failure happening.
 """
 
+from dataclasses import dataclass
+
 METHODS = {
     "integrator": (("thesis", "verlet"), "verlet", "thesis"),
     "damping": (("thesis", "hysteretic"), "hysteretic", "thesis"),
@@ -61,3 +63,27 @@ def describe(chosen):
     base, name = (classic(), "1991 methods") if sum(chosen[k] == v for k, v in classic().items()) > \
         sum(chosen[k] == v for k, v in defaults().items()) else (defaults(), "default methods")
     return name + " but " + ", ".join(f"{k} {v}" for k, v in chosen.items() if base[k] != v)
+
+
+@dataclass(frozen=True)
+class Choices:
+    """The methods in force as the questions the code asks of them, answered
+    once (``model.World.use``): each is True for the fix, False for 1991."""
+
+    verlet: bool               # integrator verlet (else (5.5)-(5.6))
+    hysteretic: bool           # damping hysteretic (else (5.9))
+    stable: bool               # timestep stable (else the halving rule alone)
+    diagonal: bool             # springs diagonal (else axial)
+    contact_all: bool          # contact all (else (5.3) between peripheral particles)
+    plastic: bool              # dents plastic (else l becomes d)
+    full_separation: bool      # separation full (else Figure 6's peripheral walk)
+    exact_cutter: bool         # cutter exact (else ch. 2's rounding to the nearest node)
+    sleep: bool                # sleep on
+
+    @classmethod
+    def of(cls, chosen):
+        return cls(verlet=chosen["integrator"] == "verlet", hysteretic=chosen["damping"] == "hysteretic",
+                   stable=chosen["timestep"] == "stable", diagonal=chosen["springs"] == "diagonal",
+                   contact_all=chosen["contact"] == "all", plastic=chosen["dents"] == "plastic",
+                   full_separation=chosen["separation"] == "full", exact_cutter=chosen["cutter"] == "exact",
+                   sleep=chosen["sleep"] == "on")

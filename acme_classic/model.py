@@ -25,7 +25,7 @@ import numpy as np
 from . import contact, creation
 from .classes import PERIPHERAL, UNDEFINED
 from .errors import SceneError
-from .methods import complete
+from .methods import Choices, complete
 from .objects import ObjectList, define_object, define_particles
 from .voxels import VoxelGrid
 
@@ -53,6 +53,7 @@ class World:
         self.dim = scene.dim
         self.lo, self.hi = scene.lo, scene.hi
         self.methods = complete(methods)     # a partial dict: the rest at their defaults
+        self.use = Choices.of(self.methods)  # the same as the questions the code asks
         self.fraction = scene.fraction
         self.gravity = tuple(scene.gravity) if scene.gravity else (0.0,) * scene.dim
         self.boundary = scene.boundary
@@ -63,15 +64,15 @@ class World:
 
     @property
     def hysteretic(self):
-        return self.methods["damping"] == "hysteretic"
+        return self.use.hysteretic
 
     @property
     def diagonal(self):
-        return self.methods["springs"] == "diagonal"
+        return self.use.diagonal
 
     @property
     def contact_all(self):
-        return self.methods["contact"] == "all"
+        return self.use.contact_all
 
     @property
     def friction_given(self):
@@ -80,7 +81,7 @@ class World:
 
     @property
     def friction(self):
-        """Friction acts (``contact.slip``): some object has μ > 0, under
+        """Friction acts (``friction.slip``): some object has μ > 0, under
         ``contact all`` (the thesis's contact, restored by ``--classic``, is
         frictionless and ignores μ)."""
         return self.contact_all and self.friction_given

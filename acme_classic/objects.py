@@ -138,7 +138,7 @@ class SimObject:
         self.color = spec.color
         self.mass = spec.mass
         self.fixed = spec.fixed
-        self.friction = spec.friction            # μ (``contact.slip``)
+        self.friction = spec.friction            # μ (``friction.slip``)
         self.material = material
         self.grid = grid                         # the cookie-cutter grid it was cut from
         self.spacing = grid.spacing              # l

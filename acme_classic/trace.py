@@ -251,7 +251,7 @@ class Tracer(Observer):
         elif why == timestep.WAITING:
             self.say(f"  t = {_g(dt)} (no spring acts yet; the stable cap {_g(cap)} applies once one does)")
         else:
-            note = f" (under the stable cap {_g(cap)})" if math.isfinite(cap) and world.methods["timestep"] == "stable" else ""
+            note = f" (under the stable cap {_g(cap)})" if math.isfinite(cap) and world.use.stable else ""
             self.say(f"  t = {_g(dt)}{note}")
 
     # -- ch. 5 ----------------------------------------------------------------

@@ -1,4 +1,4 @@
-"""Scenes for friction (``contact.slip``), shared by tests/test_friction.py
+"""Scenes for friction (``friction.slip``), shared by tests/test_friction.py
 and tools/friction_report.py: a block sliding on a fixed floor, a ball on a
 ramp, and what to measure in them.
 

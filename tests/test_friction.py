@@ -1,4 +1,4 @@
-"""Friction (thesis ch. 7, future directions; ``contact.slip``): a tangential
+"""Friction (thesis ch. 7, future directions; ``friction.slip``): a tangential
 spring on every pressing bumper, capped by Coulomb's law, at the contact
 point.  Blocks slide to rest at μ·g, balls roll at (2/3)·g·sin θ (disc) and
 (5/7)·g·sin θ (sphere) when tan θ < 3μ (3.5μ), slide when it is above that;
@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from acme_classic import contact
+from acme_classic import friction
 from acme_classic.simulation import Simulation
 
 from friction_scenes import G, acceleration, block_scene, deceleration, resting, rolling, track
@@ -31,9 +31,9 @@ def test_slip_scalar_and_array_agree_bit_for_bit():
         k_t, cap, c_t = rng.uniform(10, 100, k), rng.uniform(0, 1, k), rng.uniform(0, 5, k)
         cap[:50] = 1e-9                                       # slipping
         cap[50:100] = 1e9                                     # sticking
-        xa, fa, ea = contact.slip_array(xi, du, n, k_t, cap, c_t)
+        xa, fa, ea = friction.slip_array(xi, du, n, k_t, cap, c_t)
         for j in range(k):
-            xs, fs, es = contact.slip(list(xi[:, j]), list(du[:, j]), list(n[:, j]), k_t[j], cap[j], c_t[j])
+            xs, fs, es = friction.slip(list(xi[:, j]), list(du[:, j]), list(n[:, j]), k_t[j], cap[j], c_t[j])
             assert list(xa[:, j]) == xs and list(fa[:, j]) == fs and ea[j] == es
         size = np.sqrt((fa * fa).sum(0))
         assert np.all(size <= cap * (1 + 1e-12))             # Coulomb: |f| ≤ μ|F_n|
@@ -44,22 +44,22 @@ def test_dashpot_gives_the_bumper_its_restitution_and_agrees_with_its_twin():
     k_t, mass = np.array([50.0, 80.0, 120.0]), np.array([0.01, 0.02, 0.5])
     for e in (1.0, 0.8, 0.3):
         kc, ke = np.full(3, 100.0), np.full(3, 100.0 / e ** 2)
-        arr = contact.dashpot_array(k_t, kc, ke, mass, 1e-3)
+        arr = friction.dashpot_array(k_t, kc, ke, mass, 1e-3)
         for j in range(3):
-            assert contact.dashpot(k_t[j], kc[j], ke[j], mass[j], 1e-3) == pytest.approx(arr[j], rel=1e-14, abs=0)
+            assert friction.dashpot(k_t[j], kc[j], ke[j], mass[j], 1e-3) == pytest.approx(arr[j], rel=1e-14, abs=0)
         # a particle of that mass on that spring and dashpot bounces back with e
         zeta = arr[0] * 1e-3 / (2 * math.sqrt(k_t[0] * mass[0]))
         assert math.exp(-math.pi * zeta / math.sqrt(1 - zeta * zeta)) == pytest.approx(e, rel=1e-12)
-    assert contact.dashpot(50.0, 100.0, 200.0, 0.01, 0.0) == 0.0
+    assert friction.dashpot(50.0, 100.0, 200.0, 0.01, 0.0) == 0.0
 
 
 def test_slip_sticks_stores_and_slides_at_the_cap():
     n = [0.0, 1.0]
-    xi, f, e = contact.slip([0.0, 0.0], [0.01, 0.0], n, 100.0, 10.0)
+    xi, f, e = friction.slip([0.0, 0.0], [0.01, 0.0], n, 100.0, 10.0)
     assert xi == [0.01, 0.0] and f == [-1.0, -0.0] and e == pytest.approx(0.005)      # sticks: f = −k_t·ξ
-    xi, f, e = contact.slip(xi, [0.5, 0.3], n, 100.0, 10.0)                           # normal part ignored
+    xi, f, e = friction.slip(xi, [0.5, 0.3], n, 100.0, 10.0)                           # normal part ignored
     assert f == pytest.approx([-10.0, 0.0]) and xi == pytest.approx([0.1, 0.0])      # slides: |f| = cap
-    xi, f, e = contact.slip(xi, [0.0, 0.0], [math.sqrt(0.5), math.sqrt(0.5)], 100.0, 10.0)
+    xi, f, e = friction.slip(xi, [0.0, 0.0], [math.sqrt(0.5), math.sqrt(0.5)], 100.0, 10.0)
     assert math.hypot(*xi) < 0.1                                                      # turning only shortens it
 
 
@@ -67,16 +67,16 @@ def test_fit_weights_reproduce_a_linear_field_and_agree_with_their_twin():
     rng = np.random.default_rng(2)
     for dim in (2, 3):
         pts, w, target = rng.normal(size=(15, dim)), rng.uniform(0.1, 1, 15), rng.normal(size=dim)
-        g = contact.fit_weights([list(p) for p in pts], list(w), list(target))
+        g = friction.fit_weights([list(p) for p in pts], list(w), list(target))
         assert sum(g) == pytest.approx(1.0, abs=1e-14)
         assert np.allclose(np.array(g) @ pts, target, atol=1e-13)                      # Σγ·x = target
         a, b = rng.normal(size=dim), rng.normal()
         assert np.array(g) @ (pts @ a + b) == pytest.approx(target @ a + b)           # linear fields exactly
-        arr = contact.fit_weights_array(pts.T.copy(), np.zeros(15, np.int64), w, target[:, None])
+        arr = friction.fit_weights_array(pts.T.copy(), np.zeros(15, np.int64), w, target[:, None])
         assert np.array_equal(arr, np.array(g))
         flat = pts.copy()
         flat[:, -1] = 0.0                                                              # points in a plane
-        assert contact.fit_weights([list(p) for p in flat], list(w), list(target)) == pytest.approx(list(w / w.sum()))
+        assert friction.fit_weights([list(p) for p in flat], list(w), list(target)) == pytest.approx(list(w / w.sum()))
 
 
 # -- μ = 0: nothing changes; the frictionless block slides freely -------------------------

@@ -63,10 +63,8 @@ class Engine:
         self.world = world
         self.observer = observer
         self.state = RunState()
-        self.verlet = world.methods["integrator"] == "verlet"
-        self.hysteretic = world.methods["damping"] == "hysteretic"
-        self.stable = world.methods["timestep"] == "stable"
-        self.sleeper = Sleeper(self) if world.methods.get("sleep") == "on" else None
+        self.verlet, self.hysteretic, self.stable = world.use.verlet, world.use.hysteretic, world.use.stable
+        self.sleeper = Sleeper(self) if world.use.sleep else None
         self.dt_now = 0.0           # the interval's t while its forces are found (friction's displacement)
 
     def activity(self):

@@ -154,7 +154,7 @@ def restore(eng, st, contact):
         present[rec.members] = True
     eng.mass_g[g[~present]] = 0.0
     for lat in eng.lattices:
-        lat.n = int(present[lat.first_pid:lat.first_pid + lat.n0].sum())
+        eng.present[lat.index] = int(present[lat.first_pid:lat.first_pid + lat.n].sum())
     eng.objects_changed()
     eng.obj_colliding = np.array([rec.colliding for rec in st.objects], dtype=bool)
     eng.summary = ForceSummary.from_json(st.summary)
@@ -162,7 +162,7 @@ def restore(eng, st, contact):
     _contact_restore(eng, contact)
     for lat in eng.lattices:
         if lat.movable:
-            lat.all_affected = int(affected(eng.cls[lat.segment]).sum()) == lat.n
+            eng.all_affected[lat.index] = int(affected(eng.cls[lat.segment]).sum()) == eng.present[lat.index]
     eng.contacts.peripherals_changed()
     if eng.sleeper:
         eng.sleeper.restore(st)

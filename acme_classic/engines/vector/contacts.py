@@ -24,8 +24,7 @@ import math
 import numpy as np
 
 from ... import contact, laws
-from . import layout
-from .field import hold
+from . import friction as tangential
 from ...classes import COLLIDING, peripheral
 
 EMPTY = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
@@ -180,18 +179,15 @@ class Contacts:
             order = np.argsort(keys[hit][young])
             self.young_keys, self.young_rest = keys[hit][young][order], rest[hit][young][order]
         delta = pd - rest                                                 # (5.3)
+        dm = np.zeros(len(keys))
+        if eng.hysteretic and len(self.bumper_keys):
+            pos = np.minimum(np.searchsorted(self.bumper_keys, keys), len(self.bumper_keys) - 1)
+            hit = self.bumper_keys[pos] == keys
+            dm[hit] = self.bumper_dm[pos[hit]]
+        t, dm, energy = laws.tension_array(delta, dm, kc, ke, eng.hysteretic)
         if eng.hysteretic:
-            dm = np.zeros(len(keys))
-            if len(self.bumper_keys):
-                pos = np.searchsorted(self.bumper_keys, keys)
-                pos = np.minimum(pos, len(self.bumper_keys) - 1)
-                hit = self.bumper_keys[pos] == keys
-                dm[hit] = self.bumper_dm[pos[hit]]
-            t, dm, energy = laws.tension_hysteretic_array(delta, dm, kc, ke)
             order = np.argsort(keys)
             self.bumper_keys, self.bumper_dm = keys[order], dm[order]
-        else:
-            t, energy = laws.tension_thesis_array(delta, kc, ke)
         summary.energy += float(energy.sum())
         eng.push_pairs(pa, pb, pd, t)                                     # (5.4)
         nz = pd != 0.0
@@ -207,7 +203,7 @@ class Contacts:
     def walls(self, summary, colliding_objs):
         eng = self.eng
         w = eng.world
-        rest = 0.5 * w.d_t
+        rest = contact.wall_rest(w.d_t)
         per = self.per_g[~eng.obj_fixed[eng.obj_of[self.per_g]]]
         lo, hi = np.asarray(w.lo), np.asarray(w.hi)
         kc = eng.obj_kc[eng.obj_of[per]]
@@ -228,52 +224,26 @@ class Contacts:
                     continue
                 delta = gap[near] - rest
                 ids = per[near]
+                pids = eng.pid_of[ids]
+                dm = np.array([self.wall_state.get((int(i), axis, side), 0.0) for i in pids])
+                t, dm, energy = laws.tension_array(delta, dm, kc[near], ke[near], eng.hysteretic)
                 if eng.hysteretic:
-                    pids = eng.pid_of[ids]
-                    dm = np.array([self.wall_state.get((int(i), axis, side), 0.0) for i in pids])
-                    t, dm, energy = laws.tension_hysteretic_array(delta, dm, kc[near], ke[near])
                     kept.update({(int(i), axis, side): float(x) for i, x in zip(pids, dm)})
-                else:
-                    t, energy = laws.tension_thesis_array(delta, kc[near], ke[near])
                 summary.energy += float(energy.sum())
                 push = -t / eng.mass_g[ids]
                 eng.a[axis, ids] += push if side == 0 else -push
                 touching[near] = True
                 if friction:
-                    self._wall_friction(ids, axis, side, gap[near], t, kc[near], ke[near], slips, rows, summary)
+                    tangential.walls(self, ids, axis, side, gap[near], t, kc[near], ke[near], slips, rows, summary)
         self.wall_state = kept
         self.wall_slips = slips
         if touching.any():
             ids = per[touching]
             eng.cls[ids] = COLLIDING
             colliding_objs[eng.obj_of[ids]] = True
-            wmax = ((eng.ksum[ids] + 2 * w.dim * ke[touching]) / eng.mass_g[ids]).max()
+            wmax = ((eng.ksum[ids] + contact.wall_stiffness(w.dim, ke[touching])) / eng.mass_g[ids]).max()
             summary.k_particle_max = max(summary.k_particle_max, float(wmax))
         if friction and rows.any():
             held = np.flatnonzero(rows)
             summary.k_particle_max = max(summary.k_particle_max,
                                          float(((eng.ksum[held] + rows[held]) / eng.mass_g[held]).max()))
-
-    def _wall_friction(self, ids, axis, side, gap, t, kc, ke, slips, rows, summary):
-        """The wall bumpers' tangential springs (``contact.slip``, μ the
-        object's; the array twin of ``forces._wall_friction``): at the point of
-        the wall each presses, the particle's body's velocity there from its
-        linear fit; the stiffness into ``rows``."""
-        eng = self.eng
-        dim = eng.dim
-        mu = eng.obj_friction[eng.obj_of[ids]]
-        on = mu > 0.0
-        if not on.any():
-            return
-        ids, t, kc, ke, mu, gap = ids[on], t[on], kc[on], ke[on], mu[on], gap[on]
-        pids = eng.pid_of[ids]
-        keys = [(int(i), axis, side) for i in pids]
-        xi = np.array([self.wall_slips.get(k, (0.0,) * dim) for k in keys], dtype=np.float64).T.reshape(dim, len(keys))
-        n = np.zeros((dim, len(ids)))
-        n[axis] = -1.0 if side == 0 else 1.0          # into the wall
-        x_c = eng.q[:, ids].copy()
-        x_c[axis] += gap * n[axis]
-        group, nodes = layout.lattice_neighbours(eng, ids)
-        gam = contact.fit_weights_array(eng.q[:, nodes], group, np.ones(len(nodes)), x_c)
-        new_xi = hold(eng, [(group, nodes, gam, 1.0)], n, xi, kc, ke, mu * np.abs(t), summary, rows)
-        slips.update((k, tuple(float(x) for x in new_xi[:, j])) for j, k in enumerate(keys))

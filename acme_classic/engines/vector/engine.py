@@ -59,6 +59,8 @@ class VectorEngine(Engine):
         self.half = [dirs[d] for d in self.slots]
         self.bridge = Bridge(self)
         self.lattices, self.G = layout.make_lattices(world, self.half)
+        self.present = np.array([lat.n for lat in self.lattices])       # particles of each lattice still in the scene
+        self.all_affected = np.zeros(len(self.lattices), dtype=bool)    # every one of them affected: no marking
         layout.allocate(self, world.particle_count())
         nodes = self.bridge.nodes
         if nodes is None:
@@ -205,7 +207,7 @@ class VectorEngine(Engine):
             seg = lat.segment
             q, qd, a = self.q[:, seg], self.qd[:, seg], self.a[:, seg]
             tmp = self._scratch(lat)
-            if kick == 0.5 * dt:                 # velocity Verlet: p + t·(v + a·t/2), the same sum
+            if self.verlet:                      # velocity Verlet: p + t·(v + a·t/2), the same sum
                 np.multiply(a, kick, out=tmp)
                 qd += tmp
                 np.multiply(qd, dt, out=tmp)
@@ -227,12 +229,12 @@ class VectorEngine(Engine):
                 self.qd[:, seg] += tmp
 
     def _mark_newly_affected(self):
-        if all(lat.all_affected for lat in self.lattices if lat.movable):
+        if all(self.all_affected[lat.index] for lat in self.lattices if lat.movable):
             return                           # nothing left to mark; the counts stand
         aff = affected(self.cls)
         newly = np.zeros(self.G, dtype=bool)
         for lat in self.lattices:
-            if not lat.movable or lat.all_affected:
+            if not lat.movable or self.all_affected[lat.index]:
                 continue
             rng = layout.affected_range(lat, aff)
             if rng is None:
@@ -250,8 +252,8 @@ class VectorEngine(Engine):
         self.cls[newly & (self.cls == INTERIOR)] = AFFECTED_INTERIOR
         aff |= newly
         for lat in self.lattices:            # every particle affected: nothing left to mark
-            if lat.movable and not lat.all_affected:
-                lat.all_affected = int(aff[lat.segment].sum()) == lat.n
+            if lat.movable and not self.all_affected[lat.index]:
+                self.all_affected[lat.index] = int(aff[lat.segment].sum()) == self.present[lat.index]
         self._count_affected()
 
     def _measure_motion(self):
@@ -374,7 +376,7 @@ class VectorEngine(Engine):
         g = self._nodes_of(obj)
         super().depart(obj)
         lat = self._lattice_of(int(g.min()))
-        lat.n -= len(g)
+        self.present[lat.index] -= len(g)
         self.cls[g] = UNDEFINED
         self.qd[:, g] = 0.0
         self.a[:, g] = 0.0
@@ -392,7 +394,7 @@ class VectorEngine(Engine):
         self.cls[g] = cls
         lat = self._lattice_of(int(g.min()))
         if lat.movable:
-            lat.all_affected = int(affected(self.cls[lat.segment]).sum()) == lat.n
+            self.all_affected[lat.index] = int(affected(self.cls[lat.segment]).sum()) == self.present[lat.index]
         self._count_affected()
 
     def unaffect(self, obj):

@@ -1,5 +1,7 @@
 """The numpy engine's smoothed bumpers (``contact all``, the default): the
-array twin of ``forces.smooth_bumper_forces``, with the laws of ``contact``.
+array twin of ``bumpers.solve`` and ``apply``, stage by stage under the same
+names (gather, cores, press, tension, rows, friction; each returns a small
+record of arrays), with the laws of ``contact``.
 
 Candidates: the particles of each body (a scene object with all its pieces)
 inside another body's box grown by two spacings (bodies far apart get no
@@ -14,13 +16,67 @@ end's bumper in the other's field, keyed (particle id, body):
     pairs         (a, b, d) nodes and distances of the pairs a bumper pushes through
 """
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ... import contact, laws
-from . import layout
+from . import friction as tangential
 from ...classes import RELEASED_OF, colliding, peripheral, COLLIDING, COLLIDING_INTERIOR
 
 EMPTY = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
+
+
+class Field(NamedTuple):
+    """Stage 1's record: the directed contributions (pair, src, oth, d and
+    their kernel shares w, ds/dr, d²s/dr²) and the bumpers they make (sorted
+    keys pid·B + body, each contribution's bumper ``inv``, φ, and per bumper
+    its particle, one pressing node, the pressing body's spacing, whether it
+    is its own body's field)."""
+
+    pair_id: np.ndarray
+    src: np.ndarray
+    oth: np.ndarray
+    d: np.ndarray
+    w: np.ndarray
+    w1: np.ndarray
+    w2: np.ndarray
+    keys: np.ndarray
+    inv: np.ndarray
+    phi: np.ndarray
+    k_src: np.ndarray
+    k_oth: np.ndarray
+    k_l: np.ndarray
+    self_key: np.ndarray
+
+
+class Cores(NamedTuple):
+    """Stage 2's: the core bumpers' tension per pair, their k_extn, which pairs."""
+
+    t: np.ndarray
+    ke: np.ndarray
+    is_core: np.ndarray
+
+
+class Press(NamedTuple):
+    """Stage 3's: per bumper depth s, offset, compression c, whether it
+    touches, and its δ_m and ξ from the last evaluation."""
+
+    s: np.ndarray
+    offset: np.ndarray
+    c: np.ndarray
+    touch: np.ndarray
+    dm: np.ndarray
+    xi: np.ndarray
+
+
+class Tension(NamedTuple):
+    """Stage 4's: per bumper T, new δ_m and the constants."""
+
+    t: np.ndarray
+    dm: np.ndarray
+    kc: np.ndarray
+    ke: np.ndarray
 
 
 class SmoothContacts:
@@ -135,123 +191,151 @@ class SmoothContacts:
             out[inl] = bonded
         return out
 
-    # -- the bumpers --------------------------------------------------------------
+    # -- the bumpers, stage by stage (``bumpers.py`` names the same stages) ----------
     def evaluate(self, summary, broken, newly_cracked, cracked):
         """Forces of the smoothed bumpers into ``eng.a``; the classes of the
-        particles they push; returns the pairs and the colliding objects."""
+        particles they push; returns which objects collide."""
         eng = self.eng
-        dim, NB = eng.dim, self.n_bodies
         self.friction_rows = None
         released = colliding(eng.cls)
         if released.any():
             for c, to in RELEASED_OF.items():
                 eng.cls[eng.cls == c] = to
-        reach = contact.SUPPORT * eng.world.d_t
-        pa, pb, pd = self._pairs(reach, cracked)
+        pa, pb, pd = self._pairs(contact.SUPPORT * eng.world.d_t, cracked)
         gap = float(self.spacing_of_obj.min())
         colliding_objs = np.zeros(len(eng.objs), dtype=bool)
-        if len(pa):
-            diffobj = eng.obj_of[pa] != eng.obj_of[pb]
-            if diffobj.any():
-                ratio = pd[diffobj] / np.minimum(self.spacing_of_obj[eng.obj_of[pa[diffobj]]],
-                                                 self.spacing_of_obj[eng.obj_of[pb[diffobj]]])
-                i = int(np.argmin(ratio))
-                summary.closest = (float(ratio[i]), eng.objs[eng.obj_of[pa[diffobj][i]]].name,
-                                   eng.objs[eng.obj_of[pb[diffobj][i]]].name)
         if len(pa) == 0:
-            self.keys, self.key_dm, self.key_offset = np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
-            self.key_xi = np.zeros((dim, 0))
-            self.core_keys, self.core_dm, self.core_rest = np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
-            self.pairs = EMPTY
+            self._forget()
             summary.contact_gap = min(summary.contact_gap, gap)
             return colliding_objs
-        t_core, core_ke, is_core = self._cores(pa, pb, pd, broken, newly_cracked, summary)
-        # directed contributions: src's bumper in the field of oth's body
+        self._note_closest(pa, pb, pd, summary)
+        cores = self._cores(pa, pb, pd, broken, newly_cracked, summary)
+        fld = self._gather(pa, pb, pd)
+        pr = self._press(fld, broken, newly_cracked)
+        if (~pr.touch).any():
+            gap = min(gap, float((-pr.c[~pr.touch]).min()))
+        summary.contact_gap = min(summary.contact_gap, gap)
+        tn = self._tension(fld, pr, summary)
+        xi = tangential.bumpers(self, fld, pr, tn, summary) if eng.world.friction else pr.xi
+        keep = pr.touch | (pr.offset > 0.0)
+        self.keys, self.key_dm = fld.keys[keep], np.where(pr.touch, tn.dm, 0.0)[keep]
+        self.key_offset = pr.offset[keep]
+        self.key_xi = np.where(pr.touch, xi, 0.0)[:, keep]
+        a, b = self._push(pa, pb, pd, fld, pr, tn, cores, summary)
+        if len(a):
+            nodes = np.unique(np.concatenate([a, b]))
+            per = peripheral(eng.cls[nodes])
+            eng.cls[nodes] = np.where(per, COLLIDING, COLLIDING_INTERIOR)
+            colliding_objs[eng.obj_of[nodes]] = True
+            self._rows(nodes, pa, pb, fld, pr, tn, cores, summary)
+        return colliding_objs
+
+    def _forget(self):
+        """No pair within two spacings: no bumper, core or stretch is kept."""
+        dim = self.eng.dim
+        self.keys, self.key_dm, self.key_offset = np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
+        self.key_xi = np.zeros((dim, 0))
+        self.core_keys, self.core_dm, self.core_rest = np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
+        self.pairs = EMPTY
+
+    def _note_closest(self, pa, pb, pd, summary):
+        """The nearest two particles of different objects, in spacings (the overrun warning)."""
+        eng = self.eng
+        diffobj = eng.obj_of[pa] != eng.obj_of[pb]
+        if diffobj.any():
+            ratio = pd[diffobj] / np.minimum(self.spacing_of_obj[eng.obj_of[pa[diffobj]]],
+                                             self.spacing_of_obj[eng.obj_of[pb[diffobj]]])
+            i = int(np.argmin(ratio))
+            summary.closest = (float(ratio[i]), eng.objs[eng.obj_of[pa[diffobj][i]]].name,
+                               eng.objs[eng.obj_of[pb[diffobj][i]]].name)
+
+    def _gather(self, pa, pb, pd):
+        """Stage 1: the directed contributions (src's bumper in the field of
+        oth's body) and the bumpers they make, keyed (particle id, body)."""
+        eng = self.eng
         pair_id = np.concatenate([np.arange(len(pa))] * 2)
         src, oth, d = np.concatenate([pa, pb]), np.concatenate([pb, pa]), np.concatenate([pd, pd])
         lo_ = self.spacing_of_obj[eng.obj_of[oth]]
         inside = d < contact.SUPPORT * lo_
         pair_id, src, oth, d, lo_ = (x[inside] for x in (pair_id, src, oth, d, lo_))
-        w, w1, w2 = contact.weights_array(d, lo_, dim)
-        body_src, body_oth = self.body_of[src], self.body_of[oth]
-        key_all = eng.pid_of[src] * NB + body_oth
-        keys, inv = np.unique(key_all, return_inverse=True)
-        phi = np.bincount(inv, weights=w, minlength=len(keys))
+        w, w1, w2 = contact.weights_array(d, lo_, eng.dim)
+        keys, inv = np.unique(eng.pid_of[src] * self.n_bodies + self.body_of[oth], return_inverse=True)
         first = np.zeros(len(keys), np.int64)
         first[inv[::-1]] = np.arange(len(inv))[::-1]           # a contribution of each key
-        k_src, k_oth = src[first], oth[first]
-        k_l = lo_[first]
-        s = contact.depth(phi, k_l, dim)
-        dm, offset, xi = self._state(keys)
-        self_key = body_src[first] == body_oth[first]
-        fresh = self_key & np.isin(body_oth[first], np.fromiter(newly_cracked, np.int64, len(newly_cracked)))
+        return Field(pair_id, src, oth, d, w, w1, w2, keys, inv, np.bincount(inv, weights=w, minlength=len(keys)),
+                     src[first], oth[first], lo_[first], self.body_of[src[first]] == self.body_of[oth[first]])
+
+    def _press(self, fld, broken, newly_cracked):
+        """Stage 3: each bumper's depth, offset (energy never from nowhere) and compression."""
+        eng, dim = self.eng, self.eng.dim
+        s = contact.depth(fld.phi, fld.k_l, dim)
+        dm, offset, xi = self._state(fld.keys)
+        fresh = fld.self_key & np.isin(self.body_of[fld.k_oth], np.fromiter(newly_cracked, np.int64, len(newly_cracked)))
         offset = np.where(fresh, np.maximum(0.0, s), offset)
         if broken:
-            code = np.array([min(x, y) * len(eng.g_of_pid) + max(x, y) for x, y in broken], dtype=np.int64)
-            ps, po = eng.pid_of[src], eng.pid_of[oth]
-            lost = np.bincount(inv, weights=w * np.isin(np.minimum(ps, po) * len(eng.g_of_pid) + np.maximum(ps, po), code),
-                               minlength=len(keys))
-            jump = self_key & ~fresh & (lost > 0)
-            offset[jump] += np.maximum(0.0, s[jump]) - np.maximum(0.0, contact.depth(phi[jump] - lost[jump], k_l[jump], dim))
+            n = len(eng.g_of_pid)
+            code = np.array([min(x, y) * n + max(x, y) for x, y in broken], dtype=np.int64)
+            ps, po = eng.pid_of[fld.src], eng.pid_of[fld.oth]
+            lost = np.bincount(fld.inv, weights=fld.w * np.isin(np.minimum(ps, po) * n + np.maximum(ps, po), code),
+                               minlength=len(fld.keys))
+            jump = fld.self_key & ~fresh & (lost > 0)
+            offset[jump] += np.maximum(0.0, s[jump]) - np.maximum(0.0, contact.depth(fld.phi[jump] - lost[jump],
+                                                                                      fld.k_l[jump], dim))
         offset = contact.young_offset_array(offset, s)
         c = s - offset
-        touch = c > 0.0
-        if (~touch).any():
-            gap = min(gap, float((-c[~touch]).min()))
-        summary.contact_gap = min(summary.contact_gap, gap)
-        so, oo = eng.obj_of[k_src], eng.obj_of[k_oth]
-        kc = 0.5 * laws.series(eng.obj_kc[so], eng.obj_kc[oo])
-        ke = 0.5 * laws.series(eng.obj_ke[so], eng.obj_ke[oo])
-        delta = np.where(touch, -c, 0.0)
-        if eng.hysteretic:
-            t, dm, energy = laws.tension_hysteretic_array(delta, np.where(touch, dm, 0.0), kc, ke)
-        else:
-            t, energy = laws.tension_thesis_array(delta, kc, ke)
-        summary.energy += float(energy[touch].sum())
-        keep = touch | (offset > 0.0)
-        if eng.world.friction:
-            xi = self._friction(keys, inv, touch, t, kc, ke, phi, src, oth, d, w, w1, k_src, k_oth, xi, summary)
-        self.keys, self.key_dm = keys[keep], np.where(touch, dm, 0.0)[keep]
-        self.key_offset = offset[keep]
-        self.key_xi = np.where(touch, xi, 0.0)[:, keep]
-        # pair tensions, forces (5.4)
-        live = touch[inv]
-        t_pair = np.bincount(pair_id[live], weights=contact.pair_tension(t[inv][live], w1[live]), minlength=len(pa)).astype(float)
-        t_pair += t_core
-        pushed = is_core.copy()
-        pushed[pair_id[live]] = True
+        return Press(s, offset, c, c > 0.0, dm, xi)
+
+    def _tension(self, fld, pr, summary):
+        """Stage 4: the pressed bumpers' springs, half the series constants."""
+        eng = self.eng
+        so, oo = eng.obj_of[fld.k_src], eng.obj_of[fld.k_oth]
+        kc, ke = contact.smooth_constants(eng.obj_kc[so], eng.obj_kc[oo], eng.obj_ke[so], eng.obj_ke[oo])
+        delta = np.where(pr.touch, -pr.c, 0.0)
+        t, dm, energy = laws.tension_array(delta, np.where(pr.touch, pr.dm, 0.0), kc, ke, eng.hysteretic)
+        summary.energy += float(energy[pr.touch].sum())
+        return Tension(t, dm, kc, ke)
+
+    def _push(self, pa, pb, pd, fld, pr, tn, cores, summary):
+        """(5.4): each pair's tension, its bumpers' shares and its core's, on both ends."""
+        live = pr.touch[fld.inv]
+        t_pair = np.bincount(fld.pair_id[live], weights=contact.pair_tension(tn.t[fld.inv][live], fld.w1[live]),
+                             minlength=len(pa)).astype(float)
+        t_pair += cores.t
+        pushed = cores.is_core.copy()
+        pushed[fld.pair_id[live]] = True
         a, b, dd, tp = pa[pushed], pb[pushed], pd[pushed], t_pair[pushed]
         self.pairs = (a, b, dd)
-        eng.push_pairs(a, b, dd, tp)
+        self.eng.push_pairs(a, b, dd, tp)
         if len(a):
             summary.bumpers += len(a)
             summary.d_min = min(summary.d_min, float(dd.min()))
-            nodes = np.unique(np.concatenate([a, b]))
-            per = peripheral(eng.cls[nodes])
-            eng.cls[nodes] = np.where(per, COLLIDING, COLLIDING_INTERIOR)
-            colliding_objs[eng.obj_of[nodes]] = True
-            # the stable timestep's bound (Gershgorin): each bumper's row and its contributors'
-            g1 = np.bincount(inv[live], weights=w1[live], minlength=len(keys))
-            g2 = np.bincount(inv[live], weights=w2[live], minlength=len(keys))
-            rows = np.zeros(eng.G)
-            np.add.at(rows, k_src[touch], contact.stiffness_bound(ke, t, g1, g2)[touch])
-            ki = inv[live]
-            np.add.at(rows, oth[live], 2.0 * ke[ki] * g1[ki] * w1[live] + np.abs(t[ki]) * w2[live])
-            if self.friction_rows is not None:
-                rows += self.friction_rows
-            np.add.at(rows, pa[is_core], core_ke)
-            np.add.at(rows, pb[is_core], core_ke)
-            if self.friction_rows is not None:           # the fits' particles feel friction too
-                nodes = np.union1d(nodes, np.flatnonzero(self.friction_rows))
-            movable = nodes[~eng.obj_fixed[eng.obj_of[nodes]]]
-            if len(movable):
-                wmax = ((eng.ksum[movable] + rows[movable]) / eng.mass_g[movable]).max()
-                summary.k_particle_max = max(summary.k_particle_max, float(wmax))
-        return colliding_objs
+        return a, b
+
+    def _rows(self, nodes, pa, pb, fld, pr, tn, cores, summary):
+        """Stage 5: the stable timestep's bound (Gershgorin): each bumper's row,
+        its contributors', the cores' and friction's."""
+        eng = self.eng
+        live = pr.touch[fld.inv]
+        g1 = np.bincount(fld.inv[live], weights=fld.w1[live], minlength=len(fld.keys))
+        g2 = np.bincount(fld.inv[live], weights=fld.w2[live], minlength=len(fld.keys))
+        rows = np.zeros(eng.G)
+        np.add.at(rows, fld.k_src[pr.touch], contact.stiffness_bound(tn.ke, tn.t, g1, g2)[pr.touch])
+        ki = fld.inv[live]
+        np.add.at(rows, fld.oth[live], contact.contributor_bound(tn.ke[ki], tn.t[ki], g1[ki], fld.w1[live], fld.w2[live]))
+        if self.friction_rows is not None:
+            rows += self.friction_rows
+        np.add.at(rows, pa[cores.is_core], cores.ke)
+        np.add.at(rows, pb[cores.is_core], cores.ke)
+        if self.friction_rows is not None:           # the fits' particles feel friction too
+            nodes = np.union1d(nodes, np.flatnonzero(self.friction_rows))
+        movable = nodes[~eng.obj_fixed[eng.obj_of[nodes]]]
+        if len(movable):
+            wmax = ((eng.ksum[movable] + rows[movable]) / eng.mass_g[movable]).max()
+            summary.k_particle_max = max(summary.k_particle_max, float(wmax))
 
     def _cores(self, pa, pb, pd, broken, newly_cracked, summary):
-        """The core bumpers of pairs closer than ``contact.CORE``·l: their
-        tensions (per pair), k_extn and which pairs they are."""
+        """Stage 2: the core bumpers of pairs closer than ``contact.CORE``·l:
+        their tensions (per pair), k_extn and which pairs they are."""
         eng = self.eng
         sa, sb = eng.obj_of[pa], eng.obj_of[pb]
         core = contact.CORE * np.minimum(self.spacing_of_obj[sa], self.spacing_of_obj[sb])
@@ -259,7 +343,7 @@ class SmoothContacts:
         t_core = np.zeros(len(pa))
         if not is_core.any():
             self.core_keys, self.core_dm, self.core_rest = np.zeros(0, np.int64), np.zeros(0), np.zeros(0)
-            return t_core, np.zeros(0), is_core
+            return Cores(t_core, np.zeros(0), is_core)
         a, b, d, c = pa[is_core], pb[is_core], pd[is_core], core[is_core]
         n = len(eng.g_of_pid)
         ia, ib = eng.pid_of[a], eng.pid_of[b]
@@ -280,15 +364,12 @@ class SmoothContacts:
         sa, sb = sa[is_core], sb[is_core]
         kc = laws.series(eng.obj_kc[sa], eng.obj_kc[sb])
         ke = laws.series(eng.obj_ke[sa], eng.obj_ke[sb])
-        if eng.hysteretic:
-            t, dm, energy = laws.tension_hysteretic_array(d - rest, dm, kc, ke)
-        else:
-            t, energy = laws.tension_thesis_array(d - rest, kc, ke)
+        t, dm, energy = laws.tension_array(d - rest, dm, kc, ke, eng.hysteretic)
         summary.energy += float(energy.sum())
         t_core[is_core] = t
         order = np.argsort(codes)
         self.core_keys, self.core_dm, self.core_rest = codes[order], dm[order], rest[order]
-        return t_core, ke, is_core
+        return Cores(t_core, ke, is_core)
 
     def _state(self, keys):
         dm, offset, xi = np.zeros(len(keys)), np.zeros(len(keys)), np.zeros((self.eng.dim, len(keys)))
@@ -299,84 +380,3 @@ class SmoothContacts:
             offset[hit] = self.key_offset[pos[hit]]
             xi[:, hit] = self.key_xi[:, pos[hit]]
         return dm, offset, xi
-
-    def _friction(self, keys, inv, touch, t, kc, ke, phi, src, oth, d, w, w1, k_src, k_oth, xi, summary):
-        """The tangential springs of the pressing bumpers (``contact.slip``;
-        the array twin of ``forces._friction``): at each bumper's contact
-        point, A's and B's velocities from their linear fits, forces shared by
-        the fits' weights into ``eng.a``, the stiffness into
-        ``self.friction_rows``; returns every key's new ξ."""
-        eng = self.eng
-        dim = eng.dim
-        so = eng.obj_of[k_src]
-        mu = np.minimum(eng.obj_friction[so], eng.obj_friction[eng.obj_of[k_oth]])
-        act = touch & (mu > 0.0)
-        if not act.any():
-            return np.zeros_like(xi)
-        live = act[inv]
-        ki, s_, o_, dd, ww, ww1 = inv[live], src[live], oth[live], d[live], w[live], w1[live]
-        K = len(keys)
-        along = np.where(dd > 0.0, ww1 / np.where(dd > 0.0, dd, 1.0), 0.0)
-        grad = np.stack([np.bincount(ki, weights=along * (eng.q[c, o_] - eng.q[c, s_]), minlength=K)
-                         for c in range(dim)])
-        size = np.sqrt((grad * grad).sum(axis=0))
-        act &= size > 0.0
-        idx = np.flatnonzero(act)
-        if not len(idx):
-            return np.zeros_like(xi)
-        local = np.full(K, -1, np.int64)
-        local[idx] = np.arange(len(idx))
-        n = grad[:, idx] / size[idx]
-        ga = k_src[idx]
-        x_c = eng.q[:, ga] + 0.5 * eng.obj_spacing[so[idx]] * n
-        # A: the particle and its lattice neighbours; B: the particles it presses
-        self.friction_rows = np.zeros(eng.G)
-        a_group, a_nodes = layout.lattice_neighbours(eng, ga)
-        gam = contact.fit_weights_array(eng.q[:, a_nodes], a_group, np.ones(len(a_nodes)), x_c)
-        keep = local[ki] >= 0
-        c_group, c_nodes, c_w = local[ki[keep]], o_[keep], ww[keep]
-        near_of, b_nodes = layout.lattice_neighbours(eng, c_nodes)   # B: the pressed particles and their neighbours
-        b_group = c_group[near_of]
-        b_w = (c_w / np.bincount(near_of, minlength=len(c_nodes)))[near_of]
-        order = np.argsort(b_group, kind="stable")
-        b_group, b_nodes, b_w = b_group[order], b_nodes[order], b_w[order]
-        beta = contact.fit_weights_array(eng.q[:, b_nodes], b_group, b_w, x_c)
-        new_xi = hold(eng, [(a_group, a_nodes, gam, 1.0), (b_group, b_nodes, beta, -1.0)], n, xi[:, idx],
-                      kc[idx], ke[idx], mu[idx] * np.abs(t[idx]) * size[idx], summary, self.friction_rows)
-        out = np.zeros_like(xi)
-        out[:, idx] = new_xi
-        return out
-
-
-def hold(eng, fits, n, xi, kc, ke, cap, summary, rows):
-    """The tangential springs at contact points (``contact.slip_array``; the
-    array twin of ``forces._hold``): ``fits`` are [(fit index, node, fit
-    weight γ, sign)], sign +1 for the bumper particle's body and −1 for the
-    body it presses; the relative displacements are Σ sign·Σγ·v times t, the
-    effective masses 1/Σγ²/m over movable particles; f (times the sign) is
-    shared by the weights into ``eng.a``, the stiffness into ``rows``.
-    Returns the new stretches ξ."""
-    dim, m = eng.dim, xi.shape[1]
-    du = np.zeros((dim, m))
-    inv_m, spread = np.zeros(m), np.zeros(m)
-    movable = []
-    for group, nodes, weight, sign in fits:
-        mov = ~eng.obj_fixed[eng.obj_of[nodes]]
-        movable.append(mov)
-        for c in range(dim):
-            du[c] += np.bincount(group, weights=sign * weight * eng.qd[c, nodes], minlength=m)
-        inv_m += np.bincount(group, weights=np.where(mov, weight * weight / eng.mass_g[nodes], 0.0), minlength=m)
-        spread += np.bincount(group, weights=np.abs(weight), minlength=m)
-    du *= eng.dt_now
-    k_t = contact.FRICTION_STIFFNESS * kc
-    c_t = np.where(inv_m > 0.0, contact.dashpot_array(k_t, kc, ke, 1.0 / np.where(inv_m > 0.0, inv_m, 1.0),
-                                                      eng.dt_now), 0.0)
-    new_xi, f, energy = contact.slip_array(xi, du, n, k_t, cap, c_t)
-    summary.energy += float(energy.sum())
-    for (group, nodes, weight, sign), mov in zip(fits, movable):
-        group, nodes, weight = group[mov], nodes[mov], weight[mov]
-        scale = sign * weight / eng.mass_g[nodes]
-        for c in range(dim):
-            np.add.at(eng.a[c], nodes, f[c, group] * scale)
-        np.add.at(rows, nodes, np.abs(weight) * spread[group] * k_t[group])
-    return new_xi

@@ -40,7 +40,10 @@ from ...objects import initial_particles, lattice_k_sums, order_of
 
 class Lattice:
     """One object's grid as a segment [off, off + size) of the flat arrays;
-    its springs' constants per half direction."""
+    its springs' constants per half direction.  Constant through the run:
+    what a lattice is doing (how many of its particles are still in the
+    scene, whether all of them are affected) is the engine's (``present``,
+    ``all_affected``, indexed by ``index``)."""
 
     def __init__(self, obj, off, half_dirs):
         grid = obj.grid
@@ -64,10 +67,9 @@ class Lattice:
         self.axial = [k == 1 for k in orders]
         self.movable = not obj.fixed
         self.dent, self.fracture = mat.dent, mat.fracture
-        self.n = self.n0 = int((grid.cell != UNDEFINED).sum())     # particles now, and at creation
+        self.n = int((grid.cell != UNDEFINED).sum())  # particles at creation
         self.invm = obj.inverse_mass              # 1/m: every particle of an object has mass m
         self.first_pid = obj.first_pid
-        self.all_affected = False
 
     def flat(self, idx):
         """Flat node numbers of grid indices ``idx`` (a tuple of arrays or ints)."""
@@ -86,6 +88,7 @@ def make_lattices(world, half_dirs):
             continue
         seen.add(id(obj.grid))
         lat = Lattice(obj, off, half_dirs)
+        lat.index = len(lattices)
         lattices.append(lat)
         off += lat.size
     return lattices, off
@@ -178,7 +181,7 @@ def affected_range(lat, aff):
 def lattice_neighbours(eng, g):
     """(index into ``g``, node) for each node of ``g`` and each of its
     lattice neighbours whose springs are there: the points of a body's
-    linear fit around a particle (``contact.fit_weights``), sorted by index."""
+    linear fit around a particle (``friction.fit_weights``), sorted by index."""
     groups, nodes = [np.arange(len(g))], [g]
     for lat in eng.lattices:
         inl = np.flatnonzero((g >= lat.off) & (g < lat.off + lat.size))

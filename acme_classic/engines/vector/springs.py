@@ -177,7 +177,7 @@ class SpringPass:
                     hi = min(hi_d, lo + CHUNK)
                     m = hi - lo
                     keep = False
-                    if lat.all_affected:              # every living spring is worked, in place
+                    if eng.all_affected[lat.index]:   # every living spring is worked, in place
                         a_ = alive[lo:hi]
                     else:
                         keep = True
@@ -260,32 +260,9 @@ class SpringPass:
             bb = np.empty((2, m), dtype=bool)
         b1 = bb[1, :m]
         dist, delta, t, tmp, tmp2 = buf[0, :m], buf[1, :m], buf[2, :m], buf[3, :m], buf[4, :m]
-        kc, ke, rest0, axial, dm, rest, act = (block.kc, block.ke, block.rest0, block.axial,
-                                               block.dm, block.rest, block.act)
-        np.multiply(diffs[0], diffs[0], out=dist)
-        for c in range(1, len(diffs)):
-            np.multiply(diffs[c], diffs[c], out=tmp)
-            dist += tmp
-        np.sqrt(dist, out=dist)
-        broken = dented = ()
-        if self.eng.bridge.check.active and (lat.fracture > 0 or lat.dent > 0):
-            if act is None:
-                act = np.ones(m, dtype=bool)
-            if lat.fracture > 0:
-                br = act & laws.breaks_array(dist, rest0, lat.fracture)
-                if br.any():
-                    broken = np.flatnonzero(br)
-                    act = act & ~br                   # (``act`` may be a view of ``alive``)
-            if lat.dent > 0:
-                plastic = self.eng.bridge.check.plastic
-                dn = act & laws.dents_array(dist, rest, rest0, lat.dent, plastic)
-                if dn.any():
-                    dented = np.flatnonzero(dn)
-                    r0 = rest0[dented] if np.ndim(rest0) else rest0
-                    rest[dented], new_dm = laws.dented_array(dist[dented], rest[dented], r0, lat.dent, plastic)
-                    if dm is not None:
-                        dm[dented] = new_dm
-                    totals.dented += len(dented)
+        _lengths(diffs, dist, tmp)
+        act, broken, dented = self._thresholds(lat, dist, block, totals)
+        dm, rest = block.dm, block.rest
         held = None
         if act is not None and not act.all():
             np.logical_not(act, out=b1)
@@ -297,36 +274,82 @@ class SpringPass:
         # end per unit of d/|d| (every particle of an object has mass m).
         invm = lat.invm
         if dm is not None:                            # hysteretic
-            laws.hysteretic_law(delta, dm, kc * invm, ke * invm, t, tmp, tmp2)
+            laws.hysteretic_law(delta, dm, block.kc * invm, block.ke * invm, t, tmp, tmp2)
             if held is not None:
                 dm[b1] = held
-            if np.ndim(ke):                           # Σ T²/(2·k_extn), T = t·m
-                totals.energy += 0.5 * float(np.einsum("i,i,i->", t, t, 1.0 / ke, dtype=np.float64)) / (invm * invm)
-            elif self.single:                         # a pairwise sum: float32 rounding grows as log n
-                np.multiply(t, t, out=tmp)
-                totals.energy += float(tmp.sum()) / (2.0 * ke * invm * invm)
-            else:
-                totals.energy += float(np.einsum("i,i->", t, t)) / (2.0 * ke * invm * invm)
         else:                                         # (5.9)
-            laws.thesis_law(delta, kc * invm, ke * invm, t, tmp, b1)
-            totals.energy += 0.5 * float(np.einsum("i,i->", t, delta, dtype=np.float64)) / invm
-        ax = act
-        if np.ndim(axial):
-            ax = axial if act is None else (axial & act)
-        elif not axial:
-            ax = False
-        d_least = float(dist.min())
-        if ax is None:
-            totals.d_min = min(totals.d_min, d_least)
-            totals.d_max = max(totals.d_max, float(dist.max()))
-        elif ax is not False and ax.any():
-            totals.d_min = min(totals.d_min, float(np.min(dist, where=ax, initial=math.inf)))
-            totals.d_max = max(totals.d_max, float(np.max(dist, where=ax, initial=0.0)))
+            laws.thesis_law(delta, block.kc * invm, block.ke * invm, t, tmp, b1)
+        totals.energy += self._energy(t, delta, block.ke, invm, dm is not None, tmp)
+        _extent(dist, block.axial, act, totals)
         # Coincident particles (d = 0, so d's components are 0) get no push,
         # as in the linked engine: T/TINY stays finite, times 0.
-        if d_least < self.tiny:
+        if float(dist.min()) < self.tiny:
             np.maximum(dist, self.tiny, out=dist)
         np.divide(t, dist, out=t)
         for f in diffs:
             f *= t
         return diffs, broken, dented
+
+    def _thresholds(self, lat, dist, block, totals):
+        """Fracture (first), then dents (ch. 5), on the springs worked:
+        returns (the mask worked on, broken, dented local indices); rest
+        lengths and δ_m of dented springs move (``laws.dented_array``)."""
+        act, broken, dented = block.act, (), ()
+        check = self.eng.bridge.check
+        if not (check.active and (lat.fracture > 0 or lat.dent > 0)):
+            return act, broken, dented
+        if act is None:
+            act = np.ones(len(dist), dtype=bool)
+        if lat.fracture > 0:
+            br = act & laws.breaks_array(dist, block.rest0, lat.fracture)
+            if br.any():
+                broken = np.flatnonzero(br)
+                act = act & ~br                       # (``act`` may be a view of ``alive``)
+        if lat.dent > 0:
+            dn = act & laws.dents_array(dist, block.rest, block.rest0, lat.dent, check.plastic)
+            if dn.any():
+                dented = np.flatnonzero(dn)
+                r0 = block.rest0[dented] if np.ndim(block.rest0) else block.rest0
+                block.rest[dented], new_dm = laws.dented_array(dist[dented], block.rest[dented], r0, lat.dent,
+                                                               check.plastic)
+                if block.dm is not None:
+                    block.dm[dented] = new_dm
+                totals.dented += len(dented)
+        return act, broken, dented
+
+    def _energy(self, t, delta, ke, invm, hysteretic, tmp):
+        """The springs' elastic energy from their tensions t = T/m:
+        hysteretic Σ T²/(2·k_extn) (what unloading would give back), thesis
+        Σ ½·T·δ (``laws``), summed in float64 (float32 tensions: pairwise)."""
+        if not hysteretic:
+            return 0.5 * float(np.einsum("i,i->", t, delta, dtype=np.float64)) / invm
+        if np.ndim(ke):
+            return 0.5 * float(np.einsum("i,i,i->", t, t, 1.0 / ke, dtype=np.float64)) / (invm * invm)
+        if self.single:                           # a pairwise sum: float32 rounding grows as log n
+            np.multiply(t, t, out=tmp)
+            return float(tmp.sum()) / (2.0 * ke * invm * invm)
+        return float(np.einsum("i,i->", t, t)) / (2.0 * ke * invm * invm)
+
+
+def _lengths(diffs, dist, tmp):
+    """|d| of each spring from its end-to-end vector's components, into ``dist``."""
+    np.multiply(diffs[0], diffs[0], out=dist)
+    for c in range(1, len(diffs)):
+        np.multiply(diffs[c], diffs[c], out=tmp)
+        dist += tmp
+    np.sqrt(dist, out=dist)
+
+
+def _extent(dist, axial, act, totals):
+    """d_min and d_max over the axial springs worked (ch. 4's inputs)."""
+    ax = act
+    if np.ndim(axial):
+        ax = axial if act is None else (axial & act)
+    elif not axial:
+        return
+    if ax is None:
+        totals.d_min = min(totals.d_min, float(dist.min()))
+        totals.d_max = max(totals.d_max, float(dist.max()))
+    elif ax.any():
+        totals.d_min = min(totals.d_min, float(np.min(dist, where=ax, initial=math.inf)))
+        totals.d_max = max(totals.d_max, float(np.max(dist, where=ax, initial=0.0)))
