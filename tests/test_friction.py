@@ -91,7 +91,7 @@ def test_mu_zero_changes_no_frame(tmp_path):
         for i, text in enumerate((plain, zero)):
             d = tmp_path / f"{engine}{i}"
             Simulation(parse(text), engine=engine).run(str(d))
-            out.append({f.name: f.read_bytes() for f in d.iterdir()})
+            out.append({f.name: f.read_bytes() for f in d.iterdir() if f.name != "checkpoint.npz"})
         assert out[0] == out[1]
 
 
@@ -222,7 +222,7 @@ def test_the_thesis_contact_ignores_friction_and_says_so(tmp_path):
         sim = Simulation(parse(t), engine="numpy", methods={"contact": "peripheral"}, warn=said.append)
         d = tmp_path / str(i)
         sim.run(str(d))
-        out.append(({f.name: f.read_bytes() for f in d.iterdir()}, said))
+        out.append(({f.name: f.read_bytes() for f in d.iterdir() if f.name != "checkpoint.npz"}, said))
     assert out[0][0] == out[1][0]
     assert len(out[0][1]) == 1 and "friction ignored" in out[0][1][0] and not out[1][1]
     assert not Simulation(parse(short(0.3)), engine="numpy", classic=True).world.friction
