@@ -10,6 +10,7 @@ and the command exits with status 2 before anything is written.
 
 
 import difflib
+import math
 
 
 def suggest(word, known):
@@ -45,3 +46,49 @@ class UnstableError(Exception):
         self.time = time
         self.message = message
         super().__init__(f"unstable at step {step} (t = {time:.6g}): {message}")
+
+
+class Reader:
+    """Reads numbers and words of a scene file's lines; every failure is a
+    ``SceneError`` at ``path:line`` (the scene parser and the shape modules
+    share one)."""
+
+    def __init__(self, path):
+        self.path = path
+
+    def fail(self, line, message):
+        raise SceneError(self.path, line, message)
+
+    def number(self, token, line, what):
+        try:
+            value = float(token)
+        except ValueError:
+            self.fail(line, f"{what}: '{token}' is not a number")
+        if not math.isfinite(value):
+            self.fail(line, f"{what}: '{token}' is not a finite number")
+        return value
+
+    def integer(self, token, line, what):
+        value = self.number(token, line, what)
+        if value != int(value):
+            self.fail(line, f"{what} must be a whole number, got {token}")
+        return int(value)
+
+    def numbers(self, tokens, line, what, count=None):
+        if count is not None and len(tokens) not in (count if isinstance(count, tuple) else (count,)):
+            want = " or ".join(str(c) for c in (count if isinstance(count, tuple) else (count,)))
+            self.fail(line, f"{what} needs {want} numbers, got {len(tokens)}")
+        return tuple(self.number(tok, line, what) for tok in tokens)
+
+    def need(self, obj, shape, key):
+        """The single (values, line) of shape data ``key``, or an error naming the shape."""
+        entry = shape.one(key)
+        if entry is None:
+            where = "object" if shape.line == obj.line else "shape"
+            self.fail(shape.line, f"object '{obj.name}': {where} is missing '{key}'")
+        return entry
+
+    def yes_no(self, tokens, line, what):
+        if len(tokens) != 1 or tokens[0].lower() not in ("yes", "no"):
+            self.fail(line, f"{what} must be yes or no, got '{' '.join(tokens)}'")
+        return tokens[0].lower() == "yes"

@@ -34,7 +34,7 @@ import math
 import re
 from dataclasses import dataclass, field
 
-from .errors import SceneError, suggest
+from .errors import Reader, SceneError, suggest
 from .methods import METHODS, choose
 from .shapes import MODULES
 
@@ -146,51 +146,6 @@ class Scene:
         return choose(self.classic, self.method_directives, classic_flag, overrides)
 
 
-# ---------------------------------------------------------------------------
-# Number parsing with FILE:LINE errors.
-
-class _Reader:
-    def __init__(self, path):
-        self.path = path
-
-    def fail(self, line, message):
-        raise SceneError(self.path, line, message)
-
-    def number(self, token, line, what):
-        try:
-            value = float(token)
-        except ValueError:
-            self.fail(line, f"{what}: '{token}' is not a number")
-        if not math.isfinite(value):
-            self.fail(line, f"{what}: '{token}' is not a finite number")
-        return value
-
-    def integer(self, token, line, what):
-        value = self.number(token, line, what)
-        if value != int(value):
-            self.fail(line, f"{what} must be a whole number, got {token}")
-        return int(value)
-
-    def numbers(self, tokens, line, what, count=None):
-        if count is not None and len(tokens) not in (count if isinstance(count, tuple) else (count,)):
-            want = " or ".join(str(c) for c in (count if isinstance(count, tuple) else (count,)))
-            self.fail(line, f"{what} needs {want} numbers, got {len(tokens)}")
-        return tuple(self.number(tok, line, what) for tok in tokens)
-
-    def need(self, obj, shape, key):
-        """The single (values, line) of shape data ``key``, or an error naming the shape."""
-        entry = shape.one(key)
-        if entry is None:
-            where = "object" if shape.line == obj.line else "shape"
-            self.fail(shape.line, f"object '{obj.name}': {where} is missing '{key}'")
-        return entry
-
-    def yes_no(self, tokens, line, what):
-        if len(tokens) != 1 or tokens[0].lower() not in ("yes", "no"):
-            self.fail(line, f"{what} must be yes or no, got '{' '.join(tokens)}'")
-        return tokens[0].lower() == "yes"
-
-
 def parse_scene(path):
     """Read and validate the scene file at ``path``."""
     try:
@@ -205,7 +160,7 @@ def parse_scene(path):
 
 def parse_scene_text(text, path="<scene>"):
     """Parse scene text; ``path`` is used in error messages."""
-    rd = _Reader(path)
+    rd = Reader(path)
     scene = Scene(path=path, text=text)
     current = None          # ObjectSpec being read
     shape = None            # its current Shape

@@ -10,7 +10,7 @@ commas, a value's words on spaces (``"left.velocity=2 0,4 0"``).  Each
 variant is made with ``document.SceneText`` (comments stay) and checked with
 ``parse_scene_text`` before anything runs.  From Python (``tools/speed_accuracy.py``):
 
-    runs = plan("scene.dat", ["left.cells=8,12"])       # or sweep.Run(name, values, text, flags) of your own
+    runs = plan("scene.dat", ["left.cells=8,12"])       # variants.plan; or sweep.Run(name, values, text, flags)
     folder = sweep.sweep(runs, "out/", workers=2)       # folder.rows: index -> the sweep.csv row
 
 Who writes what: a run happens on a worker in a private temporary folder and
@@ -28,10 +28,8 @@ import contextlib
 import csv
 import hashlib
 import io
-import itertools
 import json
 import os
-import re
 import shlex
 import shutil
 import signal
@@ -40,15 +38,11 @@ import tempfile
 import time
 import uuid
 import zlib
-from collections import namedtuple
 
 from . import measures
-from .errors import SceneError
-from .methods import METHODS
-from .scene import GLOBAL_KEYWORDS, OBJECT_KEYWORDS, REPEATABLE, SHAPE_KEYWORDS, TYPE_NAMES, parse_scene_text
+from .variants import Run, SweepError, plan, run_name  # noqa: F401  (the sweep's API: sweep.Run, sweep.plan, ...)
 
 SWEEP_CSV, RUN_JSON, SCENE_COPY = "sweep.csv", "run.json", "scene.dat"
-FLAG_CHOICES = dict({key: choices for key, (choices, _, _) in METHODS.items()}, engine=("linked", "numpy"))
 FINISHED = {"0", "2", "3"}          # acme-sim's verdicts; "lost" (its workers died) or "error" run again
 RETRIES = 2                         # a task that raises (not a simulation failure: those are rows)
 ALLOWED_FAILURES = 4                # workers a task may kill (or be on when they die) before it is lost
@@ -61,131 +55,6 @@ examples:
 
 Rerunning into the same DIR keeps the runs that finished.  Columns: docs/sweep.md.
 """
-
-
-class SweepError(Exception):
-    """Bad input to the sweep: one line on stderr, exit 2."""
-
-
-class Run(namedtuple("Run", "name values text flags")):
-    """One run: its folder's name, the values it varies (key -> text), its scene text, its acme-sim flags."""
-
-    @property
-    def ident(self):
-        """What the run is made from, hashed: a folder with another ident is not this run."""
-        return hashlib.sha256((self.text + "\0" + json.dumps(self.flags)).encode()).hexdigest()
-
-
-# -- the variants ---------------------------------------------------------------------
-
-Axis = namedtuple("Axis", "key values kind name objects")     # a --vary: what it edits (kind, name, objects)
-
-
-def parse_axis(text, scene):
-    """``KEY=V1,V2,...`` against the parsed base ``scene``; SweepError names what is wrong."""
-    key, eq, rest = text.partition("=")
-    key = key.strip()
-    values = [v.strip() for v in rest.split(",")]
-    if not eq or not key or not all(values) or len(set(values)) != len(values):
-        raise SweepError(f"--vary {text!r}: expected KEY=V1,V2,... with no value empty or twice")
-    if "." in key:
-        obj, _, attr = key.rpartition(".")
-        attr = {"colour": "color"}.get(attr.lower(), attr.lower())
-        found = [o for o in scene.objects if obj in ("*", o.name)]
-        if not found:
-            raise SweepError(f"--vary {key}: no object '{obj}' in the scene (it has "
-                             f"{', '.join(o.name for o in scene.objects)})")
-        for o in found:
-            allowed = (OBJECT_KEYWORDS | SHAPE_KEYWORDS[o.type]) - REPEATABLE - {"type", "colour"}
-            if attr not in allowed:
-                raise SweepError(f"--vary {key}: '{attr}' is not an attribute of '{o.name}' (a "
-                                 f"{TYPE_NAMES[o.type]}: {', '.join(sorted(allowed))})")
-        return Axis(key, values, "attribute", attr, tuple(o.name for o in found))
-    name = key.lower()
-    if name in FLAG_CHOICES:
-        bad = [v for v in values if v not in FLAG_CHOICES[name]]
-        if bad:
-            raise SweepError(f"--vary {key}={bad[0]}: {name} is {' or '.join(FLAG_CHOICES[name])}")
-        return Axis(key, values, "flag", name, ())
-    if name in GLOBAL_KEYWORDS:
-        return Axis(key, values, "directive", name, ())
-    raise SweepError(f"--vary {key}: not a global directive ({', '.join(sorted(GLOBAL_KEYWORDS - set(METHODS)))}), "
-                     f"a method or engine ({', '.join(FLAG_CHOICES)}) or OBJECT.ATTRIBUTE")
-
-
-def apply(text, flags, pairs):
-    """The scene text and flags of one variant: ``pairs`` of (Axis, value)."""
-    from .document import SceneText
-    doc, flags = SceneText(text), list(flags)
-    for axis, value in pairs:
-        if axis.kind == "flag":
-            flags += [f"--{axis.name}", value]
-        elif axis.kind == "directive":
-            doc.set_directive(axis.name, value.split())
-        else:
-            for obj in axis.objects:
-                doc.set_attribute(obj, axis.name, value.split())
-    return doc.text(), flags
-
-
-def run_name(values, taken):
-    """A folder name from the values (``left.cells=8_contact=all``), unique among ``taken``."""
-    label = "_".join(re.sub(r"[^A-Za-z0-9.=,+-]", "_", f"{k.replace('*', 'all')}={v}") for k, v in values.items())
-    name = label[:100] or "run"
-    if name in taken or len(label) > 100 or name.startswith("."):
-        name = f"{name.lstrip('.')[:91]}-{hashlib.sha1(json.dumps(values).encode()).hexdigest()[:8]}"
-    taken.add(name)
-    return name
-
-
-def check_flags(flags, axes):
-    """acme-sim flags for every run: parsed as acme-sim would, less the ones the sweep sets."""
-    from .cli import sim_parser
-    said = io.StringIO()
-    try:
-        with contextlib.redirect_stderr(said):
-            args = sim_parser().parse_args(["scene.dat", *flags])
-    except SystemExit:
-        raise SweepError(f"--flags: {said.getvalue().strip().splitlines()[-1]}") from None
-    if args.output != "frames":
-        raise SweepError("--flags: -o is the sweep's (each run gets its own folder under DIR)")
-    for name in ("trace", "particle", "resume", "plan"):
-        if getattr(args, name, None):
-            raise SweepError(f"--flags: --{name.replace('_', '-')} cannot be used in a sweep")
-    for axis in axes:
-        if axis.kind == "directive" and getattr(args, axis.name, None) not in (None, False):
-            raise SweepError(f"--vary {axis.key}: --{axis.name.replace('_', '-')} in --flags would override it")
-
-
-def plan(scene_path, varies, flags=()):
-    """The runs of ``acme-sweep SCENE --vary ...``, every variant checked (SweepError if one is bad)."""
-    try:
-        with open(scene_path, encoding="utf-8") as handle:
-            text = handle.read()
-    except (OSError, UnicodeDecodeError) as exc:
-        raise SweepError(f"cannot read scene file {scene_path}: {getattr(exc, 'strerror', None) or exc}") from None
-    axes = [parse_axis(v, _check(text, scene_path)) for v in varies]
-    keys = [a.key for a in axes]
-    if len(set(keys)) != len(keys):
-        raise SweepError(f"--vary {next(k for k in keys if keys.count(k) > 1)} is given twice")
-    check_flags(list(flags), axes)
-    for axis in axes:                                   # each value alone, to name the one at fault
-        for value in axis.values:
-            _check(apply(text, [], [(axis, value)])[0], f"{scene_path} with {axis.key}={value}")
-    runs, taken = [], set()
-    for combo in itertools.product(*(a.values for a in axes)):
-        values = dict(zip(keys, combo))
-        variant, run_flags = apply(text, flags, list(zip(axes, combo)))
-        _check(variant, f"{scene_path} with " + " ".join(f"{k}={v}" for k, v in values.items()))
-        runs.append(Run(run_name(values, taken), values, variant, run_flags))
-    return runs
-
-
-def _check(text, where):
-    try:
-        return parse_scene_text(text, where)
-    except SceneError as exc:
-        raise SweepError(str(exc)) from None
 
 
 # -- on a worker ----------------------------------------------------------------------
@@ -400,8 +269,9 @@ def sweep(runs, out, client=None, workers=None, scheduler=None, quiet=False):
 
 def parser():
     """acme-sweep's arguments."""
-    from .cli import _positive_int
-    ap = argparse.ArgumentParser(prog="acme-sweep", epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
+    from .options import whole
+    from .options import Parser
+    ap = Parser(prog="acme-sweep", epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
                                  description="Run an ACME scene for every combination of the --vary values, on "
                                  "Dask distributed: each run in a folder under DIR, a row per run in DIR/sweep.csv.")
     ap.add_argument("scene", help="scene file (docs/FORMATS.md)")
@@ -413,7 +283,7 @@ def parser():
     ap.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for the runs and sweep.csv")
     ap.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask cluster (tcp://host:8786), "
                     "acme_classic installed on its workers; default: a local cluster")
-    ap.add_argument("--workers", type=_positive_int, metavar="N", help="local cluster workers (default: one per core)")
+    ap.add_argument("--workers", type=whole(1), metavar="N", help="local cluster workers (default: one per core)")
     ap.add_argument("--quiet", action="store_true", help="no progress line on stderr")
     return ap
 

@@ -13,7 +13,8 @@ from acme_classic.cli import sim_main
 from acme_classic.classes import COLLIDING
 from acme_classic.scene import parse_scene
 from acme_classic.simulation import Simulation
-from acme_classic.trace import Tracer, parse_kinds, parse_steps, sum_forces
+from acme_classic.figure5 import force_terms, sum_forces
+from acme_classic.trace import Tracer, parse_kinds, parse_steps
 
 from helpers import circle, parse, scene_text
 
@@ -45,7 +46,7 @@ def test_figure5_forces_on_every_particle_sum_to_the_engines_acceleration():
 def test_figure5_sums_to_the_engines_acceleration_with_friction_too():
     """Two spinning circles graze each other with μ = 0.5: every particle's
     terms, friction included, sum to the acceleration the engine applied."""
-    from acme_classic.trace import force_terms
+
     text = scene_text([circle("a", (14, 20), 4, (3, 0), cells=8, friction=0.5, spin=1),
                        circle("b", (26, 22.5), 4, (-3, 0), cells=8, friction=0.5, spin=-1)], frames=2, frame_time=1)
     sim = Simulation(parse(text), engine="linked")

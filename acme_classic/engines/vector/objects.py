@@ -1,0 +1,80 @@
+"""What the numpy engine answers about one object (``sleep.py`` asks as an
+object falls asleep, is moved rigidly and wakes; ``simulation`` when an
+object leaves the extents): its particles' state, the energy in its
+springs, its classes, its departure.  A part of ``VectorEngine``.
+"""
+
+import numpy as np
+
+from ... import laws
+from ...classes import AFFECTED_OF, UNAFFECTED_OF, UNDEFINED, affected
+
+
+class ObjectQuestions:
+    def _nodes_of(self, obj):
+        return self.g_of_pid[self.obj_pids[self.objs.index(obj)]]
+
+    def object_state(self, obj):
+        g = self._nodes_of(obj)
+        return self.mass_g[g].copy(), self.q[:, g].T.copy(), self.qd[:, g].T.copy()
+
+    def set_object_state(self, obj, x, v):
+        g = self._nodes_of(obj)
+        self.q[:, g] = x.T
+        self.qd[:, g] = v.T
+
+    def object_spring_energy(self, obj):
+        g = np.sort(self._nodes_of(obj))
+        lat = self._lattice_of(int(g[0]))
+        total = 0.0
+        for d, shift in enumerate(lat.shifts):
+            src = g[self.alive[d][g]]
+            if not len(src):
+                continue
+            diff = self.q[:, src + shift] - self.q[:, src]
+            delta = np.sqrt(np.einsum("ij,ij->j", diff, diff)) - (self.rest[d][src] if self.rest is not None
+                                                                   else lat.rest0[d])
+            kc, ke = np.full(len(src), lat.kc[d]), np.full(len(src), lat.ke[d])
+            if self.hysteretic:
+                energy = laws.tension_hysteretic_array(delta, self.dm[d][src].astype(np.float64), kc, ke)[2]
+            else:
+                energy = laws.tension_thesis_array(delta, kc, ke)[1]
+            total += float(energy.sum())
+        return total
+
+    def _lattice_of(self, g):
+        for lat in self.lattices:
+            if lat.off <= g < lat.off + lat.size:
+                return lat
+        raise KeyError(g)
+
+    def depart(self, obj):
+        g = self._nodes_of(obj)
+        super().depart(obj)
+        lat = self._lattice_of(int(g.min()))
+        self.present[lat.index] -= len(g)
+        self.cls[g] = UNDEFINED
+        self.qd[:, g] = 0.0
+        self.a[:, g] = 0.0
+        self.mass_g[g] = 0.0
+        for alive in self.alive:
+            alive[g] = False               # every spring of the object starts at one of its nodes
+        self.objects_changed()
+        self.contacts.peripherals_changed()
+
+    def _reclass(self, obj, mapping):
+        g = self._nodes_of(obj)
+        cls = self.cls[g]
+        for old, new in mapping.items():
+            cls[cls == old] = new
+        self.cls[g] = cls
+        lat = self._lattice_of(int(g.min()))
+        if lat.movable:
+            self.all_affected[lat.index] = int(affected(self.cls[lat.segment]).sum()) == self.present[lat.index]
+        self._count_affected()
+
+    def unaffect(self, obj):
+        self._reclass(obj, UNAFFECTED_OF)
+
+    def affect_all(self, obj):
+        self._reclass(obj, AFFECTED_OF)

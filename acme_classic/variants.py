@@ -1,0 +1,150 @@
+"""The runs of a sweep (``acme-sweep``): every combination of the ``--vary``
+values, each as the scene text and the acme-sim flags of one run.
+
+A ``--vary`` key is a global directive by name, an object's attribute as
+``OBJECT.ATTRIBUTE`` (``*.ATTRIBUTE``: every object's), or a method or
+``engine`` by its acme-sim flag; values are split on commas, a value's words
+on spaces (``"left.velocity=2 0,4 0"``).  Each variant is made with
+``document.SceneText`` (the user's comments stay) and checked with the
+scene parser before anything runs: ``plan`` raises ``SweepError`` naming
+the value at fault.
+"""
+
+import contextlib
+import hashlib
+import io
+import itertools
+import json
+import re
+from collections import namedtuple
+
+from .errors import SceneError
+from .methods import METHODS
+from .scene import GLOBAL_KEYWORDS, OBJECT_KEYWORDS, REPEATABLE, SHAPE_KEYWORDS, TYPE_NAMES, parse_scene_text
+
+FLAG_CHOICES = dict({key: choices for key, (choices, _, _) in METHODS.items()}, engine=("linked", "numpy"))
+
+
+class SweepError(Exception):
+    """Bad input to the sweep: one line on stderr, exit 2."""
+
+
+class Run(namedtuple("Run", "name values text flags")):
+    """One run: its folder's name, the values it varies (key -> text), its scene text, its acme-sim flags."""
+
+    @property
+    def ident(self):
+        """What the run is made from, hashed: a folder with another ident is not this run."""
+        return hashlib.sha256((self.text + "\0" + json.dumps(self.flags)).encode()).hexdigest()
+
+
+# -- the variants ---------------------------------------------------------------------
+
+Axis = namedtuple("Axis", "key values kind name objects")     # a --vary: what it edits (kind, name, objects)
+
+
+def parse_axis(text, scene):
+    """``KEY=V1,V2,...`` against the parsed base ``scene``; SweepError names what is wrong."""
+    key, eq, rest = text.partition("=")
+    key = key.strip()
+    values = [v.strip() for v in rest.split(",")]
+    if not eq or not key or not all(values) or len(set(values)) != len(values):
+        raise SweepError(f"--vary {text!r}: expected KEY=V1,V2,... with no value empty or twice")
+    if "." in key:
+        obj, _, attr = key.rpartition(".")
+        attr = {"colour": "color"}.get(attr.lower(), attr.lower())
+        found = [o for o in scene.objects if obj in ("*", o.name)]
+        if not found:
+            raise SweepError(f"--vary {key}: no object '{obj}' in the scene (it has "
+                             f"{', '.join(o.name for o in scene.objects)})")
+        for o in found:
+            allowed = (OBJECT_KEYWORDS | SHAPE_KEYWORDS[o.type]) - REPEATABLE - {"type", "colour"}
+            if attr not in allowed:
+                raise SweepError(f"--vary {key}: '{attr}' is not an attribute of '{o.name}' (a "
+                                 f"{TYPE_NAMES[o.type]}: {', '.join(sorted(allowed))})")
+        return Axis(key, values, "attribute", attr, tuple(o.name for o in found))
+    name = key.lower()
+    if name in FLAG_CHOICES:
+        bad = [v for v in values if v not in FLAG_CHOICES[name]]
+        if bad:
+            raise SweepError(f"--vary {key}={bad[0]}: {name} is {' or '.join(FLAG_CHOICES[name])}")
+        return Axis(key, values, "flag", name, ())
+    if name in GLOBAL_KEYWORDS:
+        return Axis(key, values, "directive", name, ())
+    raise SweepError(f"--vary {key}: not a global directive ({', '.join(sorted(GLOBAL_KEYWORDS - set(METHODS)))}), "
+                     f"a method or engine ({', '.join(FLAG_CHOICES)}) or OBJECT.ATTRIBUTE")
+
+
+def apply(text, flags, pairs):
+    """The scene text and flags of one variant: ``pairs`` of (Axis, value)."""
+    from .document import SceneText
+    doc, flags = SceneText(text), list(flags)
+    for axis, value in pairs:
+        if axis.kind == "flag":
+            flags += [f"--{axis.name}", value]
+        elif axis.kind == "directive":
+            doc.set_directive(axis.name, value.split())
+        else:
+            for obj in axis.objects:
+                doc.set_attribute(obj, axis.name, value.split())
+    return doc.text(), flags
+
+
+def run_name(values, taken):
+    """A folder name from the values (``left.cells=8_contact=all``), unique among ``taken``."""
+    label = "_".join(re.sub(r"[^A-Za-z0-9.=,+-]", "_", f"{k.replace('*', 'all')}={v}") for k, v in values.items())
+    name = label[:100] or "run"
+    if name in taken or len(label) > 100 or name.startswith("."):
+        name = f"{name.lstrip('.')[:91]}-{hashlib.sha1(json.dumps(values).encode()).hexdigest()[:8]}"
+    taken.add(name)
+    return name
+
+
+def check_flags(flags, axes):
+    """acme-sim flags for every run: parsed as acme-sim would, less the ones the sweep sets."""
+    from .options import sim_parser
+    said = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(said):
+            args = sim_parser().parse_args(["scene.dat", *flags])
+    except SystemExit:
+        raise SweepError(f"--flags: {said.getvalue().strip().splitlines()[-1]}") from None
+    if args.output != "frames":
+        raise SweepError("--flags: -o is the sweep's (each run gets its own folder under DIR)")
+    for name in ("trace", "particle", "resume", "plan"):
+        if getattr(args, name, None):
+            raise SweepError(f"--flags: --{name.replace('_', '-')} cannot be used in a sweep")
+    for axis in axes:
+        if axis.kind == "directive" and getattr(args, axis.name, None) not in (None, False):
+            raise SweepError(f"--vary {axis.key}: --{axis.name.replace('_', '-')} in --flags would override it")
+
+
+def plan(scene_path, varies, flags=()):
+    """The runs of ``acme-sweep SCENE --vary ...``, every variant checked (SweepError if one is bad)."""
+    try:
+        with open(scene_path, encoding="utf-8") as handle:
+            text = handle.read()
+    except (OSError, UnicodeDecodeError) as exc:
+        raise SweepError(f"cannot read scene file {scene_path}: {getattr(exc, 'strerror', None) or exc}") from None
+    axes = [parse_axis(v, _check(text, scene_path)) for v in varies]
+    keys = [a.key for a in axes]
+    if len(set(keys)) != len(keys):
+        raise SweepError(f"--vary {next(k for k in keys if keys.count(k) > 1)} is given twice")
+    check_flags(list(flags), axes)
+    for axis in axes:                                   # each value alone, to name the one at fault
+        for value in axis.values:
+            _check(apply(text, [], [(axis, value)])[0], f"{scene_path} with {axis.key}={value}")
+    runs, taken = [], set()
+    for combo in itertools.product(*(a.values for a in axes)):
+        values = dict(zip(keys, combo))
+        variant, run_flags = apply(text, flags, list(zip(axes, combo)))
+        _check(variant, f"{scene_path} with " + " ".join(f"{k}={v}" for k, v in values.items()))
+        runs.append(Run(run_name(values, taken), values, variant, run_flags))
+    return runs
+
+
+def _check(text, where):
+    try:
+        return parse_scene_text(text, where)
+    except SceneError as exc:
+        raise SweepError(str(exc)) from None
