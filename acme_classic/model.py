@@ -1,7 +1,9 @@
-"""What a world *is*: the object list, the scene-wide constants and the voxel
-grid, built from a validated ``Scene``.  What it is *doing* (positions,
-velocities, classes, counters) belongs to the engine that steps it
-(``state``, ``engines``).
+"""What a world *is*: the objects' lattices, materials and constants, the
+scene-wide constants (d_t, the methods as ``use``), the object list and the
+voxel grid, built from a validated ``Scene``.  What it is *doing*
+(positions, velocities, classes, springs, contacts, counters) is in the
+records of ``state``; each engine steps it in its own working form and
+writes it to them (a checkpoint) or reads it back.
 
 ``build_world`` runs chapter 2 for every object (``creation.make_grid`` then
 ``objects.define_object``), inserts the objects in the doubly linked object

@@ -8,9 +8,12 @@ and its directions of neighbours.  ``define_particles`` then does what the
 thesis's definition does literally: the grid becomes a doubly linked list of
 particle nodes, the peripheral particles are threaded on a list of their own,
 and every node gets pointers to its neighbours and the lengths of the springs
-to them.  An engine that walks those lists asks for them; the numpy engine
-keeps the particles as arrays over the grid instead and makes nodes only
-when the literal fracture code needs them.  After this, "the control data,
+to them.  A node holds what the thesis's node holds (position, velocity,
+acceleration, class, spring lengths): the nodes are the linked engine's
+working form of ``state.State`` (``checkpoint.nodes_record`` and
+``restore_nodes`` write them to it and back).  The numpy engine keeps the
+particles as arrays over the grid instead and makes nodes only when the
+literal fracture code needs them.  After this, "the control data,
 object extents, grid size, and even object identification number can be
 forgotten": everything that happens is done to particles and springs.
 

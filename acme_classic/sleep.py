@@ -250,7 +250,7 @@ class Sleeper:
             motion = rigid_motion(m, x, v)
             k_tol, window = tolerance(obj, float(m.sum()), x)
             if scene is None:
-                scene = self.engine.kinetic + self.engine.potential()
+                scene = self.engine.scene_energy()
             c, V, L, I, omega, k_int = motion
             own = rigid_energy(float(m.sum()), V, L, omega)
             if k_int >= k_tol or k_int >= ENERGY * scene or (own > 0.0 and k_int >= ENERGY * own):
@@ -276,7 +276,7 @@ class Sleeper:
         frozen = self.engine.object_spring_energy(obj)
         body = Asleep(t, c, V, x - c, L, I, omega, np.array(self.engine.world.gravity, dtype=np.float64), frozen)
         self.asleep[obj.id] = body
-        self.engine.summary.energy -= frozen       # the last evaluation worked these springs: now they are frozen
+        self.engine.freeze_out(frozen)            # the last evaluation worked these springs: now they are frozen
         self.quiet_since.pop(obj.id, None)
         self.engine.state.sleep_dropped += k_int
         _, v_rigid = body.at(t)

@@ -40,9 +40,6 @@ class Measure:
     colliding_pairs: int
     affected: int
 
-    @property
-    def total(self):
-        return self.kinetic + self.potential + self.gravitational
 
 
 class Engine:
@@ -154,6 +151,15 @@ class Engine:
     def potential(self):
         """Elastic energy of every spring and bumper (SPEC §3 ``potential``)."""
         return self.summary.energy + self.frozen_energy()
+
+    def scene_energy(self):
+        """Kinetic + elastic energy now (gravity's left out: its zero is arbitrary)."""
+        return self.kinetic + self.potential()
+
+    def freeze_out(self, energy):
+        """An object fell asleep after the last evaluation worked its springs:
+        their ``energy`` is now frozen in its shape (``sleep``), not in the pass."""
+        self.summary.energy -= energy
 
     # -- objects that leave the extents ----------------------------------------------
     def outside_objects(self):
