@@ -111,6 +111,11 @@ def _rim_speed(obj):
     return math.sqrt(sum(w * w for w in obj.spec.spin)) * 0.5 * float(np.linalg.norm(cell))
 
 
+def inside(position, lo, hi):
+    """True when ``position`` (dim,) lies inside the box (None: no particle, not inside)."""
+    return position is not None and all(a <= x <= b for x, a, b in zip(position, lo, hi))
+
+
 def outside(positions, lo, hi):
     """True when every one of ``positions`` (n, dim) lies outside the box."""
     pts = np.asarray(positions)

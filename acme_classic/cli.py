@@ -154,6 +154,13 @@ def _check_options(ap, args):
         ap.error(f"--precision {args.precision} is the numpy engine's (the linked engine is float64 throughout)")
     if args.resume and args.force:
         ap.error("--resume continues the run in the output folder, --force replaces it: give one of them")
+    if (args.kernels or args.threads) and args.engine != "numpy":
+        ap.error("--kernels and --threads choose the numpy engine's path (the linked engine is pure Python)")
+    from .engines.vector import compiled
+    try:
+        compiled.choose(args.kernels, args.precision)
+    except ValueError as exc:
+        ap.error(str(exc))
     return tracer
 
 
@@ -162,8 +169,18 @@ def _simulation(args, tracer):
     return Simulation(parse_scene(args.scene), engine=args.engine, classic=args.classic,
                       methods={key: getattr(args, key) for key in METHODS},
                       frames=args.frames, interval=args.interval, frame_time=args.frame_time,
-                      frame_data=args.frame_data, precision=args.precision,
+                      frame_data=args.frame_data, precision=args.precision, kernels=args.kernels, threads=args.threads,
                       resume=args.output if args.resume else None, **({"observer": tracer} if tracer else {}))
+
+
+def _why_numpy(args, sim):
+    """Why a run took the numpy path though nobody asked (the summary line says)."""
+    from .engines.vector import compiled
+    if args.kernels or args.precision != "double" or not compiled.AVAILABLE:
+        return ""
+    if sim.world.particle_count() < compiled.SMALL:
+        return f" (under {compiled.SMALL:,} particles: --kernels compiled to force)"
+    return " (numba does not import)"
 
 
 def _run(sim, args):
@@ -198,10 +215,12 @@ def _run(sim, args):
     said = f"  (warning: {'; '.join(sim.warnings.values())})" if sim.warnings else ""
     resumed = f"resumed from frame {sim.resumed_from}, " if sim.resumed_from is not None else ""
     single = ", single precision" if args.precision == "single" else ""
+    path = {"compiled": f", compiled, {sim.engine.threads} thread{'s' if sim.engine.threads > 1 else ''}",
+            "numpy": ", numpy" + _why_numpy(args, sim)}.get(sim.engine.kernels, "")
     try:
         print(f"{stored} frames, {resumed}{sim.state.step} steps, t = {sim.state.time:.6g}, "
               f"{sim.world.particle_count()} particles, energy {sim.energy_start:.6g} -> {sim.engine.energy():.6g} "
-              f"-> {folder}  [{methods.describe(sim.methods)}{single}]{said}")
+              f"-> {folder}  [{methods.describe(sim.methods)}{single}{path}]{said}")
     except BrokenPipeError:
         pass
     return 0

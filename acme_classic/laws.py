@@ -74,11 +74,25 @@ def tension_hysteretic(delta, dm, k_comp, k_extn):
     δ_0 = δ_m(1 − e²): slack below).  Where it loads (fresh, past zero,
     beyond the last turning point) b = a and the line gives k_comp·δ, the
     loading line.  The new turning point is δ_m = s·b (so δ = 0 resets it)."""
+    t, dm = hysteretic_step(delta, dm, k_comp, k_extn)
+    return t, dm, hysteretic_energy(t * t, k_extn)
+
+
+def hysteretic_step(delta, dm, k_comp, k_extn):
+    """``tension_hysteretic``'s spring: (T, new δ_m).  Branch-free as written
+    (the sign and both maxima are selects), so a compiled loop over springs
+    runs it in vector registers (``engines/vector/compiled.py``)."""
     s = 1.0 if delta > 0.0 else (-1.0 if delta < 0.0 else 0.0)
     a = abs(delta)
     b = max(s * dm, a)
     t = s * max(k_extn * a - (k_extn - k_comp) * b, 0.0)
-    return t, s * b, t * t / (2.0 * k_extn)
+    return t, s * b
+
+
+def hysteretic_energy(t2, k_extn):
+    """What a hysteretic spring of tension T would give back if it unloaded
+    now, from T² (or a sum of T² over springs of one constant): T²/(2·k_extn)."""
+    return t2 / (2.0 * k_extn)
 
 
 def tension(delta, dm, k_comp, k_extn, hysteretic):

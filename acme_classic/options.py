@@ -114,6 +114,10 @@ def sim_parser():
         f"reference) or numpy (the same frames, on arrays); default {DEFAULT_ENGINE}")
     add("--precision", choices=["double", "single"], default="double", help="numpy engine: single works the "
         "spring pass in float32 (positions, velocities and sums stay float64); default double")
+    add("--kernels", choices=["compiled", "numpy"], help="numpy engine: compiled (numba, every core; the default "
+        "where numba is installed: pip install -e '.[fast]') or numpy (array passes)")
+    add("--threads", type=whole(1), metavar="N", help="threads of the compiled kernels (default: every core); "
+        "the frames are the same with any number")
     add("--frames", type=whole(1), metavar="N", help="frames to store, frame 0 included")
     add("--interval", type=whole(1), metavar="K", help="store a frame every K time intervals")
     add("--frame-time", type=positive, metavar="T", help="store a frame every T of simulated time")

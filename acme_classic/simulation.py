@@ -29,6 +29,7 @@ import os
 
 from . import checkpoint, checks
 from .engines import engine_class, make_engine
+from .engines.vector import compiled
 from .errors import UnstableError
 from .frames import csv_line, frame_name, pieces_writer, stats_writer, write_frame
 from .model import build_world, check_memory
@@ -44,7 +45,7 @@ class Simulation:
 
     def __init__(self, scene, engine="numpy", classic=False, methods=None,
                  frames=None, interval=None, frame_time=None, observer=NULL, warn=None, frame_data="positions",
-                 precision="double", resume=None):
+                 precision="double", resume=None, kernels=None, threads=None):
         self.scene = scene
         self.methods = scene.methods(classic, methods)
         self.frames = frames if frames is not None else scene.frames
@@ -58,11 +59,14 @@ class Simulation:
         self.full_frames = frame_data == "full"
         self.warn = warn
         cls = engine_class(engine)
-        record = self._checkpoint(resume) if resume else None
         check_memory(scene, cls.BYTES_PER_PARTICLE, engine)
         self.world = build_world(scene, self.methods)
+        self.kernels = (compiled.choose(kernels, precision, self.world.particle_count()) if engine == "numpy"
+                        else "python")
+        record = self._checkpoint(resume) if resume else None
         observer.built(self.world)
-        self.engine = make_engine(engine, self.world, observer, precision, record and record[1:])
+        self.engine = make_engine(engine, self.world, observer, precision, record and record[1:], self.kernels
+                                  if engine == "numpy" else None, threads)
         self.state = self.engine.state          # the run's counters (state.RunState)
         if record:
             self.state.__dict__.update(record[0].__dict__)
@@ -81,9 +85,9 @@ class Simulation:
         """What a checkpoint of this run is checked against: the scene file's
         text and every flag that changes the frames."""
         return {"scene": checkpoint.scene_hash(self.scene.text), "scene_path": self.scene.path,
-                "flags": {"engine": self.engine_name, "methods": self.methods, "frames": self.frames,
-                          "interval": self.interval, "frame_time": self.frame_time, "frame_data": self.frame_data,
-                          "precision": self.precision}}
+                "flags": {"engine": self.engine_name, "kernels": self.kernels, "methods": self.methods,
+                          "frames": self.frames, "interval": self.interval, "frame_time": self.frame_time,
+                          "frame_data": self.frame_data, "precision": self.precision}}
 
     def _checkpoint(self, folder):
         """(RunState, State, ContactState) of ``folder``'s checkpoint, checked

@@ -99,8 +99,7 @@ def rigid_motion(m, x, v):
         omega = np.linalg.solve(I, L) if np.linalg.det(I) > 0 else np.zeros(3)
         wx = np.array([[0.0, -omega[2], omega[1]], [omega[2], 0.0, -omega[0]], [-omega[1], omega[0], 0.0]])
         rel = u - r @ wx.T                # u − ω × r
-    rel *= rel
-    k_int = 0.5 * float(m @ rel.sum(axis=1))
+    k_int = 0.5 * float(np.einsum("i,ij,ij->", m, rel, rel))
     return c, V, L, I, omega, k_int
 
 

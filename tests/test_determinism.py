@@ -8,6 +8,7 @@ import hashlib
 import pytest
 
 import acme_classic.engines.vector.springs as V
+from acme_classic.engines.vector import compiled
 from acme_classic.simulation import Simulation
 
 from helpers import circle, parse, scene_text
@@ -20,9 +21,9 @@ SPHERES = scene_text([sphere("a", (14, 20, 20), (4, 0, 0), cells=8), sphere("b",
 PINNED_LINKED = "f46708a8"          # first 8 hex digits of the linked engine's hash of SCENE
 
 
-def frames_hash(tmp_path, text, engine, name):
+def frames_hash(tmp_path, text, engine, name, **kw):
     out = tmp_path / name
-    Simulation(parse(text), engine=engine).run(str(out))
+    Simulation(parse(text), engine=engine, **kw).run(str(out))
     h = hashlib.sha256()
     for f in sorted(out.iterdir()):
         if f.name != "checkpoint.npz":        # the outputs, not the resume state (its zip has timestamps)
@@ -44,3 +45,12 @@ def test_numpy_engine_is_the_same_every_run_and_thread_count(tmp_path, monkeypat
         monkeypatch.setattr(V, "WORKERS", workers)
         hashes.add(frames_hash(tmp_path, text, "numpy", f"n{workers}{len(hashes)}"))
     assert len(hashes) == 1, hashes
+
+
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled kernels need numba (pip install -e '.[fast]')")
+@pytest.mark.parametrize("text", [SCENE, SPHERES], ids=["2D fracture and spin", "3D spheres"])
+def test_compiled_kernels_give_the_same_frames_with_one_thread_or_two(tmp_path, text):
+    hashes = {threads: frames_hash(tmp_path, text, "numpy", f"c{threads}", kernels="compiled", threads=threads)
+              for threads in (1, 2)}
+    assert hashes[1] == hashes[2], hashes
+    assert hashes[2] == frames_hash(tmp_path, text, "numpy", "c2b", kernels="compiled", threads=2)

@@ -1,12 +1,15 @@
 """The two engines give the same frames: same objects, pieces and names in
 every frame, positions within 1e-9 (the numpy engine sums forces in another
-order, so the two differ by rounding only)."""
+order, so the two differ by rounding only).  The numpy engine is checked on
+both its paths: the numpy passes and, where numba is installed, the compiled
+kernels (``engines.vector.compiled``)."""
 
 import os
 
 import numpy as np
 import pytest
 
+from acme_classic.engines.vector import compiled
 from acme_classic.frames import read_frame, read_stats, list_frames
 from acme_classic.simulation import Simulation
 
@@ -50,17 +53,24 @@ SCENES = {
 }
 
 
+PATHS = ["numpy"] + (["compiled"] if compiled.AVAILABLE else [])
+
+
 @pytest.mark.parametrize("name", list(SCENES))
 def test_engines_give_the_same_frames(tmp_path, name):
-    runs = {}
-    for engine in ("linked", "numpy"):
-        out = tmp_path / engine
-        Simulation(parse(SCENES[name]), engine=engine).run(str(out))
-        runs[engine] = out
-    frames = {e: list_frames(str(runs[e])) for e in runs}
-    assert len(frames["linked"]) == len(frames["numpy"]) > 1
+    Simulation(parse(SCENES[name]), engine="linked").run(str(tmp_path / "linked"))
+    for path in PATHS:
+        sim = Simulation(parse(SCENES[name]), engine="numpy", kernels=path)
+        assert sim.kernels == path
+        sim.run(str(tmp_path / path))
+        assert_same_run(tmp_path / "linked", tmp_path / path)
+
+
+def assert_same_run(linked, other):
+    fa_all, fb_all = list_frames(str(linked)), list_frames(str(other))
+    assert len(fa_all) == len(fb_all) > 1
     worst = 0.0
-    for fa, fb in zip(frames["linked"], frames["numpy"]):
+    for fa, fb in zip(fa_all, fb_all):
         a, b = read_frame(fa), read_frame(fb)
         assert (a.step, a.time) == (b.step, pytest.approx(b.time, abs=1e-12))
         assert [o[0] for o in a.objects] == [o[0] for o in b.objects]
@@ -68,8 +78,9 @@ def test_engines_give_the_same_frames(tmp_path, name):
             assert ca == cb and pa.shape == pb.shape
             if len(pa):
                 worst = max(worst, float(np.abs(pa - pb).max()))
-    assert worst < 1e-9, worst
-    sa, sb = read_stats(str(runs["linked"])), read_stats(str(runs["numpy"]))
+    assert worst < 1e-9, (str(other), worst)
+    sa, sb = read_stats(str(linked)), read_stats(str(other))
+    assert len(sa) == len(sb)
     for ra, rb in zip(sa, sb):
         for key in ("objects", "particles", "springs", "broken", "dented", "colliding_pairs", "affected"):
             assert ra[key] == rb[key], (key, ra, rb)

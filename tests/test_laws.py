@@ -2,10 +2,13 @@
 bit (the heapq pattern), and the laws themselves: the thesis's damping rule
 is conservative, the hysteretic one loads, unloads and goes slack."""
 
+import math
+
 import numpy as np
 import pytest
 
 from acme_classic import laws
+from acme_classic.engines.vector import compiled
 from acme_classic.materials import lattice_constants, material_of
 
 
@@ -34,6 +37,49 @@ def test_hysteretic_array_law_equals_the_scalar_one(e):
     scratch = [np.empty(len(delta)) for _ in range(2)]
     laws.hysteretic_law(delta, dm2, kcs, kes, t2, *scratch)
     assert np.array_equal(t2, t) and np.array_equal(dm2, new_dm)
+
+
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled kernels need numba (pip install -e '.[fast]')")
+@pytest.mark.parametrize("e", [1.0, 0.8, 0.3])
+def test_compiled_laws_equal_the_scalar_ones(e):
+    """The compiled loops call ``laws``' own functions compiled by numba: the
+    same bits as the scalar forms, called one by one and inside the
+    vectorised row loop of the spring pass (``compiled.springs._row``)."""
+    from acme_classic.engines.vector.compiled import jit, springs
+    delta, dm = edge_cases()
+    kc, ke = 30.0, 30.0 / e ** 2
+    for i in range(0, len(delta), 7):
+        d, m = float(delta[i]), float(dm[i])
+        assert jit.hysteretic_step(d, m, kc, ke) == laws.hysteretic_step(d, m, kc, ke)
+        assert jit.tension_thesis(d, kc, ke) == laws.tension_thesis(d, kc, ke)
+    # the row loop: springs along x from the origin to (r0 + δ, 0, 0) and random directions
+    n = len(delta)
+    rng = np.random.default_rng(5)
+    r0 = 1.0
+    u = rng.normal(size=(3, n))
+    u /= np.sqrt((u * u).sum(axis=0))
+    x0 = rng.normal(size=(3, n))
+    x1 = x0 + u * (r0 + delta)
+    alive = rng.random(n) > 0.1
+    aff = np.zeros(n + 1, bool)
+    row_dm = dm.copy()
+    F = np.zeros((5, n))
+    springs._row(alive, aff[:n], aff[1:], x0[0], x0[1], x0[2], x1[0], x1[1], x1[2], row_dm, F, kc, ke, r0, True, n)
+    for i in range(n):
+        dx, dy, dz = (float(x1[c, i] - x0[c, i]) for c in range(3))
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+        t, new = laws.hysteretic_step(dist - r0, float(dm[i]), kc, ke)
+        if alive[i]:
+            assert (F[3, i], row_dm[i], F[4, i]) == (t * t, new, dist), i
+            assert F[0, i] == t / dist * dx
+        else:                                      # not worked: no force, δ_m kept
+            assert (F[0, i], F[3, i], row_dm[i], F[4, i]) == (0.0, 0.0, dm[i], r0)
+    for fraction in (0.1, 0.05):
+        d, rest, rest0 = 1.1, 1.0, 1.0
+        assert jit.breaks(d, rest0, fraction) == laws.breaks(d, rest0, fraction)
+        for plastic in (False, True):
+            assert jit.dents(d, rest, rest0, fraction, plastic) == laws.dents(d, rest, rest0, fraction, plastic)
+            assert jit.dented(d, rest, rest0, fraction, plastic) == laws.dented(d, rest, rest0, fraction, plastic)
 
 
 def test_thesis_array_law_equals_the_scalar_one():

@@ -8,20 +8,21 @@ import numpy as np
 import pytest
 
 from acme_classic import sleep
+from acme_classic.engines.vector import compiled
 from acme_classic.simulation import Simulation
 
 from helpers import circle, parse, scene_text
 from test_engines import sphere
 
 
-def hit_and_hit_again(sleep_mode, engine="numpy"):
+def hit_and_hit_again(sleep_mode, engine="numpy", kernels=None):
     """B (from the left at 4) hits A at rest (e = 0.5): A flies right, rings
     down and, far away, strikes a fixed disc C; B flies on the other way."""
     objs = [circle("b", (12, 20), 3, (4, 0), cells=8, youngs=40, restitution=0.5),
             circle("a", (20, 20), 3, (0, 0), cells=8, youngs=40, restitution=0.5),
             circle("c", (62, 20), 3, (0, 0), cells=8, youngs=40, restitution=0.5, fixed="yes")]
     text = scene_text(objs, extents=(0, 0, 80, 40), frames=61, frame_time=0.25, sleep=sleep_mode)
-    return Simulation(parse(text), engine=engine)
+    return Simulation(parse(text), engine=engine, kernels=kernels)
 
 
 def run_frames(sim):
@@ -63,6 +64,22 @@ def test_a_struck_object_falls_asleep_and_matches_sleep_off_until_it_wakes(runs)
         for name in ("a", "b"):
             assert np.abs(frames_on[n][name] - frames_off[n][name]).max() < 1e-3 * l, (n, name)
     assert sim_on.state.step < 0.7 * sim_off.state.step       # asleep, it costs few intervals
+
+
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled kernels need numba (pip install -e '.[fast]')")
+def test_the_compiled_kernels_sleep_and_wake_as_the_numpy_passes(runs):
+    """The compiled path measures the motion in its kick; a sleeping object's
+    velocities are set after it, so the measure must be taken again."""
+    _, frames_np, info_np = runs["on"]
+    sim = hit_and_hit_again("on", kernels="compiled")
+    assert sim.engine.kernels == "compiled"
+    frames_c, info_c = run_frames(sim)
+    assert [s for s, _, _ in info_c] == [s for s, _, _ in info_np] and any(s for s, _, _ in info_c)
+    assert [p for _, p, _ in info_c] == [p for _, p, _ in info_np]
+    diffs = [max(float(np.abs(fc[k] - fn[k]).max()) for k in fn) for fc, fn in zip(frames_c, frames_np)]
+    woken = next(n for n in range(1, len(info_c)) if 0 < info_c[n][0] < info_c[n - 1][0])
+    assert max(diffs[:woken]) < 1e-9, diffs[:woken]
+    assert max(diffs) < 1e-7, diffs      # rounding grows through the second impact (as between the engines)
 
 
 def test_the_collision_after_waking_matches_sleep_off(runs):

@@ -18,7 +18,9 @@ def engine_class(name):
         raise ValueError(f"unknown engine '{name}' (choose from {', '.join(ENGINES)})") from None
 
 
-def make_engine(name, world, observer=None, precision="double", record=None):
-    """One constructor for both: ``record`` (``Engine.record()``'s pair) takes up a run where it was."""
+def make_engine(name, world, observer=None, precision="double", record=None, kernels=None, threads=None):
+    """One constructor for both: ``record`` (``Engine.record()``'s pair) takes up a run where it was;
+    ``kernels`` and ``threads`` choose the numpy engine's path (``vector.compiled``)."""
     from ..observer import NULL
-    return engine_class(name)(world, observer or NULL, precision=precision, record=record)
+    return engine_class(name)(world, observer or NULL, precision=precision, record=record, kernels=kernels,
+                              threads=threads)

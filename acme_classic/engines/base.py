@@ -167,7 +167,9 @@ class Engine:
         w = self.world
         out = []
         for obj, _ in self.activity():
-            if not obj.fixed and checks.outside(self.object_state(obj)[1], w.lo, w.hi):
+            if obj.fixed or checks.inside(self.first_position(obj), w.lo, w.hi):
+                continue                          # (one particle inside: the object has not left)
+            if checks.outside(self.object_state(obj)[1], w.lo, w.hi):
                 out.append(obj)
         return out
 
@@ -187,6 +189,10 @@ class Engine:
         raise NotImplementedError
 
     def set_object_state(self, obj, x, v):
+        raise NotImplementedError
+
+    def first_position(self, obj):
+        """The position (dim,) of ``obj``'s first particle (None: it has none)."""
         raise NotImplementedError
 
     def object_spring_energy(self, obj):

@@ -54,7 +54,9 @@ class LinkedEngine(Engine):
     name = "linked"
     BYTES_PER_PARTICLE = 3700      # measured on the 60-cell sphere pair (README "Speed and memory")
 
-    def __init__(self, world, observer=NULL, precision="double", record=None):
+    kernels, threads = "python", 1    # pure Python: it walks the lists
+
+    def __init__(self, world, observer=NULL, precision="double", record=None, kernels=None, threads=None):
         if precision != "double":
             raise ValueError(f"precision {precision} is the numpy engine's (the linked engine is float64 throughout)")
         super().__init__(world, observer)
@@ -314,6 +316,9 @@ class LinkedEngine(Engine):
         ps = list(obj.particles())
         return (np.full(len(ps), obj.particle_mass), np.array([p.pos for p in ps], dtype=np.float64),
                 np.array([p.vel for p in ps], dtype=np.float64))
+
+    def first_position(self, obj):
+        return next((list(p.pos) for p in obj.particles()), None)
 
     def set_object_state(self, obj, x, v):
         for p, xi, vi in zip(obj.particles(), x.tolist(), v.tolist()):

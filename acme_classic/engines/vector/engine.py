@@ -31,7 +31,7 @@ from ...objects import directions
 from ...observer import NULL
 from ...state import Activity
 from ..base import Engine, Measure
-from . import bridge, layout
+from . import bridge, compiled, layout
 from .bridge import Bridge
 from .contacts import Contacts
 from .objects import ObjectQuestions
@@ -47,11 +47,13 @@ class VectorEngine(ObjectQuestions, Engine):
 
     PRECISIONS = ("double", "single")
 
-    def __init__(self, world, observer=NULL, precision="double", record=None):
+    def __init__(self, world, observer=NULL, precision="double", record=None, kernels=None, threads=None):
         super().__init__(world, observer)
         if precision not in self.PRECISIONS:
             raise ValueError(f"unknown precision '{precision}' (choose from {', '.join(self.PRECISIONS)})")
         self.precision = precision          # of the spring pass (``springs``); the state is float64
+        # the path: 'compiled' (numba, ``compiled``) or 'numpy' (the array passes)
+        self.kernels = compiled.choose(kernels, precision, world.particle_count())
         dim = world.dim
         self.dim = dim
         dirs = directions(dim, world.diagonal)
@@ -71,10 +73,10 @@ class VectorEngine(ObjectQuestions, Engine):
         expected = [sum(int(self.alive[d][lat.segment].sum()) for d in range(len(self.half))) for lat in self.lattices]
         nd = len(self.half)
         dm_type = np.float32 if precision == "single" else np.float64
-        self.dm = [np.zeros(self.G, dtype=dm_type) for _ in range(nd)] if self.hysteretic else None
+        self.dm = np.zeros((nd, self.G), dtype=dm_type) if self.hysteretic else None
         self.rest = None
         if any(lat.dent > 0 for lat in self.lattices):
-            self.rest = [np.zeros(self.G) for _ in range(nd)]
+            self.rest = np.zeros((nd, self.G))
             for lat in self.lattices:
                 for d in range(nd):
                     self.rest[d][lat.segment] = lat.rest0[d]
@@ -87,6 +89,11 @@ class VectorEngine(ObjectQuestions, Engine):
         self.gravity = np.array(world.gravity, dtype=np.float64)
         self._scratch_buf = np.empty((dim, max((lat.size for lat in self.lattices), default=0)))
         self.springs = SpringPass(self)
+        self.compiled_pass = None
+        if self.kernels == "compiled":
+            self.compiled_pass = compiled.load().CompiledPass(self, threads or compiled.cores())
+        self.threads = self.compiled_pass.threads if self.compiled_pass else 1
+        self._motion = None                 # the compiled path's kick measures the motion too: held for _measure_motion
         self.objects_changed()
         self.contacts = Contacts(self)
         self.field = SmoothContacts(self) if world.contact_all else None
@@ -145,10 +152,13 @@ class VectorEngine(ObjectQuestions, Engine):
     # -- forces --------------------------------------------------------------------
     def evaluate(self):
         w = self.world
-        self.a[:] = 0.0
-        for axis in range(self.dim):
-            if self.gravity[axis]:
-                self.a[axis, self.mov_g] = self.gravity[axis]
+        if self.compiled_pass is not None:
+            self.compiled_pass.prepare(self.gravity)
+        else:
+            self.a[:] = 0.0
+            for axis in range(self.dim):
+                if self.gravity[axis]:
+                    self.a[axis, self.mov_g] = self.gravity[axis]
         broken, freed, newly_cracked = self.bridge.check.take_events()
         summary = ForceSummary()
         if self.field is not None:                # contact all: the smoothed bumpers
@@ -200,6 +210,9 @@ class VectorEngine(ObjectQuestions, Engine):
         return self._scratch_buf[:, :lat.size]
 
     def _update(self, dt, kick):
+        if self.compiled_pass is not None:
+            self.compiled_pass.update(dt, kick, self.verlet)
+            return
         half = 0.5 * dt * dt
         for lat in self.lattices:
             if not lat.movable:
@@ -221,6 +234,9 @@ class VectorEngine(ObjectQuestions, Engine):
             qd += tmp
 
     def _kick(self, kick):
+        if self.compiled_pass is not None:
+            self._motion = self.compiled_pass.kick_motion(kick)
+            return
         for lat in self.lattices:
             if lat.movable:
                 seg = lat.segment
@@ -267,6 +283,9 @@ class VectorEngine(ObjectQuestions, Engine):
         kinetic = 0.0
         lo = [math.inf] * self.dim
         hi = [-math.inf] * self.dim
+        if self.compiled_pass is not None:
+            self._compiled_motion(at_rest)
+            return
         for lat in movable:
             seg = lat.segment
             m = self.mass_g[seg]
@@ -285,6 +304,24 @@ class VectorEngine(ObjectQuestions, Engine):
             if at_rest:
                 lo[c], hi[c] = min(lo[c], 0.0), max(hi[c], 0.0)
             span2 += (hi[c] - lo[c]) ** 2
+        self.kinetic = 0.5 * kinetic
+        self.s_max = math.sqrt(span2)
+
+    def _compiled_motion(self, at_rest):
+        """``_measure_motion`` from the compiled kick's measure (or a fresh
+        one: before the first kick, or once sleeping objects were placed,
+        which sets their velocities).  Its extremes are over the particles
+        alone, so they need no second look."""
+        motion, self._motion = self._motion, None
+        if motion is None or (self.sleeper and self.sleeper.asleep):
+            motion = self.compiled_pass.kick_motion(None)
+        kinetic, lo, hi = motion
+        span2 = 0.0
+        for c in range(self.dim):
+            if lo[c] > hi[c]:                     # no movable particle
+                continue
+            lo_c, hi_c = (min(lo[c], 0.0), max(hi[c], 0.0)) if at_rest else (lo[c], hi[c])
+            span2 += (hi_c - lo_c) ** 2
         self.kinetic = 0.5 * kinetic
         self.s_max = math.sqrt(span2)
 

@@ -105,12 +105,16 @@ class SmoothContacts:
         b = self.body_of[self.by_body]
         self.starts = np.flatnonzero(np.r_[True, np.diff(b) != 0])
         self.bodies = b[self.starts]
+        self.in_node_order = bool(np.all(np.diff(self.by_body) > 0))     # (then a subset needs no sort)
 
     # -- the pairs within two spacings -------------------------------------------
     def _candidates(self, reach, cracked):
         eng = self.eng
         nodes, starts, bodies = self.by_body, self.starts, self.bodies
         ends = np.r_[starts[1:], len(nodes)]
+        if eng.compiled_pass is not None:             # the same loops compiled (``compiled.field``)
+            is_cracked = np.array([int(b) in cracked for b in bodies], dtype=bool)
+            return eng.compiled_pass.candidates(nodes, starts, ends, reach, is_cracked, self.in_node_order)
         q = [eng.q[c, nodes] for c in range(eng.dim)]
         lo = np.stack([np.minimum.reduceat(x, starts) for x in q], axis=1) - reach
         hi = np.stack([np.maximum.reduceat(x, starts) for x in q], axis=1) + reach
@@ -147,6 +151,15 @@ class SmoothContacts:
         order = np.argsort(key, kind="stable")
         skey, snode = key[order], cand[order]
         offsets = np.array(np.meshgrid(*[(-1, 0, 1)] * dim, indexing="ij")).reshape(dim, -1).T @ strides
+        if eng.compiled_pass is not None:             # the same pairs, in the same order, compiled
+            a, b, d = eng.compiled_pass.neighbours(skey, snode, offsets, reach, self.body_of, cracked, self.n_bodies,
+                                                   int(np.prod(span)))
+            same = self.body_of[a] == self.body_of[b]
+            if same.any():
+                bonded = np.zeros(len(a), dtype=bool)
+                bonded[same] = self._bonded(a[same], b[same])
+                a, b, d = a[~bonded], b[~bonded], d[~bonded]
+            return a, b, d
         target = (skey[:, None] + offsets[None, :]).ravel()
         lo = np.searchsorted(skey, target, side="left")
         count = np.searchsorted(skey, target, side="right") - lo

@@ -25,9 +25,9 @@ Arrays (G grid nodes of all lattices, N particles, D half directions):
     obj_of        (G,) int64   slot of the node's object in the object list, −1 empty
     mass_g        (G,) float64 particle mass (0 at an empty node)
     ksum          (G,) float64 Σ k_extn of the node's springs (the stability bound)
-    alive[d]      D × (G,) bool     the spring from g to g + s_d exists, unbroken
-    dm[d]         D × (G,) float64  its hysteretic δ_m (``damping hysteretic`` only)
-    rest[d]       D × (G,) float64  its rest length (only when an object dents)
+    alive         (D, G) bool     the spring from g to g + s_d exists, unbroken
+    dm            (D, G) float64  its hysteretic δ_m (``damping hysteretic`` only)
+    rest          (D, G) float64  its rest length (only when an object dents)
 """
 
 
@@ -105,7 +105,7 @@ def allocate(eng, n_particles):
     eng.g_of_pid = np.zeros(n_particles, dtype=np.int64)
     eng.mass_g = np.zeros(G)
     eng.ksum = np.zeros(G)
-    eng.alive = [np.zeros(G, dtype=bool) for _ in range(nd)]
+    eng.alive = np.zeros((nd, G), dtype=bool)
 
 
 def fill_from_grids(eng):

@@ -15,8 +15,12 @@ class ObjectQuestions:
         return self.g_of_pid[self.obj_pids[self.objs.index(obj)]]
 
     def object_state(self, obj):
-        g = self._nodes_of(obj)
-        return self.mass_g[g].copy(), self.q[:, g].T.copy(), self.qd[:, g].T.copy()
+        g = self._nodes_of(obj)             # (np.take copies, and gathers faster than q[:, g])
+        return np.take(self.mass_g, g), np.take(self.q, g, axis=1).T, np.take(self.qd, g, axis=1).T
+
+    def first_position(self, obj):
+        pids = self.obj_pids[self.objs.index(obj)]
+        return self.q[:, self.g_of_pid[pids[0]]].tolist() if len(pids) else None
 
     def set_object_state(self, obj, x, v):
         g = self._nodes_of(obj)

@@ -112,6 +112,8 @@ class SpringPass:
                     tasks.append((lat, rng))
         if not tasks:
             return []
+        if eng.compiled_pass is not None:            # the compiled kernels (``compiled``)
+            return eng.compiled_pass.run(summary, aff, tasks)
         nd = len(eng.half)
         work = sum(rng[1] - rng[0] for _, rng in tasks) * nd
         if work < THREADED:                       # small: threads would only fight over the lock

@@ -1,0 +1,36 @@
+"""numba's decorators as the kernels use them, and the laws of ``laws``
+compiled: the very functions the linked engine calls, not a copy of their
+arithmetic (``tests/test_laws.py`` holds the scalar, array and compiled
+forms equal bit for bit).
+
+Every kernel is cached on disk (``cache=True``: beside these modules, or in
+numba's user cache where that is not writable), so only the first run
+compiles.  ``error_model="numpy"``: a division by zero gives inf or nan, as
+in numpy, instead of raising (the laws never divide by zero; the spring
+length is guarded by ``TINY_DIST``).
+"""
+
+import numba
+from numba import njit, prange  # noqa: F401  (prange: the kernels' parallel loops)
+
+from .... import laws
+
+jit = njit(cache=True, error_model="numpy")
+inline = njit(cache=True, error_model="numpy", inline="always")
+parallel = njit(cache=True, error_model="numpy", parallel=True)
+summed = njit(cache=True, error_model="numpy", fastmath={"reassoc", "nsz"}, inline="always")   # sums in any order
+
+hysteretic_step = inline(laws.hysteretic_step)
+tension_thesis = inline(laws.tension_thesis)
+breaks = inline(laws.breaks)
+dents = inline(laws.dents)
+dented = inline(laws.dented)
+
+TINY_DIST = 1e-200        # stands in for d = 0 in T/d (then d's components are 0 and so is f)
+
+
+def set_threads(n):
+    """Use ``n`` threads (at most the cores numba started with); returns the number used."""
+    n = max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))
+    numba.set_num_threads(n)
+    return n

@@ -1,0 +1,163 @@
+"""The engine's side of the compiled kernels: what each lattice's loops
+need, made once when the engine is built (from the lattices' occupancy at
+creation: nodes never gain a particle or a spring), and the calls the numpy
+engine makes instead of its array passes (``springs.SpringPass.run``,
+``engine._update``, ``_kick``, ``_measure_motion``, ``field._pairs``).
+"""
+
+import numpy as np
+
+from .... import laws
+from . import field, motion, springs
+from .jit import set_threads
+
+
+class Plan:
+    """One lattice's loops: its springs' ranges per slab and direction, its
+    particles' runs and blocks, the springs' constants (k/m folded in, as
+    the numpy pass does) and the per-slab outputs."""
+
+    def __init__(self, eng, lat):
+        occupied = eng.cls[lat.segment] != 0
+        lo, hi = springs.row_ranges(occupied.reshape(lat.shape), lat.shape, lat.shifts, lat.off)
+        rows_per_slab = 2 * (lat.shape[1] if len(lat.shape) == 3 else 1)          # two layers of the first axis
+        self.seg_lo, self.seg_hi, self.ptr = springs.segments(lo, hi, rows_per_slab)
+        self.run_lo, self.run_hi = motion.node_runs(occupied, lat.off)
+        self.blocks = motion.blocks(self.run_lo, self.run_hi)
+        slabs, nd = len(self.ptr), len(lat.shifts)
+        self.shifts = np.asarray(lat.shifts, np.int64)
+        self.kc = np.asarray(lat.kc, np.float64) * lat.invm
+        self.ke = np.asarray(lat.ke, np.float64) * lat.invm
+        self.rest0 = np.asarray(lat.rest0, np.float64)
+        self.axial = np.asarray(lat.axial, np.bool_)
+        self.thresholds = np.array([lat.fracture, lat.dent, float(eng.bridge.check.plastic)])
+        self.out_e = np.zeros((slabs, nd))
+        self.out_ext = np.zeros((slabs, 2))
+        self.out_dented = np.zeros(slabs, np.int64)
+        nb = len(self.blocks) - 1
+        self.out_k, self.out_lo, self.out_hi = np.zeros(nb), np.zeros((nb, eng.dim)), np.zeros((nb, eng.dim))
+
+
+class CompiledPass:
+    """The numpy engine's passes on the compiled kernels, ``threads`` threads."""
+
+    def __init__(self, eng, threads):
+        self.eng = eng
+        self.threads = set_threads(threads)
+        self.plans = [Plan(eng, lat) if lat.movable else None for lat in eng.lattices]
+        nd = len(eng.half)
+        self.none = np.zeros((nd, 1))                 # stands in for δ_m or rest lengths not kept
+        checked = any(lat.dent > 0 or lat.fracture > 0 for lat in eng.lattices)
+        self.events = np.zeros((nd, eng.G) if checked else (nd, 1), np.int8)
+        self._movable_of = None                       # (the engine's mov_g it was made from, its node mask)
+        self.cracked_body = np.zeros(0, np.bool_)
+        self.prepared = False                         # the update has started the accelerations already
+        self._pair_room = 0                           # the most pairs a search found (room for the next)
+        self._pieces = None                           # (the field's nodes by body, their parallel pieces)
+
+    def _movable(self):
+        eng = self.eng
+        if self._movable_of is None or self._movable_of[0] is not eng.mov_g:
+            mask = np.zeros(eng.G, np.bool_)
+            mask[eng.mov_g] = True
+            self._movable_of = (eng.mov_g, mask)
+        return self._movable_of[1]
+
+    def _movable_plans(self):
+        return [(lat, p) for lat, p in zip(self.eng.lattices, self.plans) if p is not None]
+
+    # -- the spring pass -------------------------------------------------------------------
+    def run(self, summary, aff, tasks):
+        """Work ``tasks`` [(lattice, affected flat range)] (``SpringPass.run``);
+        returns the broken springs [(node, d)]."""
+        eng = self.eng
+        check = eng.bridge.check
+        dm = eng.dm if eng.dm is not None else self.none
+        rest = eng.rest if eng.rest is not None else self.none
+        broken = []
+        for lat, rng in tasks:
+            p = self.plans[lat.index]
+            checked = check.active and (lat.fracture > 0 or lat.dent > 0)
+            flags = np.array([bool(eng.all_affected[lat.index]), eng.dm is not None, eng.rest is not None, checked])
+            springs.springs(eng.q, eng.a, eng.alive, dm, rest, aff, self.events, p.seg_lo, p.seg_hi, p.ptr,
+                            p.shifts, p.kc, p.ke, p.rest0, p.axial, flags, p.thresholds, np.array(rng, np.int64),
+                            p.out_e, p.out_ext, p.out_dented, springs.WIDTH)
+            per_d = p.out_e.sum(axis=0)
+            if eng.dm is not None:
+                energy = sum(laws.hysteretic_energy(float(per_d[d]), float(p.ke[d])) for d in range(len(per_d)))
+            else:
+                energy = float(per_d.sum())
+            summary.energy += energy / lat.invm
+            summary.d_min = min(summary.d_min, float(p.out_ext[:, 0].min()))
+            summary.d_max = max(summary.d_max, float(p.out_ext[:, 1].max()))
+            eng.state.dented += int(p.out_dented.sum())
+            if checked:
+                d_idx, g_idx = np.nonzero(self.events[:, lat.off:lat.off + lat.size])
+                if len(g_idx):
+                    self.events[d_idx, g_idx + lat.off] = 0
+                    broken.extend(zip((g_idx + lat.off).tolist(), d_idx.tolist()))
+        return broken
+
+    # -- the interval's other passes ----------------------------------------------------------
+    def prepare(self, gravity):
+        """a ← gravity on the movable particles, 0 on the rest of the runs
+        (done already when the update came just before)."""
+        if self.prepared:
+            self.prepared = False
+            return
+        eng = self.eng
+        movable = self._movable()
+        for _, p in self._movable_plans():
+            motion.prepare(eng.a, gravity, movable, p.run_lo, p.run_hi, p.blocks)
+
+    def update(self, dt, kick, verlet):
+        """The update, and ``prepare`` for the evaluation that follows."""
+        eng = self.eng
+        movable = self._movable()
+        for _, p in self._movable_plans():
+            motion.update(eng.q, eng.qd, eng.a, p.run_lo, p.run_hi, p.blocks, dt, kick, verlet, eng.gravity, movable)
+        self.prepared = True
+
+    def kick_motion(self, kick):
+        """The second half kick (``kick`` None: none) and then, over every
+        movable lattice, (Σ m·v², per-component minima, maxima over the particles)."""
+        eng = self.eng
+        k_sum, lo, hi = 0.0, np.full(eng.dim, np.inf), np.full(eng.dim, -np.inf)
+        for _, p in self._movable_plans():
+            motion.kick_motion(eng.qd, eng.a, eng.mass_g, p.run_lo, p.run_hi, p.blocks, kick or 0.0,
+                               kick is not None, p.out_k, p.out_lo, p.out_hi)
+            k_sum += float(p.out_k.sum())
+            lo, hi = np.minimum(lo, p.out_lo.min(axis=0, initial=np.inf)), \
+                np.maximum(hi, p.out_hi.max(axis=0, initial=-np.inf))
+        return k_sum, lo, hi
+
+    # -- the smoothed bumpers' pair search -----------------------------------------------------
+    def candidates(self, nodes, starts, ends, reach, cracked, in_order):
+        """``field._candidates``: sorted nodes; ``cracked`` per body in ``starts``
+        order; ``in_order``: ``nodes`` are sorted already (so is a subset)."""
+        q = self.eng.q
+        if self._pieces is None or self._pieces[0] is not nodes:
+            self._pieces = (nodes, field.chunks(starts, ends))
+        pieces = self._pieces[1]
+        lo, hi = field.boxes(q, nodes, pieces, len(starts), reach)
+        keep = nodes[field.inside(q, nodes, *pieces, lo, hi, cracked)]
+        return keep if in_order else np.sort(keep)
+
+    def neighbours(self, skey, snode, offsets, reach, body_of, cracked_bodies, n_bodies, cells):
+        """``field._pairs``' pairs before the bonded ones are left out;
+        ``cells``: how many cell keys there are (a table of that size, where
+        it is not too big for the candidates)."""
+        if len(self.cracked_body) != n_bodies:
+            self.cracked_body = np.zeros(n_bodies, np.bool_)
+        self.cracked_body[:] = False
+        for b in cracked_bodies:
+            self.cracked_body[b] = True
+        dense = cells if cells <= 8 * len(skey) + (1 << 20) else 0
+        cap = max(self._pair_room, 4 * len(skey))
+        while True:
+            a, b, d, m = field.neighbours(skey, snode, self.eng.q, offsets, reach * reach, body_of, self.eng.obj_of,
+                                          self.cracked_body, dense, cap)
+            if m <= cap:
+                self._pair_room = max(self._pair_room, m)
+                return a, b, d
+            cap = 2 * m
