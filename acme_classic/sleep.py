@@ -78,16 +78,18 @@ def cross2(omega, r):
 def rigid_motion(m, x, v):
     """(c, V, L, I, ω, K_int) of particles of masses m (n,), positions and
     velocities (n, dim): the rigid part of the motion and what is left.
-    The sums over particles are matrix products (Σ m r rᵀ, Σ m r uᵀ), so
-    a check of a 100,000-particle object costs a few passes over it."""
+    The sums over particles are contractions (Σ m r rᵀ, Σ m r uᵀ), so a
+    check of a 100,000-particle object costs a few passes over it; they are
+    ``einsum``'s, not BLAS's: a BLAS product leaves its threads spinning
+    for a while afterwards, on the cores the compiled kernels run on."""
     M = float(m.sum())
-    c = (m @ x) / M
-    V = (m @ v) / M
+    c = np.einsum("i,ij->j", m, x) / M
+    V = np.einsum("i,ij->j", m, v) / M
     r = x - c
     u = v - V
     mr = r * m[:, None]
-    S = mr.T @ r                      # Σ m r rᵀ
-    A = mr.T @ u                      # Σ m r uᵀ
+    S = np.einsum("ij,ik->jk", mr, r)     # Σ m r rᵀ
+    A = np.einsum("ij,ik->jk", mr, u)     # Σ m r uᵀ
     if x.shape[1] == 2:
         L = float(A[0, 1] - A[1, 0])
         I = float(S[0, 0] + S[1, 1])
@@ -96,11 +98,27 @@ def rigid_motion(m, x, v):
     else:
         L = np.array([A[1, 2] - A[2, 1], A[2, 0] - A[0, 2], A[0, 1] - A[1, 0]])
         I = np.eye(3) * float(np.trace(S)) - S
-        omega = np.linalg.solve(I, L) if np.linalg.det(I) > 0 else np.zeros(3)
+        omega = inverse3(I) @ L if det3(I) > 0 else np.zeros(3)
         wx = np.array([[0.0, -omega[2], omega[1]], [omega[2], 0.0, -omega[0]], [-omega[1], omega[0], 0.0]])
-        rel = u - r @ wx.T                # u − ω × r
+        rel = u - np.einsum("ij,kj->ik", r, wx)       # u − ω × r
     k_int = 0.5 * float(np.einsum("i,ij,ij->", m, rel, rel))
     return c, V, L, I, omega, k_int
+
+
+def det3(M):
+    """The determinant of a 3 × 3 matrix, by cofactors (LAPACK's, like BLAS's
+    products, wakes threads that then spin on the compiled kernels' cores)."""
+    (a, b, c), (d, e, f), (g, h, i) = np.asarray(M, dtype=np.float64).tolist()
+    return a * (e * i - f * h) - b * (d * i - f * g) + c * (d * h - e * g)
+
+
+def inverse3(M):
+    """The inverse of a 3 × 3 matrix of determinant > 0, by its adjugate."""
+    (a, b, c), (d, e, f), (g, h, i) = np.asarray(M, dtype=np.float64).tolist()
+    adj = np.array([[e * i - f * h, c * h - b * i, b * f - c * e],
+                    [f * g - d * i, a * i - c * g, c * d - a * f],
+                    [d * h - e * g, b * g - a * h, a * e - b * d]])
+    return adj / det3(M)
 
 
 def tolerance(obj, M, x):
@@ -136,7 +154,7 @@ class Asleep:
         self.g = gravity
         self.dim = r0.shape[1]
         if self.dim == 3:
-            self.I0_inv = np.linalg.inv(I) if np.linalg.det(I) > 0 else np.zeros((3, 3))
+            self.I0_inv = inverse3(I) if det3(I) > 0 else np.zeros((3, 3))
             self.R, self.t_R = np.eye(3), t0
 
     def arrays(self):
@@ -178,7 +196,7 @@ class Asleep:
             self.R = rotation(omega * (t - self.t_R)) @ self.R
             self.t_R = t
         omega = self.R @ (self.I0_inv @ (self.R.T @ self.L))
-        r = self.r0 @ self.R.T
+        r = np.einsum("ij,kj->ik", self.r0, self.R)          # r0 Rᵀ (not BLAS: see rigid_motion)
         return c + r, V + np.cross(omega, r)
 
 

@@ -2,8 +2,9 @@
 
     python tools/bench.py [--quick] [--scene FILE ...]
 
-For each scene and engine a fresh process builds the world, steps it to the
-first contact timing the approach intervals, then times the first contact
+For each scene and engine a fresh process builds the world, steps one
+interval (timed apart: the compiled path loads its kernels from numba's
+cache in it), steps on to the first contact timing the approach intervals, then times the first contact
 intervals (``--contact N``, the same intervals for both engines).  Then
 every particle is marked affected, as it is a few dozen intervals into a
 contact, and ``--late N`` intervals are timed where every spring is worked
@@ -63,6 +64,9 @@ def measure(path, engine, contact, late, precision="double", kernels=None, threa
     build = time.perf_counter() - t0
     m = sim.engine.measure()
     out = {"particles": m.particles, "springs": m.springs, "build": build}
+    t0 = time.perf_counter()
+    sim.step()                                  # (the compiled path loads its kernels here)
+    out["first"] = time.perf_counter() - t0
     t0, n = time.perf_counter(), 0
     while not sim.engine.measure().colliding_pairs:
         sim.step()
@@ -203,7 +207,8 @@ def main(argv=None):
     scenes = args.scene or (DEFAULT[:2] if args.quick else DEFAULT)
     contact = 5 if args.quick else args.contact
     late = 3 if args.quick else args.late
-    print("| scene | particles | springs | engine | build s | approach ms/interval | contact ms/interval (n) "
+    print("| scene | particles | springs | engine | build s (first interval) | approach ms/interval "
+          "| contact ms/interval (n) "
           "| contact spring-updates/s | all affected ms/interval | all affected spring-updates/s "
           "| linked/this: approach, contact, all affected | peak memory per particle |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
@@ -235,7 +240,7 @@ def scene_rows(args, path, contact, late):
                      + (f"{lin['late'] / r['late']:.0f}x" if "late" in lin and "late" in r else "-"))
         late_ms = f"{1000 * r['late']:.1f} ({r['late_n']})" if "late" in r else ""
         late_rate = f"{r['springs'] / r['late']:.3g}" if "late" in r else ""
-        print(f"| {name} | {r['particles']} | {r['springs']} | {label} | {r['build']:.1f} | "
+        print(f"| {name} | {r['particles']} | {r['springs']} | {label} | {r['build']:.1f} ({r['first']:.2f}) | "
               f"{1000 * r['approach']:.2f} | {1000 * r['contact']:.1f} ({r['contact_n']}) | "
               f"{r['springs'] / r['contact']:.3g} | {late_ms} | {late_rate} | {ratio} | "
               f"{r['peak_rss'] / r['particles'] / 1024:.2f} KB |", flush=True)
@@ -252,8 +257,10 @@ def long_table(args):
           "| end t | asleep at the end | energy end/start | peak memory per particle |")
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     steps = None
-    for label, kernels, threads, precision in paths(args):
-        if kernels == "compiled" and threads == 1 and len(paths(args)) > 2:
+    rows = paths(args)
+    many = any(kernels == "compiled" and (threads or 1) > 1 for _, kernels, threads, _ in rows)
+    for label, kernels, threads, precision in rows:
+        if kernels == "compiled" and threads == 1 and many:
             continue                                      # (one compiled row: every core)
         for mode in ("on", "off"):
             cmd = [sys.executable, os.path.abspath(__file__), "--long-child", str(args.long), mode, precision,

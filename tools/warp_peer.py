@@ -12,7 +12,9 @@ the peer's code, not ours), the force added to both ends with atomic adds;
 then one thread a particle kicks and drifts.  Warp's CPU backend runs a
 kernel's threads one after the other, so this is one core's brute force.
 Prints one JSON line: particles, springs, seconds a step (the best of
-three rounds of ``--steps``), spring-updates a second.  ``bench.py --warp``
+three rounds of ``--steps``), spring-updates a second.  ``--law bilinear``
+steps a law without state instead (k_extn stretched, k_comp pressed), a
+calibration of the machine against other measurements of Warp.  ``bench.py --warp``
 runs it beside our kernels.
 """
 
@@ -55,7 +57,7 @@ def lattice(path):
     return q, qd, ends[order].astype(np.int32), rest[order], kc[order], ke[order]
 
 
-def run(path, steps, dt=1e-4):
+def run(path, steps, dt=1e-4, law="hysteretic"):
     import warp as wp
     wp.config.quiet = True
     wp.init()
@@ -80,6 +82,21 @@ def run(path, steps, dt=1e-4):
         d = wp.length(x)
         t, new = hysteretic(d - rest[i], dm[i], kc[i], ke[i])
         dm[i] = new
+        f = x * (t / wp.max(d, wp.float64(1e-200)))
+        wp.atomic_add(acc, a, f)
+        wp.atomic_sub(acc, b, f)
+
+    @wp.kernel
+    def bilinear(q: wp.array(dtype=wp.vec3d), ends: wp.array2d(dtype=wp.int32), rest: wp.array(dtype=wp.float64),
+                 kc: wp.array(dtype=wp.float64), ke: wp.array(dtype=wp.float64), dm: wp.array(dtype=wp.float64),
+                 acc: wp.array(dtype=wp.vec3d)):
+        i = wp.tid()
+        a = ends[i, 0]
+        b = ends[i, 1]
+        x = q[b] - q[a]
+        d = wp.length(x)
+        delta = d - rest[i]
+        t = wp.where(delta > wp.float64(0.0), ke[i], kc[i]) * delta     # no state: k_extn stretched, k_comp pressed
         f = x * (t / wp.max(d, wp.float64(1e-200)))
         wp.atomic_add(acc, a, f)
         wp.atomic_sub(acc, b, f)
@@ -111,7 +128,8 @@ def run(path, steps, dt=1e-4):
 
     def step():
         wp.launch(drift, dim=n, inputs=[q, qd, acc, dt], device=dev)
-        wp.launch(springs, dim=s, inputs=[q, ends, rest, kc, ke, dm, acc], device=dev)
+        wp.launch(springs if law == "hysteretic" else bilinear, dim=s, inputs=[q, ends, rest, kc, ke, dm, acc],
+                  device=dev)
         wp.launch(kick, dim=n, inputs=[qd, acc, dt], device=dev)
 
     step()                                       # compiles (or loads Warp's kernel cache)
@@ -123,16 +141,19 @@ def run(path, steps, dt=1e-4):
             step()
         wp.synchronize()
         best = min(best, (time.perf_counter() - t0) / steps)
-    return {"particles": n, "springs": s, "step": best, "rate": s / best, "warp": wp.__version__}
+    return {"particles": n, "springs": s, "step": best, "rate": s / best, "warp": wp.__version__, "law": law}
 
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scene", default="input/two_spheres_60.dat")
     ap.add_argument("--steps", type=int, default=20)
+    ap.add_argument("--law", choices=["hysteretic", "bilinear"], default="hysteretic",
+                    help="hysteretic: ours, δ_m kept per spring (default); bilinear: no state (a calibration: "
+                    "the issue measured Warp's with it too)")
     args = ap.parse_args(argv)
     print(json.dumps(run(os.path.join(ROOT, args.scene) if not os.path.isabs(args.scene) else args.scene,
-                         args.steps)))
+                         args.steps, law=args.law)))
     return 0
 
 

@@ -332,7 +332,7 @@ class VectorEngine(ObjectQuestions, Engine):
             return 0.0
         ref = np.array(w.gravity_reference())
         g = self.mov_g
-        return float((self.mass_g[g] * (self.gravity @ (ref[:, None] - self.q[:, g]))).sum())
+        return float((self.mass_g[g] * np.einsum("i,ij->j", self.gravity, ref[:, None] - self.q[:, g])).sum())
 
     def measure(self):
         g = self.mov_g
