@@ -174,12 +174,12 @@ def _simulation(args, tracer):
 
 
 def _why_numpy(args, sim):
-    """Why a run took the numpy path though nobody asked (the summary line says)."""
+    """Why a run took the numpy path though nobody asked and numba is there (the summary
+    line says; a scene under ``compiled.SMALL`` particles takes it by design, unsaid)."""
     from .engines.vector import compiled
-    if args.kernels or args.precision != "double" or not compiled.AVAILABLE:
+    if (args.kernels or args.precision != "double" or not compiled.AVAILABLE
+            or sim.world.particle_count() < compiled.SMALL):
         return ""
-    if sim.world.particle_count() < compiled.SMALL:
-        return f" (under {compiled.SMALL:,} particles: --kernels compiled to force)"
     return " (numba does not import)"
 
 

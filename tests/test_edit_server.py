@@ -317,7 +317,7 @@ def same_scene(a, b):
                         out.append([float(x) if key != "face" and key != "edge" else int(x) for x in args])
         return out
     fields = lambda s: [{k: v for k, v in vars(o).items() if k not in ("shapes", "lines")} for o in s.objects]
-    globals_ = lambda s: {k: v for k, v in vars(s).items() if k not in ("objects", "lines", "path")}
+    globals_ = lambda s: {k: v for k, v in vars(s).items() if k not in ("objects", "lines", "path", "text")}
     na, nb = numbers(a), numbers(b)
     return (fields(a) == fields(b) and globals_(a) == globals_(b) and len(na) == len(nb)
             and all(np.allclose(x, y, atol=1e-9) for x, y in zip(na, nb)))

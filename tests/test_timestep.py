@@ -66,4 +66,4 @@ def test_first_t_and_doubling():
     text = text.replace("frame_time 0.1", "interval 1")
     sim = Simulation(parse(text), classic=True)
     assert sim.step() == 0.125             # from 1: s_max = 2 and 2·t < p·l = 0.5 first holds at 1/8
-    assert sim.t_next == 0.25              # the next interval starts from twice that
+    assert sim.state.t_next == 0.25              # the next interval starts from twice that

@@ -5,7 +5,7 @@ One run at a time per server.  The page's scene text is written to
 file's name), and
 
     python -m acme_classic.cli frames/edit/NAME/scene.dat -o frames/edit/NAME --force
-    python -m acme_classic.animate frames/edit/NAME --quiet --view xy|iso
+    acme-animate frames/edit/NAME --quiet --view xy|iso   (cli.animate_main in this Python)
 
 run one after the other, each in a process group of its own, so Stop
 (``SIGTERM`` to the group) ends the run and anything it started; the frames
@@ -28,6 +28,8 @@ from ..frames import list_frames
 from .edits import Refused
 
 PROGRESS_RE = re.compile(r"frame (\d+)/(\d+)")
+# acme-animate in the Python that runs the editor (no console script needed on PATH)
+ANIMATE = "import sys; from acme_classic.cli import animate_main; sys.exit(animate_main())"
 RUNS_DIR = os.path.join("frames", "edit")
 PACKAGE_PARENT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -116,7 +118,7 @@ class Runner:
             if self.info["run"] != run_id:
                 return
             self.info.update(state="animating", summary=out[-1] if out else "", done=self.info["total"])
-            self.proc = anim = self._spawn([sys.executable, "-m", "acme_classic.animate", folder, "--quiet",
+            self.proc = anim = self._spawn([sys.executable, "-c", ANIMATE, folder, "--quiet",
                                             "--view", view])
         _, err = anim.communicate()
         if self.info.get("stopping"):
