@@ -123,6 +123,8 @@ def _sim_main(argv):
     ap = sim_parser()
     args = ap.parse_args(argv)
     tracer = _check_options(ap, args)
+    if args.plan:
+        return _plan(args)
     try:
         sim = _simulation(args, tracer)
     except SceneError as exc:
@@ -164,13 +166,14 @@ def _check_options(ap, args):
     return tracer
 
 
-def _simulation(args, tracer):
+def _simulation(args, tracer, plan_only=False):
     from .simulation import Simulation
     return Simulation(parse_scene(args.scene), engine=args.engine, classic=args.classic,
                       methods={key: getattr(args, key) for key in METHODS},
                       frames=args.frames, interval=args.interval, frame_time=args.frame_time,
                       frame_data=args.frame_data, precision=args.precision, kernels=args.kernels, threads=args.threads,
-                      resume=args.output if args.resume else None, **({"observer": tracer} if tracer else {}))
+                      resume=args.output if args.resume else None, plan_only=plan_only,
+                      **({"observer": tracer} if tracer else {}))
 
 
 def _why_numpy(args, sim):
@@ -183,9 +186,36 @@ def _why_numpy(args, sim):
     return " (numba does not import)"
 
 
+def _plan(args):
+    """``--plan``: the world built, nothing run (``plan.estimate``)."""
+    from . import plan, resolution
+    try:
+        sim = _simulation(args, None, plan_only=True)
+        estimate = plan.estimate(sim)
+    except SceneError as exc:
+        sys.stderr.write(f"{exc}\n")
+        return 2
+    try:
+        for line in resolution.report(sim.scene, sim.resolution):
+            print(line)
+        for line in estimate.lines():
+            print(line)
+    except BrokenPipeError:
+        pass
+    return 0
+
+
 def _run(sim, args):
     folder = args.output
     bar = None if args.quiet else Progress("acme-sim", sim.frames)
+    if bar:
+        from . import plan, resolution
+        for line in resolution.report(sim.scene, sim.resolution):
+            _err(line)
+        try:
+            _err(plan.estimate(sim).short())
+        except Exception as exc:                     # an estimate never stops a run
+            _err(f"plan: no estimate ({exc})")
 
     def progress(done, sim):
         w = sim.state

@@ -139,6 +139,8 @@ def sim_parser():
     add("--resume", action="store_true", help="continue the run in the output folder from its last whole "
         "frame (its checkpoint): the same frames to the bit as a run never stopped; the scene file and the "
         "flags must be the run's")
+    add("--plan", action="store_true", help="run nothing: print each object's cells, spacing, particles and "
+        "springs, the memory, intervals and wall time the run will take (cells auto resolved), then exit")
     add("--quiet", action="store_true", help="no progress line on stderr")
     return ap
 

@@ -25,7 +25,8 @@ is checked later by ``model.build_world`` / ``model.check_memory`` with the
 same kind of error.
 
 Required in an object block: ``type``, ``mass``, ``youngs``, ``restitution``,
-``cells`` and the shape data.  Optional: ``velocity`` (0), ``spin`` (0),
+``cells`` (a whole number, or ``auto``: the grid from the scene's
+``accuracy``, see ``resolution``) and the shape data.  Optional: ``velocity`` (0), ``spin`` (0),
 ``color`` (255 255 255), ``dent`` (0, never), ``fracture`` (0, never),
 ``fixed`` (no), ``friction`` (0, frictionless as in the thesis).
 """
@@ -46,7 +47,7 @@ TYPE_DIM = {0: 2, 1: 3, 2: 2, 3: 3, 4: 2, 5: 3}
 
 GLOBAL_KEYWORDS = {
     "extents", "frames", "interval", "fraction", "voxels", "frame_time",
-    "gravity", "boundary", "classic", *METHODS,
+    "gravity", "boundary", "classic", "accuracy", *METHODS,
 }
 # Object attributes that are one number: (attribute on ObjectSpec, the test, what it must be).
 NUMBER_ATTRIBUTES = {
@@ -111,6 +112,7 @@ class ObjectSpec:
     strength: float = None           # fracture = strength / youngs
     toughness: float = None          # fracture from the energy per unit crack area (materials)
     cells: int = None
+    auto: bool = False               # ``cells auto``: ``resolution.resolve`` sets cells (ch. 7)
     fixed: bool = False
     friction: float = 0.0            # Coulomb's μ against other objects and walls (ch. 7's friction module)
     shapes: list = field(default_factory=list)
@@ -129,6 +131,7 @@ class Scene:
     interval: int = 1
     fraction: float = 0.5
     voxels: int = 8
+    accuracy: float = None           # ``accuracy E``: the relative error ``cells auto`` meets (resolution)
     frame_time: float = None
     gravity: tuple = None
     boundary: str = "open"
@@ -255,6 +258,13 @@ def _global_directive(rd, scene, key, args, line):
         if value < 1:
             rd.fail(line, f"{key} must be at least 1, got {value}")
         setattr(scene, key, value)
+    elif key == "accuracy":
+        if len(args) != 1:
+            rd.fail(line, "accuracy needs one number (a relative error, e.g. 0.05)")
+        value = rd.number(args[0], line, "accuracy")
+        if not 0 < value < 1:
+            rd.fail(line, f"accuracy must be in (0, 1) (a relative error, e.g. 0.05), got {args[0]}")
+        scene.accuracy = value
     elif key == "fraction":
         if len(args) != 1:
             rd.fail(line, "fraction needs one number")
@@ -323,7 +333,10 @@ def _object_attribute(rd, scene, obj, key, args, line):
         setattr(obj, name, value)
     elif key == "cells":
         if len(args) != 1:
-            rd.fail(line, "cells needs one whole number")
+            rd.fail(line, "cells needs one whole number, or auto")
+        if args[0].lower() == "auto":
+            obj.auto, obj.cells = True, None
+            return
         value = rd.integer(args[0], line, "cells")
         if value < 2:
             rd.fail(line, f"cells must be at least 2, got {value}")
@@ -344,7 +357,7 @@ def _validate(rd, scene):
         rd.fail(scene.last_line, "the scene has no objects (add an 'object NAME ... end' block)")
     for obj in scene.objects:
         for attr in ("type", "mass", "youngs", "restitution", "cells"):
-            if getattr(obj, attr) is None:
+            if getattr(obj, attr) is None and not (attr == "cells" and obj.auto):
                 rd.fail(obj.line, f"object '{obj.name}' is missing '{attr}'")
         for group in EXCLUSIVE:
             given = sorted((obj.lines[k], k) for k in group if k in obj.lines)

@@ -33,6 +33,7 @@ from .engines.vector import compiled
 from .errors import UnstableError
 from .frames import csv_line, frame_name, pieces_writer, stats_writer, write_frame
 from .model import build_world, check_memory
+from .resolution import resolve
 from .observer import NULL
 
 # Kept for callers that read them here.
@@ -45,7 +46,7 @@ class Simulation:
 
     def __init__(self, scene, engine="numpy", classic=False, methods=None,
                  frames=None, interval=None, frame_time=None, observer=NULL, warn=None, frame_data="positions",
-                 precision="double", resume=None, kernels=None, threads=None):
+                 precision="double", resume=None, kernels=None, threads=None, plan_only=False):
         self.scene = scene
         self.methods = scene.methods(classic, methods)
         self.frames = frames if frames is not None else scene.frames
@@ -58,11 +59,14 @@ class Simulation:
         self.engine_name, self.precision, self.frame_data = engine, precision, frame_data
         self.full_frames = frame_data == "full"
         self.warn = warn
-        cls = engine_class(engine)
+        self.engine_class = cls = engine_class(engine)
+        self.resolution = resolve(scene, self.methods["cutter"]) if any(o.auto for o in scene.objects) else []
         check_memory(scene, cls.BYTES_PER_PARTICLE, engine)
         self.world = build_world(scene, self.methods)
         self.kernels = (compiled.choose(kernels, precision, self.world.particle_count()) if engine == "numpy"
                         else "python")
+        if plan_only:                            # acme-sim --plan: the world, no engine (plan.estimate)
+            return
         record = self._checkpoint(resume) if resume else None
         observer.built(self.world)
         self.engine = make_engine(engine, self.world, observer, precision, record and record[1:], self.kernels

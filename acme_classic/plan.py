@@ -1,0 +1,229 @@
+"""``acme-sim SCENE --plan``: what a run will cost before it starts (thesis
+ch. 7: "the most immediate drawback is the amount of time").
+
+Nothing is stepped.  The world is built (ch. 2: ``model.build_world``, the
+grids, no particle nodes), so the particle and spring counts are the run's
+own.  Then:
+
+* **memory**: ``BASE_BYTES`` (Python, numpy and this package loaded; more
+  with numba) plus the engine's measured ``BYTES_PER_PARTICLE``;
+* **intervals** (ch. 4): in ``interval K`` mode exactly (N − 1)·K.  In
+  ``frame_time T`` mode the timeline is foreseen: until the first contact
+  (the nearest pair's gap over its closing speed, gravity included) the
+  halving rule (4.5) sets t, never more than T; from then on the stable cap
+  SAFETY·2/ω_max, ω² = 2·Σk·n/M of the stiffest object (the bumper springs
+  of a contact stay under it: ``CONTACT_STIFFENING`` 1, measured);
+* **wall time**: intervals × the cost of one, ``OVERHEAD`` + ``COST`` per
+  particle, for each engine and path, measured by ``tools/bench.py`` on this
+  project's machine (2 cores), a first-interval cost besides.  Dents,
+  fracture and friction cost more than the model knows (``tools/plan_check.py``
+  shows by how much on the shipped scenes).
+
+``estimate(sim_args)`` returns a ``Plan``; ``Plan.lines()`` what ``--plan``
+prints; ``Plan.short()`` the first progress line's summary.
+"""
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from . import timestep
+from .classes import UNDEFINED
+from .model import _fmt_bytes, _memory_bytes
+from .objects import order_of
+
+BASE_BYTES = {"python": 36e6, "numpy": 36e6, "compiled": 160e6}   # VmHWM of small runs
+CONTACT_STIFFENING = 1.0        # the bumpers stay under the internal springs' Gershgorin bound (measured)
+# Seconds per particle per interval and per interval, on this project's 2-core machine (tools/bench.py:
+# Figure 7 and the 20- and 60-cell sphere pairs in contact; tools/plan_check.py compares).
+COST = {"python": 2.8e-5, "numpy": 2.0e-7, "compiled": 9.0e-8}
+OVERHEAD = {"python": 1.0e-3, "numpy": 1.8e-3, "compiled": 1.5e-3}
+FIRST_INTERVAL = {"python": 0.3, "numpy": 0.3, "compiled": 1.5}    # building; loading the compiled kernels
+HOUR = 3600.0
+
+
+@dataclass
+class ObjectPlan:
+    name: str
+    cells: int
+    spacing: float
+    particles: int
+    springs: int
+    chosen: str = ""
+
+
+@dataclass
+class Plan:
+    objects: list
+    particles: int
+    springs: int
+    memory: float
+    memory_limit: float
+    intervals: int
+    exact_intervals: bool
+    wall: float
+    path: str
+    timeline: str
+    warnings: list = field(default_factory=list)
+
+    def short(self):
+        return (f"plan: {self.particles:,} particles, {self.springs:,} springs, "
+                f"{'' if self.exact_intervals else '~'}{self.intervals:,} intervals, ~{_wall(self.wall)}, "
+                f"~{_fmt_bytes(self.memory)}")
+
+    def lines(self):
+        out = [f"{'object':<16} {'cells':>6} {'spacing':>10} {'particles':>11} {'springs':>11}"]
+        for o in self.objects:
+            out.append(f"{o.name:<16} {o.cells:>6} {o.spacing:>10.4g} {o.particles:>11,} {o.springs:>11,}"
+                       + (f"   {o.chosen}" if o.chosen else ""))
+        out.append(f"{'total':<16} {'':>6} {'':>10} {self.particles:>11,} {self.springs:>11,}")
+        out.append(f"memory    ~{_fmt_bytes(self.memory)} (this machine: {_fmt_bytes(self.memory_limit)})")
+        out.append(f"intervals {'' if self.exact_intervals else '~'}{self.intervals:,}  ({self.timeline})")
+        out.append(f"wall time ~{_wall(self.wall)} on the {self.path} path")
+        out += [f"warning: {w}" for w in self.warnings]
+        return out
+
+
+def _wall(seconds):
+    if seconds < 60:
+        return f"{seconds:.2g} s"
+    if seconds < HOUR:
+        return f"{seconds / 60:.2g} min"
+    return f"{seconds / HOUR:.3g} h"
+
+
+def lattice_springs(occupied, dirs):
+    """Springs between occupied neighbours (each counted once: the directions
+    with a positive flat shift), what ``define_particles`` creates."""
+    shape = occupied.shape
+    strides = [int(np.prod(shape[a + 1:])) for a in range(len(shape))]
+    pad = np.pad(occupied, 1)
+    total = 0
+    for off in dirs:
+        if sum(o * s for o, s in zip(off, strides)) <= 0:
+            continue
+        neighbour = pad[tuple(slice(1 + o, n + 1 + o) for o, n in zip(off, shape))]
+        total += int((occupied & neighbour).sum())
+    return total
+
+
+def _pow2_fraction(period, t):
+    """The t the doubling and halving settle on: period/2^k ≤ t."""
+    if t >= period:
+        return period
+    return period / 2.0 ** math.ceil(math.log2(period / t) - 1e-12)
+
+
+def _first_contact(world):
+    """The time until the first pair of objects that can touch closes its gap
+    (their boxes' separation less d_t), at the start velocities and gravity."""
+    objs = list(world.objects)
+    g = np.array(world.gravity, dtype=float)
+    best = math.inf
+    boxes = []
+    for o in objs:
+        pos = o.grid.nodes(o.grid.cell != UNDEFINED)[1]
+        boxes.append((pos.min(0), pos.max(0), np.array(o.spec.velocity, dtype=float), o.fixed))
+    for o, (lo, hi, v, fixed) in zip(objs, boxes):
+        if fixed:
+            continue
+        if any(o.spec.spin):
+            return 0.0                       # a spinning object's springs act from the start
+        if world.scene.boundary != "open":   # the walls: the box's gap to the extents along v and g
+            for axis in range(len(lo)):
+                for gap, sign in ((lo[axis] - world.lo[axis], -1.0), (world.hi[axis] - hi[axis], 1.0)):
+                    closing, accel, sep = sign * v[axis], sign * g[axis], gap - world.d_t
+                    if sep <= 0:
+                        return 0.0
+                    if accel > 0:
+                        best = min(best, (-closing + math.sqrt(max(closing ** 2 + 2 * accel * sep, 0.0))) / accel)
+                    elif closing > 0:
+                        best = min(best, sep / closing)
+    for i in range(len(objs)):
+        for j in range(i + 1, len(objs)):
+            (lo_a, hi_a, va, fa), (lo_b, hi_b, vb, fb) = boxes[i], boxes[j]
+            if fa and fb:
+                continue
+            gap = np.maximum(lo_b - hi_a, lo_a - hi_b)
+            axis = int(np.argmax(gap))
+            sep = float(gap[axis]) - world.d_t
+            if sep <= 0:
+                return 0.0
+            side = 1.0 if lo_b[axis] - hi_a[axis] >= lo_a[axis] - hi_b[axis] else -1.0
+            closing = side * float(va[axis] - vb[axis])
+            accel = side * float((0 if fa else g[axis]) - (0 if fb else g[axis]))
+            if accel > 0:
+                t = (-closing + math.sqrt(max(closing * closing + 2 * accel * sep, 0.0))) / accel
+            elif closing > 0:
+                t = sep / closing
+            else:
+                continue
+            best = min(best, t)
+    return best
+
+
+def _intervals(sim):
+    world, frames = sim.world, sim.frames
+    if not sim.frame_time:
+        return (frames - 1) * sim.interval, True, f"interval {sim.interval}: (frames - 1) x {sim.interval}"
+    period = sim.frame_time
+    total = (frames - 1) * period
+    movable = [o for o in world.objects if not o.fixed]
+    if not movable or total <= 0:
+        return 0, False, "nothing moves"
+    omega2 = max(timestep.omega2_bound(o.k_sum_max, o.n_particles, o.mass) for o in movable)
+    cap = timestep.stability_cap(CONTACT_STIFFENING * omega2)
+    velocities = [o.spec.velocity for o in world.objects]
+    s_max = timestep.velocity_spread(velocities)
+    d_min = min(o.spacing for o in world.objects)
+    rule = world.fraction * d_min / s_max if s_max > 0 else math.inf
+    t_free = _pow2_fraction(period, rule)
+    t_contact = min(cap, rule, period)
+    t_c = min(_first_contact(world), total)
+    if not sim.methods.get("timestep") == "stable":
+        t_contact = t_free
+    g = math.sqrt(sum(x * x for x in world.gravity))
+    if g and math.isfinite(t_c):
+        # (4.5) with s_max growing under gravity: as many intervals as p·d_min fits in the fall,
+        # each t a power-of-two fraction (√2 smaller than the rule's on average).
+        fall = s_max * t_c + 0.5 * g * t_c * t_c
+        free = max(t_c / t_free, math.sqrt(2.0) * fall / (world.fraction * d_min))
+    else:
+        free = t_c / t_free
+    n = free + (total - t_c) / t_contact
+    why = (f"{t_c:.3g} s to the first contact at t = {t_free:.3g}, then {total - t_c:.3g} s at the "
+           f"stable cap's t = {t_contact:.3g}" if t_c < total else f"no contact foreseen; t = {t_free:.3g}")
+    return int(round(n)), False, why
+
+
+def estimate(sim):
+    """The plan of a ``Simulation`` built without its engine stepping."""
+    world = sim.world
+    chosen = {c.name: c for c in getattr(sim, "resolution", [])}
+    objs = []
+    for o in world.objects:
+        occupied = o.grid.cell != UNDEFINED
+        c = chosen.get(o.name)
+        objs.append(ObjectPlan(o.name, o.spec.cells, o.spacing, o.n_particles, lattice_springs(occupied, o.directions),
+                               f"cells auto: {c.rule}" if c and c.auto else ""))
+    path = sim.kernels if sim.engine_name == "numpy" else "python"
+    bpp = sim.engine_class.BYTES_PER_PARTICLE
+    particles = sum(o.particles for o in objs)
+    memory = BASE_BYTES[path] + bpp * particles
+    intervals, exact, why = _intervals(sim)
+    wall = FIRST_INTERVAL[path] + intervals * (OVERHEAD[path] + particles * COST[path])
+    limit = _memory_bytes()
+    warnings = []
+    if memory > 0.8 * limit:
+        warnings.append(f"the run needs ~{_fmt_bytes(memory)}, more than 80% of this machine's {_fmt_bytes(limit)}")
+    if wall > HOUR:
+        warnings.append(f"the run will take ~{_wall(wall)}")
+    for c in chosen.values():
+        if c.warning:
+            warnings.append(f"'{c.name}': {c.warning}")
+    return Plan(objs, particles, sum(o.springs for o in objs), memory, limit, intervals, exact, wall, path, why,
+                warnings)
+
+
+__all__ = ["estimate", "Plan", "lattice_springs", "order_of"]

@@ -1,0 +1,261 @@
+"""The grid from the accuracy asked for (thesis ch. 7: "The user should also
+be relieved of supplying the grid size for an object"): ``cells auto``.
+
+For each object with ``cells auto`` the smallest rung of ``LADDER`` that
+meets the scene's ``accuracy E`` (a relative error, ``DEFAULT_ACCURACY``
+unless the scene says) under every rule below is chosen; ``cells N`` keeps
+its N.  The rules, in the order they are tried:
+
+1. **geometry**: the area (2D) or volume (3D) the particles stand for,
+   n·l^dim, within E of the shape's own (``area_or_volume`` of its shape
+   module; for a spline or a mesh, or several shapes, the particles' measure
+   on the finest rung under ``REFERENCE_NODES`` nodes);
+2. **thickness**: at most ``EDGE_FRACTION`` (2/3) of the particles
+   peripheral.  A long part r rows thick is 2/r edge: a rod three rows wide is
+   all edge but one row (2/3, and its ends push it over), so this asks for 4
+   rows across the thinnest part;
+3. **impacts**: for the relative speed the object can meet another with (the
+   start velocities, gravity's fall across the extents, a wall's mirror), the
+   impact error the study measured at that fraction of the lattice's wave
+   speed c = l·√(Y·l/m) within E.  The data (``data/resolution.json``, from
+   ``tools/resolution_fit.py``): 2D, two rods' contact time; 3D, two spheres'
+   restitution; each against its finest grid, at 1-20% of c.  A rung's error
+   is the largest measured at it or at any finer rung (an error that falls
+   unevenly is not trusted until it stays down); between two speeds the larger
+   of the two rows; beyond the finest rung the fitted law C·cells^−p;
+4. **consistency**: objects that can touch get spacings within
+   ``SPACING_RATIO`` of each other (d_t is the largest spacing, so one coarse
+   object makes every contact coarse): a ``cells auto`` object is refined
+   until it is; a ``cells N`` object that breaks it is warned of.
+
+``resolve(scene, cutter)`` sets each auto object's ``spec.cells`` and returns
+one ``Choice`` per object: what was chosen and the rule that set it.
+"""
+
+import dataclasses
+import json
+import math
+import os
+from functools import lru_cache
+
+import numpy as np
+
+from . import creation
+from .classes import PERIPHERAL, UNDEFINED
+from .shapes import MODULES
+
+DEFAULT_ACCURACY = 0.05
+SPACING_RATIO = 2.0
+EDGE_FRACTION = 2.0 / 3.0
+LADDER = {2: (8, 10, 12, 16, 20, 24, 32, 40, 48, 64, 80, 96, 128, 160, 192, 256, 320, 384, 512),
+          3: (4, 5, 6, 8, 10, 12, 16, 20, 24, 32, 40, 48, 64, 80, 96, 128, 160, 192, 256)}
+REFERENCE_NODES = 2.0e6          # the finest grid a shape without an exact measure is measured on
+MAX_NODES = 4.0e7                # rungs with larger grids are not tried
+DATA = os.path.join(os.path.dirname(os.path.abspath(__file__)), "data", "resolution.json")
+MEASURES = {2: "contact time", 3: "restitution"}
+
+
+@dataclasses.dataclass
+class Choice:
+    """One object's grid: ``cells``, its spacing, and why (``rule``, ``why``)."""
+
+    name: str
+    cells: int
+    spacing: float
+    auto: bool
+    rule: str = "given"              # geometry | thickness | impacts | consistency | coarsest | given
+    why: str = ""
+    checks: dict = dataclasses.field(default_factory=dict)   # rule -> the measured or predicted error
+    warning: str = ""
+
+    def line(self, accuracy):
+        head = (f"'{self.name}' cells {self.cells} (l = {self.spacing:.4g})" if not self.auto else
+                f"'{self.name}' cells auto -> {self.cells} (l = {self.spacing:.4g}), set by {self.rule}: {self.why}")
+        return head + (f"; warning: {self.warning}" if self.warning else "")
+
+
+@lru_cache(maxsize=1)
+def load_data(path=DATA):
+    with open(path, encoding="utf-8") as handle:
+        return json.load(handle)
+
+
+# -- the impact rule: the study's errors -------------------------------------------------
+def _envelope(rungs, errors, cells):
+    """The largest error measured at ``cells`` or any finer rung (inf below the first)."""
+    if cells < rungs[0]:
+        return math.inf
+    return max(e for n, e in zip(rungs, errors) if n >= cells) if cells <= rungs[-1] else None
+
+
+def impact_error(dim, cells, fraction, data=None):
+    """The impact error predicted at ``cells`` and ``fraction`` of c: (error, how)."""
+    data = data or load_data()
+    table = data[str(dim)]
+    fractions, rungs = data["fractions"], table["rungs"]
+    below = [i for i, f in enumerate(fractions) if f <= fraction] or [0]
+    above = [i for i, f in enumerate(fractions) if f >= fraction] or [len(fractions) - 1]
+    rows = sorted({below[-1], above[0]})
+    out, how = 0.0, "measured"
+    for i in rows:
+        err = _envelope(rungs, table["errors"][i], cells)
+        if err is None:
+            c, p = table["laws"][i]
+            err, how = c * cells ** -p, f"law {c:.3g}·cells^-{p:.2f}"
+        out = max(out, err)
+    return out, how
+
+
+def impact_speed(scene, spec):
+    """The largest relative speed ``spec`` can meet another object (or a wall) with:
+    start speeds, plus the fall across the extents under gravity."""
+    g = math.sqrt(sum(x * x for x in scene.gravity)) if scene.gravity else 0.0
+
+    def speed(s):
+        v = math.sqrt(sum(x * x for x in s.velocity))
+        if g and not s.fixed:
+            axis = max(range(scene.dim), key=lambda a: abs(scene.gravity[a]))
+            v = math.sqrt(v * v + 2.0 * g * (scene.hi[axis] - scene.lo[axis]))
+        return 0.0 if s.fixed else v
+
+    own = speed(spec)
+    others = [speed(o) for o in scene.objects if o is not spec and not (o.fixed and spec.fixed)]
+    best = max((own + v for v in others), default=0.0)
+    if scene.boundary != "open":
+        best = max(best, 2.0 * own)
+    return best
+
+
+# -- the geometry rules ------------------------------------------------------------------
+def _with_cells(spec, cells):
+    return dataclasses.replace(spec, cells=cells)
+
+
+def nodes_at(spec, cells, cutter):
+    counts, _, _ = creation.grid_shape(_with_cells(spec, cells), cutter)
+    return float(np.prod(counts, dtype=np.float64))
+
+
+def lattice(spec, cells, cutter):
+    """(particles, peripheral particles, spacing) of ``spec``'s grid at ``cells``."""
+    grid = creation.make_grid(_with_cells(spec, cells), cutter)
+    filled = grid.cell != UNDEFINED
+    return int(filled.sum()), int((grid.cell == PERIPHERAL).sum()), grid.spacing
+
+
+def exact_measure(spec, dim, cutter):
+    """The shape's own area or volume, or the particles' on the finest affordable rung."""
+    module = MODULES[spec.type]
+    if len(spec.shapes) == 1 and hasattr(module, "area_or_volume"):
+        return module.area_or_volume(spec.shapes[0], dim), "exact"
+    fine = max((n for n in LADDER[dim] if nodes_at(spec, n, cutter) <= REFERENCE_NODES), default=LADDER[dim][0])
+    n, _, l = lattice(spec, fine, cutter)
+    return n * l ** dim, f"the {fine}-cell grid's"
+
+
+def wave_speed(spec, particles, spacing):
+    """c = l·√(k/m), k = Y·l, m = M/n (objects.ObjectNode.wave_speed before the object exists)."""
+    return spacing * math.sqrt(spec.youngs * spacing * particles / spec.mass)
+
+
+# -- choosing ----------------------------------------------------------------------------
+def _rules(scene, spec, cells, cutter, accuracy, reference, speed, data):
+    """Every rule at ``cells``: {rule: (error or measure, passes, text)}."""
+    dim = scene.dim
+    n, edge, l = lattice(spec, cells, cutter)
+    out = {}
+    measure = n * l ** dim
+    err = abs(measure / reference[0] - 1.0)
+    out["geometry"] = (err, err <= accuracy, f"{'area' if dim == 2 else 'volume'} within {err:.1%} of "
+                                            f"{reference[1]} {'area' if dim == 2 else 'volume'}")
+    frac = edge / max(n, 1)
+    out["thickness"] = (frac, frac <= EDGE_FRACTION, f"{frac:.0%} of {n} particles peripheral "
+                                                   f"(at most 2/3: 4 rows across)")
+    if speed > 0:
+        fraction = speed / wave_speed(spec, n, l)
+        err, how = impact_error(dim, cells, fraction, data)
+        out["impacts"] = (err, err <= accuracy, f"{MEASURES[dim]} within {err:.1%} at {fraction:.1%} of c "
+                                                f"({how}; {dim}D study)")
+    return out
+
+
+def resolve(scene, cutter="exact", data=None):
+    """Set every ``cells auto`` object's cells; a ``Choice`` per object."""
+    accuracy = scene.accuracy if scene.accuracy is not None else DEFAULT_ACCURACY
+    choices = []
+    ladder = LADDER[scene.dim]
+    for spec in scene.objects:
+        extent = max(h - l for l, h in zip(*creation.object_bounds(spec, cutter)))
+        if not spec.auto:
+            choices.append(Choice(spec.name, spec.cells, extent / spec.cells, False))
+            continue
+        reference = exact_measure(spec, scene.dim, cutter)
+        speed = impact_speed(scene, spec)
+        chosen, last, failed = None, None, None
+        for cells in ladder:
+            if nodes_at(spec, cells, cutter) > MAX_NODES:
+                break
+            rules = _rules(scene, spec, cells, cutter, accuracy, reference, speed, data)
+            bad = [k for k, (_, ok, _) in rules.items() if not ok]
+            if not bad:
+                chosen = cells
+                break
+            last, failed = cells, (bad, rules)
+        if chosen is None:
+            chosen = last or ladder[0]
+            rules = failed[1] if failed else {}
+            warning = (f"no rung up to {chosen} cells meets accuracy {accuracy:g} "
+                       f"({'; '.join(rules[k][2] for k in failed[0])})" if failed else "")
+            choices.append(Choice(spec.name, chosen, extent / chosen, True, "coarsest", "the finest rung tried",
+                                  {k: v[0] for k, v in rules.items()}, warning))
+        else:
+            rule = failed[0][0] if failed else "coarsest"
+            why = "; ".join(text for _, _, text in rules.values())
+            if failed:
+                why += f"; at {last} cells: " + "; ".join(failed[1][k][2] for k in failed[0])
+            choices.append(Choice(spec.name, chosen, extent / chosen, True, rule, why,
+                                  {k: v[0] for k, v in rules.items()}))
+        spec.cells = chosen
+    _consistency(scene, choices, cutter)
+    return choices
+
+
+def can_touch(a, b):
+    return not (a.fixed and b.fixed)
+
+
+def _consistency(scene, choices, cutter):
+    """Refine auto objects until spacings of objects that can touch are within SPACING_RATIO."""
+    specs = scene.objects
+    ladder = LADDER[scene.dim]
+    changed = True
+    while changed:
+        changed = False
+        for i, (spec, ch) in enumerate(zip(specs, choices)):
+            near = [(c.spacing, c.name) for j, (s, c) in enumerate(zip(specs, choices))
+                    if j != i and can_touch(spec, s)]
+            if not near:
+                continue
+            finest, other = min(near)
+            if ch.spacing <= SPACING_RATIO * finest * (1 + 1e-9):
+                continue
+            if not ch.auto:
+                ch.warning = (f"its spacing is {ch.spacing / finest:.2g}x '{other}''s (more than "
+                              f"{SPACING_RATIO:g}x: every contact is as coarse as d_t = the largest spacing); "
+                              f"give it cells auto or more cells")
+                continue
+            extent = ch.spacing * ch.cells
+            finer = [n for n in ladder if extent / n <= SPACING_RATIO * finest * (1 + 1e-9)]
+            cells = finer[0] if finer else ladder[-1]
+            ch.cells, ch.spacing, ch.rule = cells, extent / cells, "consistency"
+            ch.why = (f"spacing within {SPACING_RATIO:g}x of '{other}''s l = {finest:.4g} "
+                      f"(objects that can touch); its own rules asked for less")
+            spec.cells = cells
+            changed = True
+
+
+def report(scene, choices):
+    """The lines a run prints: one per object with cells auto (and every warning)."""
+    accuracy = scene.accuracy if scene.accuracy is not None else DEFAULT_ACCURACY
+    return [f"cells auto (accuracy {accuracy:g}): " + c.line(accuracy) if c.auto else c.line(accuracy)
+            for c in choices if c.auto or c.warning]

@@ -1,0 +1,153 @@
+"""``cells auto`` (resolution.py, thesis ch. 7) and ``acme-sim --plan`` (plan.py).
+
+The impact scenes are the ones the data was measured on (tools/resolution_fit.py),
+run here again: the chosen grid meets the accuracy against the converged
+reference, the rung one coarser breaks the rule that set the choice."""
+
+import math
+import os
+import re
+import subprocess
+import sys
+
+import pytest
+
+from acme_classic import plan, resolution
+from acme_classic.scene import SceneError, parse_scene, parse_scene_text
+from acme_classic.simulation import Simulation
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+sys.path.insert(0, os.path.join(ROOT, "tools"))
+import resolution_fit as fit  # noqa: E402
+
+DATA = resolution.load_data()
+
+
+def _coarser(dim, cells):
+    ladder = resolution.LADDER[dim]
+    return ladder[ladder.index(cells) - 1]
+
+
+def _geometry_error(spec, cells, dim):
+    n, _, l = resolution.lattice(spec, cells, "exact")
+    exact = resolution.exact_measure(spec, dim, "exact")[0]
+    return abs(n * l ** dim / exact - 1)
+
+
+@pytest.mark.parametrize("accuracy", [0.05, 0.1])
+def test_rods_at_5_percent_of_c_meet_the_accuracy_and_one_rung_coarser_does_not(accuracy):
+    speed = 0.5 * 0.05 * fit.wave_speed(fit.rods_text(20, 1.0))
+    scene = parse_scene_text(fit.rods_text("auto", speed, accuracy=accuracy), "<rods>")
+    choice = resolution.resolve(scene)[0]
+    cells, coarser = choice.cells, _coarser(2, choice.cells)
+    # The chosen grid: the area within E and the contact time within E of the converged one.
+    reference = 1.0 + fit.contact_time(fit.at_fraction(fit.rods_text, 128, 0.05))
+    measured = 1.0 + fit.contact_time(fit.at_fraction(fit.rods_text, cells, 0.05))
+    assert abs(measured / reference - 1) <= accuracy
+    assert _geometry_error(scene.objects[0], cells, 2) <= accuracy
+    # One rung coarser: the rule that set the choice fails, as measured.
+    if choice.rule == "geometry":
+        assert _geometry_error(scene.objects[0], coarser, 2) > accuracy
+    else:
+        assert choice.rule == "impacts", choice
+        coarse = 1.0 + fit.contact_time(fit.at_fraction(fit.rods_text, coarser, 0.05))
+        assert abs(coarse / reference - 1) > accuracy
+
+
+@pytest.mark.parametrize("accuracy", [0.05, 0.1])
+def test_spheres_at_5_percent_of_c_meet_the_accuracy_and_one_rung_coarser_does_not(accuracy):
+    speed = 0.5 * 0.05 * fit.wave_speed(fit.spheres_text(8, 1.0))
+    scene = parse_scene_text(fit.spheres_text("auto", speed, accuracy=accuracy), "<spheres>")
+    choice = resolution.resolve(scene)[0]
+    cells, coarser = choice.cells, _coarser(3, choice.cells)
+    reference = DATA["3"]["reference"][DATA["fractions"].index(0.05)]       # restitution on 32 cells
+    e = fit.restitution(fit.at_fraction(fit.spheres_text, cells, 0.05))
+    assert abs(e / reference - 1) <= accuracy
+    assert _geometry_error(scene.objects[0], cells, 3) <= accuracy
+    # At 5% of c the restitution is within 5.3% from 4 cells on: the volume sets the grid.
+    assert choice.rule == "geometry"
+    assert _geometry_error(scene.objects[0], coarser, 3) > accuracy
+
+
+def test_a_thin_plate_and_a_fat_ball_get_spacings_within_the_ratio():
+    text = fit._objects_text(2, (0, 0, 60, 40), [
+        ("plate", [("type", "polygon"), ("mass", 1), ("youngs", 100), ("restitution", 0.8), ("cells", "auto"),
+                   ("fixed", "yes"), ("vertex", "5 10"), ("vertex", "55 10"), ("vertex", "55 10.5"),
+                   ("vertex", "5 10.5")]),
+        ("ball", [("type", "circle"), ("mass", 1), ("youngs", 100), ("restitution", 0.8), ("cells", "auto"),
+                  ("velocity", "0 -0.1"), ("center", "30 25"), ("radius", 10)])])
+    scene = parse_scene_text(text, "<plate and ball>")
+    plate, ball = resolution.resolve(scene)
+    assert math.ceil(0.5 / plate.spacing - 1e-9) >= 4               # 4 rows across the plate's 0.5
+    assert ball.spacing <= resolution.SPACING_RATIO * plate.spacing * (1 + 1e-9)
+    assert ball.rule == "consistency"
+    # Without the plate the ball alone would be far coarser: the ratio is what refined it.
+    alone = parse_scene_text(text[:text.index("object plate")] + text[text.index("object ball"):], "<ball>")
+    assert resolution.resolve(alone)[0].spacing > 2 * ball.spacing
+
+
+def test_cells_auto_and_accuracy_in_the_scene_file():
+    good = fit.rods_text("auto", 1.0, accuracy=0.1)
+    assert parse_scene_text(good).objects[0].auto
+    with pytest.raises(SceneError, match=r"accuracy must be in \(0, 1\)"):
+        parse_scene_text(good.replace("accuracy 0.1", "accuracy 2"))
+    with pytest.raises(SceneError, match="cells needs one whole number, or auto"):
+        parse_scene_text(good.replace("cells auto", "cells auto 3", 1))
+
+
+def _run(path, tmp_path, *extra):
+    out = tmp_path / "out"
+    code = ("import sys; from acme_classic.cli import sim_main; rc = sim_main(sys.argv[1:]); "
+            "sys.stdout.flush(); sys.stderr.write('MAXRSS %s\\n' % [l.split()[1] for l in open('/proc/self/status') "
+            "if l.startswith('VmHWM')][0]); sys.exit(rc)")
+    done = subprocess.run([sys.executable, "-c", code, path, "-o", str(out), "--force", *extra],
+                          capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    return done
+
+
+FRACTURE_3D = fit._objects_text(3, (0, 0, 0, 40, 20, 20), [
+    (name, [("type", "sphere"), ("center", c), ("radius", 5), ("velocity", v), ("mass", 1), ("youngs", 400),
+            ("restitution", 0.8), ("fracture", 0.04), ("cells", 10)])
+    for name, c, v in (("a", "12 10 10", "6 0 0"), ("b", "26 10 10", "-6 0 0"))]).replace(
+    "sleep off", "frames 21\nframe_time 0.04")
+
+
+@pytest.mark.parametrize("name", ["figure7_circles.dat", "two_spheres_20.dat", "fracture_3d"])
+def test_the_plan_counts_the_run_and_foresees_its_intervals_and_memory(name, tmp_path):
+    if name == "fracture_3d":
+        path = tmp_path / "fracture_3d.dat"
+        path.write_text(FRACTURE_3D)
+        path = str(path)
+    else:
+        path = os.path.join(ROOT, "input", name)
+    sim = Simulation(parse_scene(path), plan_only=True)
+    est = plan.estimate(sim)
+    real = Simulation(parse_scene(path))
+    m = real.engine.measure()
+    assert (est.particles, est.springs) == (m.particles, m.springs)
+    assert [o.particles for o in est.objects] == [o.n_particles for o in real.world.objects]
+    done = _run(path, tmp_path, "--quiet")
+    steps = int(re.search(r"(\d+) steps", done.stdout).group(1))
+    peak = int(re.search(r"MAXRSS (\d+)", done.stderr).group(1)) * 1024
+    assert abs(est.intervals / steps - 1) <= 0.2, (est.intervals, steps, est.timeline)
+    assert abs(est.memory / peak - 1) <= 0.25, (est.memory, peak)
+
+
+def test_plan_prints_and_runs_nothing(tmp_path):
+    out = tmp_path / "nothing"
+    done = subprocess.run([sys.executable, "-m", "acme_classic.cli", os.path.join(ROOT, "input", "auto_cells.dat"),
+                           "--plan", "-o", str(out)], capture_output=True, text=True, cwd=ROOT)
+    assert done.returncode == 0, done.stderr
+    assert "'ball' cells auto -> " in done.stdout and "set by" in done.stdout
+    assert re.search(r"^total\s+[\d,]+\s+[\d,]+$", done.stdout, re.M)
+    assert "intervals ~" in done.stdout and "wall time ~" in done.stdout and "memory" in done.stdout
+    assert not out.exists()
+
+
+def test_the_run_prints_its_choices_and_plan_first(tmp_path):
+    done = _run(os.path.join(ROOT, "input", "auto_cells.dat"), tmp_path, "--frames", "2")
+    lines = [l for l in done.stderr.splitlines() if l.startswith("acme-sim:")]
+    assert lines[0].startswith("acme-sim: cells auto (accuracy 0.05): 'ball' cells auto -> ")
+    assert any(l.startswith("acme-sim: plan: ") for l in lines[:3])
+    assert math.isfinite(float(re.search(r"(\d+) frames", done.stdout).group(1)))

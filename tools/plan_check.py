@@ -1,0 +1,81 @@
+"""``acme-sim --plan`` against the real run, side by side.
+
+    python tools/plan_check.py                       # the shipped scenes that run in under a minute
+    python tools/plan_check.py input/two_spheres_60.dat --markdown
+
+Each scene is planned (``plan.estimate``) and then run in a child process
+(``acme-sim -o TMP --quiet``), whose peak resident memory (VmHWM: ``ru_maxrss`` would count the parent it was forked from),
+interval count (the summary line's steps) and wall time are measured.
+"""
+
+import argparse
+import os
+import re
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+ROOT = os.path.dirname(HERE)
+sys.path.insert(0, ROOT)
+
+from acme_classic import plan                            # noqa: E402
+from acme_classic.scene import parse_scene               # noqa: E402
+from acme_classic.simulation import Simulation           # noqa: E402
+
+SCENES = ["figure7_circles", "two_spheres_20", "shatter", "ball_drop", "polygons", "nurbs_blob",
+          "brittle_plate", "tin_stretch", "auto_cells"]
+
+
+def measure(path, extra=()):
+    """(intervals, peak bytes, wall seconds) of a real run in a child process."""
+    with tempfile.TemporaryDirectory() as out:
+        code = ("import sys; from acme_classic.cli import sim_main; rc = sim_main(sys.argv[1:]); "
+                "sys.stdout.flush(); sys.stderr.write('MAXRSS %s\\n' % [l.split()[1] for l in open('/proc/self/status') "
+                "if l.startswith('VmHWM')][0]); sys.exit(rc)")
+        t0 = time.perf_counter()
+        done = subprocess.run([sys.executable, "-c", code, path, "-o", out, "--force", "--quiet", *extra],
+                              capture_output=True, text=True)
+        wall = time.perf_counter() - t0
+    if done.returncode != 0:
+        raise RuntimeError(f"{path}: {done.stderr.strip()}")
+    steps = int(re.search(r"(\d+) steps", done.stdout).group(1))
+    rss = int(re.search(r"MAXRSS (\d+)", done.stderr).group(1)) * 1024
+    return steps, rss, wall
+
+
+def check(path, extra=()):
+    sim = Simulation(parse_scene(path), plan_only=True)
+    est = plan.estimate(sim)
+    steps, rss, wall = measure(path, extra)
+    return {"scene": os.path.basename(path), "particles": est.particles, "springs": est.springs,
+            "intervals": (est.intervals, steps), "memory": (est.memory, rss), "wall": (est.wall, wall),
+            "path": est.path}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("scenes", nargs="*", help="scene files (default: a set of the shipped ones)")
+    ap.add_argument("--markdown", action="store_true", help="a Markdown table")
+    args = ap.parse_args(argv)
+    paths = args.scenes or [os.path.join(ROOT, "input", n + ".dat") for n in SCENES]
+    head = ("scene", "particles", "path", "intervals plan / run", "memory plan / peak MB", "wall plan / run s")
+    rows = []
+    for p in paths:
+        r = check(p)
+        (ie, ir), (me, mr), (we, wr) = r["intervals"], r["memory"], r["wall"]
+        rows.append((r["scene"], f"{r['particles']:,}", r["path"], f"{ie:,} / {ir:,} ({ie / ir - 1:+.0%})",
+                     f"{me / 1e6:.0f} / {mr / 1e6:.0f} ({me / mr - 1:+.0%})", f"{we:.2g} / {wr:.2g}"))
+        if not args.markdown:
+            print("  ".join(rows[-1]), flush=True)
+    if args.markdown:
+        print("| " + " | ".join(head) + " |")
+        print("|" + "---|" * len(head))
+        for row in rows:
+            print("| " + " | ".join(row) + " |")
+
+
+if __name__ == "__main__":
+    main()
