@@ -16,8 +16,7 @@ sink 0.28 l deeper (3D, light load; 0.13 l in 2D) before they push back; under
 load the head-on position is unstable (a compressed bumper has the lateral
 stiffness −F/d), the contact layers shear into each other's hollows, and hard
 impacts lose their energy into that rearrangement or lock
-(``tools/methods_report.py`` measures the corrugation; README "Where the 1991
-methods fail").  A smoothed body has no hollows.
+(``tools/methods_report.py`` measures the corrugation; docs/methods.md).  A smoothed body has no hollows.
 
 The smoothed body.  The density of body B's particles, with the cubic-spline
 (M4) kernel W of support H = 2·l_B (l_B its spacing):

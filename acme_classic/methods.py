@@ -4,7 +4,7 @@ restores every 1991 choice at once; each can also be set on its own.
 
     METHODS[key] = (choices, default, the 1991 choice)
 
-README "Where the 1991 methods fail" says why each default, with numbers;
+docs/methods.md says why each default, with numbers;
 ``tools/methods_report.py`` measures them and ``tests/test_methods.py`` shows
 each failure happening.
 """

@@ -68,10 +68,14 @@ class Choice:
     checks: dict = dataclasses.field(default_factory=dict)   # rule -> the measured or predicted error
     warning: str = ""
 
-    def line(self, accuracy):
-        head = (f"'{self.name}' cells {self.cells} (l = {self.spacing:.4g})" if not self.auto else
-                f"'{self.name}' cells auto -> {self.cells} (l = {self.spacing:.4g}), set by {self.rule}: {self.why}")
-        return head + (f"; warning: {self.warning}" if self.warning else "")
+    def lines(self):
+        """The choice, then one indented line per rule (``why`` is ``; ``-separated)."""
+        if not self.auto:
+            return [f"'{self.name}' cells {self.cells} (l = {self.spacing:.4g})"] + (
+                [f"  warning: {self.warning}"] if self.warning else [])
+        head = f"'{self.name}' cells auto -> {self.cells} (l = {self.spacing:.4g}), set by {self.rule}"
+        return [head] + [f"  {part}" for part in self.why.split("; ") if part] + (
+            [f"  warning: {self.warning}"] if self.warning else [])
 
 
 @lru_cache(maxsize=1)
@@ -106,6 +110,10 @@ def impact_error(dim, cells, fraction, data=None):
     return out, how
 
 
+def data_fractions(data=None):
+    return (data or load_data())["fractions"]
+
+
 def impact_speed(scene, spec):
     """The largest relative speed ``spec`` can meet another object (or a wall) with:
     start speeds, plus the fall across the extents under gravity."""
@@ -115,7 +123,9 @@ def impact_speed(scene, spec):
         v = math.sqrt(sum(x * x for x in s.velocity))
         if g and not s.fixed:
             axis = max(range(scene.dim), key=lambda a: abs(scene.gravity[a]))
-            v = math.sqrt(v * v + 2.0 * g * (scene.hi[axis] - scene.lo[axis]))
+            lo, hi = creation.object_bounds(s)
+            drop = lo[axis] - scene.lo[axis] if scene.gravity[axis] < 0 else scene.hi[axis] - hi[axis]
+            v = math.sqrt(v * v + 2.0 * g * max(drop, 0.0))      # the fall to the extents' floor
         return 0.0 if s.fixed else v
 
     own = speed(spec)
@@ -166,16 +176,17 @@ def _rules(scene, spec, cells, cutter, accuracy, reference, speed, data):
     out = {}
     measure = n * l ** dim
     err = abs(measure / reference[0] - 1.0)
-    out["geometry"] = (err, err <= accuracy, f"{'area' if dim == 2 else 'volume'} within {err:.1%} of "
-                                            f"{reference[1]} {'area' if dim == 2 else 'volume'}")
+    out["geometry"] = (err, err <= accuracy, f"geometry: {'area' if dim == 2 else 'volume'} within {err:.1%} of "
+                                            f"the {reference[1]} {'area' if dim == 2 else 'volume'}")
     frac = edge / max(n, 1)
-    out["thickness"] = (frac, frac <= EDGE_FRACTION, f"{frac:.0%} of {n} particles peripheral "
+    out["thickness"] = (frac, frac <= EDGE_FRACTION, f"thickness: {frac:.0%} of {n} particles peripheral "
                                                    f"(at most 2/3: 4 rows across)")
     if speed > 0:
         fraction = speed / wave_speed(spec, n, l)
         err, how = impact_error(dim, cells, fraction, data)
-        out["impacts"] = (err, err <= accuracy, f"{MEASURES[dim]} within {err:.1%} at {fraction:.1%} of c "
-                                                f"({how}; {dim}D study)")
+        out["fraction"] = (fraction, True, "")
+        out["impacts"] = (err, err <= accuracy, f"impacts: {MEASURES[dim]} within {err:.1%} at {fraction:.1%} of c "
+                                                f"({how}, {dim}D study)")
     return out
 
 
@@ -197,6 +208,7 @@ def resolve(scene, cutter="exact", data=None):
                 break
             rules = _rules(scene, spec, cells, cutter, accuracy, reference, speed, data)
             bad = [k for k, (_, ok, _) in rules.items() if not ok]
+            rules = {k: v for k, v in rules.items() if k != "fraction" or not bad}
             if not bad:
                 chosen = cells
                 break
@@ -210,12 +222,17 @@ def resolve(scene, cutter="exact", data=None):
                                   {k: v[0] for k, v in rules.items()}, warning))
         else:
             rule = failed[0][0] if failed else "coarsest"
-            why = "; ".join(text for _, _, text in rules.values())
+            why = "; ".join(text for _, _, text in rules.values() if text)
             if failed:
-                why += f"; at {last} cells: " + "; ".join(failed[1][k][2] for k in failed[0])
+                why += f"; one rung coarser, {last} cells: " + ", ".join(failed[1][k][2] for k in failed[0])
             choices.append(Choice(spec.name, chosen, extent / chosen, True, rule, why,
                                   {k: v[0] for k, v in rules.items()}))
         spec.cells = chosen
+        top = max(data_fractions(data))
+        fast = choices[-1].checks.get("fraction", 0.0)
+        if fast > top:
+            choices[-1].warning = (f"it can meet others at {fast:.0%} of its lattice's c, beyond the {top:.0%} the "
+                                   f"impact study measured: the error above is the {top:.0%} row's")
     _consistency(scene, choices, cutter)
     return choices
 
@@ -257,5 +274,9 @@ def _consistency(scene, choices, cutter):
 def report(scene, choices):
     """The lines a run prints: one per object with cells auto (and every warning)."""
     accuracy = scene.accuracy if scene.accuracy is not None else DEFAULT_ACCURACY
-    return [f"cells auto (accuracy {accuracy:g}): " + c.line(accuracy) if c.auto else c.line(accuracy)
-            for c in choices if c.auto or c.warning]
+    out = []
+    for c in choices:
+        if c.auto or c.warning:
+            lines = c.lines()
+            out += [(f"cells auto (accuracy {accuracy:g}): " if c.auto else "") + lines[0]] + lines[1:]
+    return out

@@ -1,5 +1,5 @@
-"""``--classic`` is the whole 1991 ACME (methods.py, README "Where the 1991
-methods fail"): on every shipped scene it sets each method to its 1991 choice
+"""``--classic`` is the whole 1991 ACME (methods.py,
+docs/methods.md): on every shipped scene it sets each method to its 1991 choice
 and, with them, the thesis's reading of the details those methods carry.
 
 * ``timestep thesis``: (4.4)'s k_max is "the spring constants of the objects",

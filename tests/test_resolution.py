@@ -149,5 +149,6 @@ def test_the_run_prints_its_choices_and_plan_first(tmp_path):
     done = _run(os.path.join(ROOT, "input", "auto_cells.dat"), tmp_path, "--frames", "2")
     lines = [l for l in done.stderr.splitlines() if l.startswith("acme-sim:")]
     assert lines[0].startswith("acme-sim: cells auto (accuracy 0.05): 'ball' cells auto -> ")
-    assert any(l.startswith("acme-sim: plan: ") for l in lines[:3])
+    plan_at = next(i for i, l in enumerate(lines) if l.startswith("acme-sim: plan: "))
+    assert all(l.startswith("acme-sim:   ") or "cells auto" in l for l in lines[1:plan_at])   # the choices, then the plan
     assert math.isfinite(float(re.search(r"(\d+) frames", done.stdout).group(1)))

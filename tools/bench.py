@@ -184,6 +184,8 @@ def main(argv=None):
     ap.add_argument("--long", type=int, metavar="CELLS", help="the long run (sleep on and off) on CELLS-cell spheres")
     ap.add_argument("--precision", choices=["double", "single", "both"], default="double",
                     help="the numpy engine's spring pass: double (default), single (float32), or both")
+    ap.add_argument("--markdown", action="store_true", help="for docs/performance.md: the tables (Markdown "
+                    "already) under a line naming the command that made them")
     ap.add_argument("--child", nargs=7, help=argparse.SUPPRESS)
     ap.add_argument("--long-child", nargs=5, help=argparse.SUPPRESS)
     args = ap.parse_args(argv)
@@ -198,6 +200,10 @@ def main(argv=None):
         return 0
     if args.warp and importlib.util.find_spec("warp") is None:
         ap.error("--warp needs NVIDIA Warp: pip install warp-lang")
+    if args.markdown:
+        shown = [a for a in (argv if argv is not None else sys.argv[1:]) if a != "--markdown"]
+        print("Made by `python tools/bench.py" + "".join(" " + a for a in shown) + "`")
+        print()
     print(f"machine: {platform.machine()}, {os.cpu_count()} cores, {cpu_name()}; "
           f"Python {platform.python_version()}; numpy {__import__('numpy').__version__}"
           + (f"; numba {__import__('numba').__version__}" if importlib.util.find_spec("numba") else ""))

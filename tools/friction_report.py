@@ -1,5 +1,5 @@
-"""Friction against theory at two resolutions (the numbers in README
-"Friction" and the issue's closing note).
+"""Friction against theory at two resolutions (the numbers in
+docs/friction.md).
 
     python tools/friction_report.py [--quick]
 

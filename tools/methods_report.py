@@ -1,4 +1,4 @@
-"""The 1991 failures, measured (the figures in the README).
+"""The 1991 failures, measured (the figures in docs/methods.md).
 
     python tools/methods_report.py [integrator damping timestep lattice contact separation]
 

@@ -52,7 +52,7 @@ class LinkedEngine(Engine):
     """Steps the world by walking its object, particle and voxel lists."""
 
     name = "linked"
-    BYTES_PER_PARTICLE = 3700      # measured on the 60-cell sphere pair (README "Speed and memory")
+    BYTES_PER_PARTICLE = 3700      # measured on the 60-cell sphere pair (docs/performance.md)
 
     kernels, threads = "python", 1    # pure Python: it walks the lists
 

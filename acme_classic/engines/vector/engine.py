@@ -43,7 +43,7 @@ class VectorEngine(ObjectQuestions, Engine):
     """Steps the world with numpy arrays over the objects' grids."""
 
     name = "numpy"
-    BYTES_PER_PARTICLE = 800       # measured on the 60-cell sphere pair (README "Speed and memory")
+    BYTES_PER_PARTICLE = 800       # measured on the 60-cell sphere pair (docs/performance.md)
 
     PRECISIONS = ("double", "single")
 

@@ -23,7 +23,7 @@ accelerations once; energies are summed pairwise (float32 rounding then
 grows as log n) or, per spring constant, in float64.  Positions, velocities
 and the integration stay float64.  A length then carries a rounding of about
 6·10⁻⁸ of itself, so a spring's δ about 10⁻⁷ l: what that costs the frames is
-measured in the README ("Speed and memory") and ``tests/test_vectorised.py``.
+measured in docs/performance.md and ``tests/test_vectorised.py``.
 """
 
 import math

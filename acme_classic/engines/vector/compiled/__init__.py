@@ -23,7 +23,7 @@ passes, and these kernels:
 Which path runs (``choose``): the compiled one where numba is importable
 and the scene has at least ``SMALL`` particles, the numpy one otherwise;
 ``--kernels`` forces either.  Below ``SMALL`` particles loading numba costs
-more than the kernels save (measured: README "Speed and memory").  numba
+more than the kernels save (measured: docs/performance.md).  numba
 is imported only when the compiled path is chosen, so a run on the numpy
 path or on the linked engine never pays for it.
 """
