@@ -31,7 +31,6 @@ import numpy as np
 from . import timestep
 from .classes import UNDEFINED
 from .model import _fmt_bytes, _memory_bytes
-from .objects import order_of
 
 BASE_BYTES = {"python": 36e6, "numpy": 36e6, "compiled": 160e6}   # VmHWM of small runs
 CONTACT_STIFFENING = 1.0        # the bumpers stay under the internal springs' Gershgorin bound (measured)
@@ -181,7 +180,7 @@ def _intervals(sim):
     t_free = _pow2_fraction(period, rule)
     t_contact = min(cap, rule, period)
     t_c = min(_first_contact(world), total)
-    if not sim.methods.get("timestep") == "stable":
+    if sim.methods.get("timestep") != "stable":
         t_contact = t_free
     g = math.sqrt(sum(x * x for x in world.gravity))
     if g and math.isfinite(t_c):
@@ -225,5 +224,3 @@ def estimate(sim):
     return Plan(objs, particles, sum(o.springs for o in objs), memory, limit, intervals, exact, wall, path, why,
                 warnings)
 
-
-__all__ = ["estimate", "Plan", "lattice_springs", "order_of"]

@@ -11,7 +11,6 @@ interval count (the summary line's steps) and wall time are measured.
 import argparse
 import os
 import re
-import resource
 import subprocess
 import sys
 import tempfile

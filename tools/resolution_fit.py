@@ -24,7 +24,6 @@ finer half of the rungs), used only beyond the finest rung measured.
 
 import argparse
 import json
-import math
 import os
 import sys
 import time
