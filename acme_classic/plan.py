@@ -15,7 +15,8 @@ own.  Then:
   of a contact stay under it: ``CONTACT_STIFFENING`` 1, measured);
 * **wall time**: intervals × the cost of one, ``OVERHEAD`` + ``COST`` per
   particle, for each engine and path, measured by ``tools/bench.py`` on this
-  project's machine (2 cores), a first-interval cost besides.  Dents,
+  project's machine (2 cores), besides the start, the build (``BUILD`` a
+  particle) and the frames with their checkpoints (``PER_FRAME`` a particle).  Dents,
   fracture and friction cost more than the model knows (``tools/plan_check.py``
   shows by how much on the shipped scenes).
 
@@ -36,9 +37,11 @@ BASE_BYTES = {"python": 36e6, "numpy": 36e6, "compiled": 160e6}   # VmHWM of sma
 CONTACT_STIFFENING = 1.0        # the bumpers stay under the internal springs' Gershgorin bound (measured)
 # Seconds per particle per interval and per interval, on this project's 2-core machine (tools/bench.py:
 # Figure 7 and the 20- and 60-cell sphere pairs in contact; tools/plan_check.py compares).
-COST = {"python": 2.8e-5, "numpy": 2.0e-7, "compiled": 9.0e-8}
+COST = {"python": 2.8e-5, "numpy": 2.0e-7, "compiled": 1.5e-7}
 OVERHEAD = {"python": 1.0e-3, "numpy": 1.8e-3, "compiled": 1.5e-3}
-FIRST_INTERVAL = {"python": 0.3, "numpy": 0.3, "compiled": 1.5}    # building; loading the compiled kernels
+FIRST_INTERVAL = {"python": 0.3, "numpy": 0.3, "compiled": 1.0}    # starting; loading the compiled kernels
+BUILD = 1.1e-5          # seconds per particle to build the world and the engine's arrays
+PER_FRAME = 2.3e-6      # seconds per particle per frame: the frame file and the checkpoint (60-cell pair)
 HOUR = 3600.0
 
 
@@ -211,7 +214,9 @@ def estimate(sim):
     particles = sum(o.particles for o in objs)
     memory = BASE_BYTES[path] + bpp * particles
     intervals, exact, why = _intervals(sim)
-    wall = FIRST_INTERVAL[path] + intervals * (OVERHEAD[path] + particles * COST[path])
+    frames = sim.frames
+    wall = (FIRST_INTERVAL[path] + particles * (BUILD + frames * PER_FRAME)
+            + intervals * (OVERHEAD[path] + particles * COST[path]))
     limit = _memory_bytes()
     warnings = []
     if memory > 0.8 * limit:
