@@ -4,6 +4,7 @@ The impact scenes are the ones the data was measured on (tools/resolution_fit.py
 run here again: the chosen grid meets the accuracy against the converged
 reference, the rung one coarser breaks the rule that set the choice."""
 
+import csv
 import math
 import os
 import re
@@ -108,7 +109,7 @@ def _run(path, tmp_path, *extra):
 
 FRACTURE_3D = fit._objects_text(3, (0, 0, 0, 40, 20, 20), [
     (name, [("type", "sphere"), ("center", c), ("radius", 5), ("velocity", v), ("mass", 1), ("youngs", 400),
-            ("restitution", 0.8), ("fracture", 0.04), ("cells", 10)])
+            ("restitution", 0.8), ("fracture", 0.01), ("cells", 10)])
     for name, c, v in (("a", "12 10 10", "6 0 0"), ("b", "26 10 10", "-6 0 0"))]).replace(
     "sleep off", "frames 21\nframe_time 0.04")
 
@@ -132,6 +133,10 @@ def test_the_plan_counts_the_run_and_foresees_its_intervals_and_memory(name, tmp
     peak = int(re.search(r"MAXRSS (\d+)", done.stderr).group(1)) * 1024
     assert abs(est.intervals / steps - 1) <= 0.2, (est.intervals, steps, est.timeline)
     assert abs(est.memory / peak - 1) <= 0.25, (est.memory, peak)
+    if name == "fracture_3d":                         # it does fracture: springs broken, pieces made
+        with open(tmp_path / "out" / "stats.csv") as handle:
+            rows = list(csv.DictReader(handle))
+        assert int(rows[-1]["broken"]) > 0 and int(rows[-1]["objects"]) > 2
 
 
 def test_plan_prints_and_runs_nothing(tmp_path):
