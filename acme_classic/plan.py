@@ -6,7 +6,8 @@ grids, no particle nodes), so the particle and spring counts are the run's
 own.  Then:
 
 * **memory**: ``BASE_BYTES`` (Python, numpy and this package loaded; more
-  with numba) plus the engine's measured ``BYTES_PER_PARTICLE``;
+  with numba) plus the engine's measured ``BYTES_PER_PARTICLE``, and
+  ``FRACTURE_BYTES`` for each particle of a brittle object;
 * **intervals** (ch. 4): in ``interval K`` mode exactly (N − 1)·K.  In
   ``frame_time T`` mode the timeline is foreseen: until the first contact
   (the nearest pair's gap over its closing speed, gravity included) the
@@ -34,6 +35,9 @@ from .classes import UNDEFINED
 from .model import _fmt_bytes, _memory_bytes
 
 BASE_BYTES = {"python": 36e6, "numpy": 36e6, "compiled": 160e6}   # VmHWM of small runs
+# A brittle object's particles, on the numpy engine: the fracture redefinition works on the
+# linked nodes, and the pieces it makes (measured: two 10-cell spheres shattering, 18 KB a particle).
+FRACTURE_BYTES = 18e3
 CONTACT_STIFFENING = 1.0        # the bumpers stay under the internal springs' Gershgorin bound (measured)
 # Seconds per particle per interval and per interval, on this project's 2-core machine (tools/bench.py:
 # Figure 7 and the 20- and 60-cell sphere pairs in contact; tools/plan_check.py compares).
@@ -212,7 +216,9 @@ def estimate(sim):
     path = sim.kernels if sim.engine_name == "numpy" else "python"
     bpp = sim.engine_class.BYTES_PER_PARTICLE
     particles = sum(o.particles for o in objs)
-    memory = BASE_BYTES[path] + bpp * particles
+    brittle = sum(o.n_particles for o in world.objects
+                  if o.spec.fracture or o.spec.strength is not None or o.spec.toughness is not None)
+    memory = BASE_BYTES[path] + bpp * particles + (FRACTURE_BYTES * brittle if path != "python" else 0)
     intervals, exact, why = _intervals(sim)
     frames = sim.frames
     wall = (FIRST_INTERVAL[path] + particles * (BUILD + frames * PER_FRAME)
