@@ -169,7 +169,7 @@ def notched_strip(cells, toughness=0.05, pull=1.5):
     return world, len(across) - check.state.broken
 
 
-def test_toughness_is_the_energy_per_unit_crack_length(engine):
+def test_toughness_is_the_energy_per_unit_crack_length():
     """Pulled apart, the ligament (2 of the strip's 4 width) breaks along the
     plane of the pre-crack, and the energy that went into it, the drop of the
     total energy (e = 1: nothing else takes any), is G per unit length.  The
@@ -177,6 +177,7 @@ def test_toughness_is_the_energy_per_unit_crack_length(engine):
     lattice would have across them, so the measure converges from below as
     the spacing shrinks: measured 0.0415, 0.0447, 0.0469 at 40, 80, 160 cells
     (160 is 8 s on numpy, left out here)."""
+    engine = "numpy"      # 8x the time on the linked engine, whose fracture test_engines holds to this one
     toughness = {}
     for cells in (40, 80):
         world, ligament_springs = notched_strip(cells)

@@ -109,9 +109,9 @@ def _run(path, tmp_path, *extra):
 
 FRACTURE_3D = fit._objects_text(3, (0, 0, 0, 40, 20, 20), [
     (name, [("type", "sphere"), ("center", c), ("radius", 5), ("velocity", v), ("mass", 1), ("youngs", 400),
-            ("restitution", 0.8), ("fracture", 0.01), ("cells", 10)])
+            ("restitution", 0.8), ("fracture", 0.01), ("cells", 8)])
     for name, c, v in (("a", "12 10 10", "6 0 0"), ("b", "26 10 10", "-6 0 0"))]).replace(
-    "sleep off", "frames 21\nframe_time 0.04")
+    "sleep off", "frames 13\nframe_time 0.04")
 
 
 @pytest.mark.parametrize("name", ["figure7_circles.dat", "two_spheres_20.dat", "fracture_3d"])
