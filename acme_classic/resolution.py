@@ -114,7 +114,7 @@ def data_fractions(data=None):
     return (data or load_data())["fractions"]
 
 
-def impact_speed(scene, spec):
+def impact_speed(scene, spec, cutter="exact"):
     """The largest relative speed ``spec`` can meet another object (or a wall) with:
     start speeds, plus the fall across the extents under gravity."""
     g = math.sqrt(sum(x * x for x in scene.gravity)) if scene.gravity else 0.0
@@ -123,7 +123,7 @@ def impact_speed(scene, spec):
         v = math.sqrt(sum(x * x for x in s.velocity))
         if g and not s.fixed:
             axis = max(range(scene.dim), key=lambda a: abs(scene.gravity[a]))
-            lo, hi = creation.object_bounds(s)
+            lo, hi = creation.object_bounds(s, cutter)
             drop = lo[axis] - scene.lo[axis] if scene.gravity[axis] < 0 else scene.hi[axis] - hi[axis]
             v = math.sqrt(v * v + 2.0 * g * max(drop, 0.0))      # the fall to the extents' floor
         return 0.0 if s.fixed else v
@@ -170,7 +170,8 @@ def wave_speed(spec, particles, spacing):
 
 # -- choosing ----------------------------------------------------------------------------
 def _rules(scene, spec, cells, cutter, accuracy, reference, speed, data):
-    """Every rule at ``cells``: {rule: (error or measure, passes, text)}."""
+    """Every rule at ``cells``: ({rule: (error or measure, passes, text)}, the
+    impact's fraction of c, 0 when nothing can hit the object)."""
     dim = scene.dim
     n, edge, l = lattice(spec, cells, cutter)
     out = {}
@@ -181,18 +182,19 @@ def _rules(scene, spec, cells, cutter, accuracy, reference, speed, data):
     frac = edge / max(n, 1)
     out["thickness"] = (frac, frac <= EDGE_FRACTION, f"thickness: {frac:.0%} of {n} particles peripheral "
                                                    f"(at most 2/3: 4 rows across)")
+    fraction = 0.0
     if speed > 0:
         fraction = speed / wave_speed(spec, n, l)
         err, how = impact_error(dim, cells, fraction, data)
-        out["fraction"] = (fraction, True, "")
         out["impacts"] = (err, err <= accuracy, f"impacts: {MEASURES[dim]} within {err:.1%} at {fraction:.1%} of c "
                                                 f"({how}, {dim}D study)")
-    return out
+    return out, fraction
 
 
 def resolve(scene, cutter="exact", data=None):
     """Set every ``cells auto`` object's cells; a ``Choice`` per object."""
     accuracy = scene.accuracy if scene.accuracy is not None else DEFAULT_ACCURACY
+    top = max(data_fractions(data))
     choices = []
     ladder = LADDER[scene.dim]
     for spec in scene.objects:
@@ -201,38 +203,36 @@ def resolve(scene, cutter="exact", data=None):
             choices.append(Choice(spec.name, spec.cells, extent / spec.cells, False))
             continue
         reference = exact_measure(spec, scene.dim, cutter)
-        speed = impact_speed(scene, spec)
-        chosen, last, failed = None, None, None
+        speed = impact_speed(scene, spec, cutter)
+        chosen, rules, fraction, coarser = None, {}, 0.0, None      # coarser: (cells, its failing rules' texts)
         for cells in ladder:
             if nodes_at(spec, cells, cutter) > MAX_NODES:
                 break
-            rules = _rules(scene, spec, cells, cutter, accuracy, reference, speed, data)
+            rules, fraction = _rules(scene, spec, cells, cutter, accuracy, reference, speed, data)
             bad = [k for k, (_, ok, _) in rules.items() if not ok]
-            rules = {k: v for k, v in rules.items() if k != "fraction" or not bad}
             if not bad:
                 chosen = cells
                 break
-            last, failed = cells, (bad, rules)
+            coarser = (cells, bad, [rules[k][2] for k in bad])
+        checks = {k: v[0] for k, v in rules.items()}
         if chosen is None:
-            chosen = last or ladder[0]
-            rules = failed[1] if failed else {}
-            warning = (f"no rung up to {chosen} cells meets accuracy {accuracy:g} "
-                       f"({'; '.join(rules[k][2] for k in failed[0])})" if failed else "")
-            choices.append(Choice(spec.name, chosen, extent / chosen, True, "coarsest", "the finest rung tried",
-                                  {k: v[0] for k, v in rules.items()}, warning))
+            chosen = coarser[0] if coarser else ladder[0]
+            warning = (f"no rung up to {chosen} cells meets accuracy {accuracy:g} ({'; '.join(coarser[2])})"
+                       if coarser else "")
+            choice = Choice(spec.name, chosen, extent / chosen, True, "coarsest", "the finest rung tried",
+                            checks, warning)
         else:
-            rule = failed[0][0] if failed else "coarsest"
-            why = "; ".join(text for _, _, text in rules.values() if text)
-            if failed:
-                why += f"; one rung coarser, {last} cells: " + ", ".join(failed[1][k][2] for k in failed[0])
-            choices.append(Choice(spec.name, chosen, extent / chosen, True, rule, why,
-                                  {k: v[0] for k, v in rules.items()}))
+            why = "; ".join(text for _, _, text in rules.values())
+            if coarser:
+                why += f"; one rung coarser, {coarser[0]} cells: " + ", ".join(coarser[2])
+            choice = Choice(spec.name, chosen, extent / chosen, True, coarser[1][0] if coarser else "coarsest", why,
+                            checks)
+        if fraction > top:
+            choice.warning = "; ".join(w for w in (choice.warning, (
+                f"it can meet others at {fraction:.0%} of its lattice's c, beyond the {top:.0%} the impact "
+                f"study measured: the error above is the {top:.0%} row's")) if w)
+        choices.append(choice)
         spec.cells = chosen
-        top = max(data_fractions(data))
-        fast = choices[-1].checks.get("fraction", 0.0)
-        if fast > top:
-            choices[-1].warning = (f"it can meet others at {fast:.0%} of its lattice's c, beyond the {top:.0%} the "
-                                   f"impact study measured: the error above is the {top:.0%} row's")
     _consistency(scene, choices, cutter)
     return choices
 
