@@ -19,6 +19,7 @@ from acme_classic.simulation import Simulation
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "tools"))
+import plan_check  # noqa: E402
 import resolution_fit as fit  # noqa: E402
 
 DATA = resolution.load_data()
@@ -97,12 +98,8 @@ def test_cells_auto_and_accuracy_in_the_scene_file():
 
 
 def _run(path, tmp_path, *extra):
-    out = tmp_path / "out"
-    code = ("import sys; from acme_classic.cli import sim_main; rc = sim_main(sys.argv[1:]); "
-            "sys.stdout.flush(); sys.stderr.write('MAXRSS %s\\n' % [l.split()[1] for l in open('/proc/self/status') "
-            "if l.startswith('VmHWM')][0]); sys.exit(rc)")
-    done = subprocess.run([sys.executable, "-c", code, path, "-o", str(out), "--force", *extra],
-                          capture_output=True, text=True, cwd=ROOT)
+    done = subprocess.run([sys.executable, "-m", "acme_classic.cli", path, "-o", str(tmp_path / "out"), "--force",
+                           *extra], capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 0, done.stderr
     return done
 
@@ -128,9 +125,7 @@ def test_the_plan_counts_the_run_and_foresees_its_intervals_and_memory(name, tmp
     m = real.engine.measure()
     assert (est.particles, est.springs) == (m.particles, m.springs)
     assert [o.particles for o in est.objects] == [o.n_particles for o in real.world.objects]
-    done = _run(path, tmp_path, "--quiet")
-    steps = int(re.search(r"(\d+) steps", done.stdout).group(1))
-    peak = int(re.search(r"MAXRSS (\d+)", done.stderr).group(1)) * 1024
+    steps, peak, _ = plan_check.measure(path, out=tmp_path / "out")      # the run in a child, its VmHWM
     assert abs(est.intervals / steps - 1) <= 0.2, (est.intervals, steps, est.timeline)
     assert abs(est.memory / peak - 1) <= 0.25, (est.memory, peak)
     if name == "fracture_3d":                         # it does fracture: springs broken, pieces made

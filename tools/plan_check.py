@@ -28,15 +28,19 @@ SCENES = ["figure7_circles", "two_spheres_20", "shatter", "ball_drop", "polygons
           "brittle_plate", "tin_stretch", "auto_cells"]
 
 
-def measure(path, extra=()):
-    """(intervals, peak bytes, wall seconds) of a real run in a child process."""
-    with tempfile.TemporaryDirectory() as out:
-        code = ("import sys; from acme_classic.cli import sim_main; rc = sim_main(sys.argv[1:]); "
-                "sys.stdout.flush(); sys.stderr.write('MAXRSS %s\\n' % [l.split()[1] for l in open('/proc/self/status') "
-                "if l.startswith('VmHWM')][0]); sys.exit(rc)")
+# The child: acme-sim, then its peak resident memory (VmHWM) on stderr.
+CHILD = ("import sys; from acme_classic.cli import sim_main; rc = sim_main(sys.argv[1:]); "
+         "sys.stdout.flush(); sys.stderr.write('MAXRSS %s\\n' % [l.split()[1] for l in open('/proc/self/status') "
+         "if l.startswith('VmHWM')][0]); sys.exit(rc)")
+
+
+def measure(path, extra=(), out=None):
+    """(intervals, peak bytes, wall seconds) of a real run in a child process,
+    into ``out`` (a temporary folder when None)."""
+    with tempfile.TemporaryDirectory() as tmp:
         t0 = time.perf_counter()
-        done = subprocess.run([sys.executable, "-c", code, path, "-o", out, "--force", "--quiet", *extra],
-                              capture_output=True, text=True)
+        done = subprocess.run([sys.executable, "-c", CHILD, path, "-o", str(out or tmp), "--force", "--quiet",
+                               *extra], capture_output=True, text=True)
         wall = time.perf_counter() - t0
     if done.returncode != 0:
         raise RuntimeError(f"{path}: {done.stderr.strip()}")
