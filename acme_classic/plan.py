@@ -13,7 +13,7 @@ own.  Then:
   (the nearest pair's gap over its closing speed, gravity included) the
   halving rule (4.5) sets t, never more than T; from then on the stable cap
   SAFETY·2/ω_max, ω² = 2·Σk·n/M of the stiffest object (the bumper springs
-  of a contact stay under it: ``CONTACT_STIFFENING`` 1, measured);
+  of a contact stay under it, measured on Figure 7 and the sphere pairs);
 * **wall time**: intervals × the cost of one, ``OVERHEAD`` + ``COST`` per
   particle, for each engine and path, measured by ``tools/bench.py`` on this
   project's machine (2 cores), besides the start, the build (``BUILD`` a
@@ -33,12 +33,12 @@ import numpy as np
 from . import timestep
 from .classes import UNDEFINED
 from .model import _fmt_bytes, _memory_bytes
+from .objects import lattice_k_sums
 
 BASE_BYTES = {"python": 36e6, "numpy": 36e6, "compiled": 160e6}   # VmHWM of small runs
 # A brittle object's particles, on the numpy engine: the fracture redefinition works on the
 # linked nodes, and the pieces it makes (measured: two 10-cell spheres shattering, 18 KB a particle).
 FRACTURE_BYTES = 18e3
-CONTACT_STIFFENING = 1.0        # the bumpers stay under the internal springs' Gershgorin bound (measured)
 # Seconds per particle per interval and per interval, on this project's 2-core machine (tools/bench.py:
 # Figure 7 and the 20- and 60-cell sphere pairs in contact; tools/plan_check.py compares).
 COST = {"python": 2.8e-5, "numpy": 2.0e-7, "compiled": 1.5e-7}
@@ -100,18 +100,9 @@ def _wall(seconds):
 
 
 def lattice_springs(occupied, dirs):
-    """Springs between occupied neighbours (each counted once: the directions
-    with a positive flat shift), what ``define_particles`` creates."""
-    shape = occupied.shape
-    strides = [int(np.prod(shape[a + 1:])) for a in range(len(shape))]
-    pad = np.pad(occupied, 1)
-    total = 0
-    for off in dirs:
-        if sum(o * s for o, s in zip(off, strides)) <= 0:
-            continue
-        neighbour = pad[tuple(slice(1 + o, n + 1 + o) for o, n in zip(off, shape))]
-        total += int((occupied & neighbour).sum())
-    return total
+    """Springs between occupied neighbours, what ``define_particles`` creates:
+    half the neighbour count ``objects.lattice_k_sums`` gives with every k = 1."""
+    return int(round(lattice_k_sums(occupied, dirs, {1: 1.0, 2: 1.0, 3: 1.0}).sum())) // 2
 
 
 def _pow2_fraction(period, t):
@@ -119,6 +110,14 @@ def _pow2_fraction(period, t):
     if t >= period:
         return period
     return period / 2.0 ** math.ceil(math.log2(period / t) - 1e-12)
+
+
+def _time_to_close(sep, closing, accel):
+    """When a gap ``sep`` closes at speed ``closing`` and acceleration ``accel``
+    (both toward each other): sep = closing·t + ½·accel·t², or inf if never."""
+    if accel > 0:
+        return (-closing + math.sqrt(max(closing * closing + 2 * accel * sep, 0.0))) / accel
+    return sep / closing if closing > 0 else math.inf
 
 
 def _first_contact(world):
@@ -139,13 +138,10 @@ def _first_contact(world):
         if world.scene.boundary != "open":   # the walls: the box's gap to the extents along v and g
             for axis in range(len(lo)):
                 for gap, sign in ((lo[axis] - world.lo[axis], -1.0), (world.hi[axis] - hi[axis], 1.0)):
-                    closing, accel, sep = sign * v[axis], sign * g[axis], gap - world.d_t
+                    sep = gap - world.d_t
                     if sep <= 0:
                         return 0.0
-                    if accel > 0:
-                        best = min(best, (-closing + math.sqrt(max(closing ** 2 + 2 * accel * sep, 0.0))) / accel)
-                    elif closing > 0:
-                        best = min(best, sep / closing)
+                    best = min(best, _time_to_close(sep, sign * v[axis], sign * g[axis]))
     for i in range(len(objs)):
         for j in range(i + 1, len(objs)):
             (lo_a, hi_a, va, fa), (lo_b, hi_b, vb, fb) = boxes[i], boxes[j]
@@ -159,13 +155,7 @@ def _first_contact(world):
             side = 1.0 if lo_b[axis] - hi_a[axis] >= lo_a[axis] - hi_b[axis] else -1.0
             closing = side * float(va[axis] - vb[axis])
             accel = side * float((0 if fa else g[axis]) - (0 if fb else g[axis]))
-            if accel > 0:
-                t = (-closing + math.sqrt(max(closing * closing + 2 * accel * sep, 0.0))) / accel
-            elif closing > 0:
-                t = sep / closing
-            else:
-                continue
-            best = min(best, t)
+            best = min(best, _time_to_close(sep, closing, accel))
     return best
 
 
@@ -179,7 +169,7 @@ def _intervals(sim):
     if not movable or total <= 0:
         return 0, False, "nothing moves"
     omega2 = max(timestep.omega2_bound(o.k_sum_max, o.n_particles, o.mass) for o in movable)
-    cap = timestep.stability_cap(CONTACT_STIFFENING * omega2)
+    cap = timestep.stability_cap(omega2)          # a contact's bumpers stay under this bound (measured)
     velocities = [o.spec.velocity for o in world.objects]
     s_max = timestep.velocity_spread(velocities)
     d_min = min(o.spacing for o in world.objects)
