@@ -171,7 +171,7 @@ class SimObject:
     def wave_speed(self):
         """c = l·√(k/m) of the object's lattice, k = Y·l (5.1): the speed of a
         wave along its axial springs."""
-        return self.spacing * math.sqrt(self.material.bumper_comp * self.inverse_mass)
+        return lattice_wave_speed(self.spacing, self.material.bumper_comp, self.n_particles, self.mass)
 
     def append(self, particle):
         particle.prev = self.tail
@@ -268,6 +268,12 @@ def spin_velocity(spin, r):
         return [-w * r[1], w * r[0]]
     wx, wy, wz = spin
     return [wy * r[2] - wz * r[1], wz * r[0] - wx * r[2], wx * r[1] - wy * r[0]]
+
+
+def lattice_wave_speed(spacing, k, particles, mass):
+    """c = l·√(k/m), m = M/n: the speed of a wave along a lattice's axial springs
+    (``SimObject.wave_speed``; ``resolution`` asks it of grids not yet objects)."""
+    return spacing * math.sqrt(k * (particles / mass))
 
 
 def lattice_k_sums(occupied, dirs, k_extn):

@@ -42,6 +42,7 @@ import numpy as np
 
 from . import creation
 from .classes import PERIPHERAL, UNDEFINED
+from .objects import lattice_wave_speed
 from .shapes import MODULES
 
 DEFAULT_ACCURACY = 0.05
@@ -164,8 +165,8 @@ def exact_measure(spec, dim, cutter):
 
 
 def wave_speed(spec, particles, spacing):
-    """c = l·√(k/m), k = Y·l, m = M/n (objects.ObjectNode.wave_speed before the object exists)."""
-    return spacing * math.sqrt(spec.youngs * spacing * particles / spec.mass)
+    """c of ``spec``'s lattice at ``spacing`` before the object exists (k = Y·l, (5.1))."""
+    return lattice_wave_speed(spacing, spec.youngs * spacing, particles, spec.mass)
 
 
 # -- choosing ----------------------------------------------------------------------------
