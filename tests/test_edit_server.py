@@ -500,3 +500,28 @@ def test_acme_edit_prints_its_url_and_stops_on_sigterm(folder):
     assert proc.returncode == 0 and out == "" and err == ""
     status = subprocess.run(cmd[:3] + ["--port", "70000"], cwd=folder, capture_output=True, text=True)
     assert status.returncode == 2 and status.stderr.startswith("acme-edit: ")
+
+
+def test_a_run_replaces_only_its_own_folder(client, folder):
+    """A run's name is a plain file stem: "..", "." or a name with a separator
+    would put acme-sim's ``--force`` on the start folder's own frames/ (or on
+    frames/edit/ itself); and a frames/edit/NAME that is a symbolic link is not the run's own."""
+    own = folder / "frames" / "frame0000.txt"
+    own.parent.mkdir()
+    own.write_text("the user's own frame\n")
+    (folder / "frames" / "edit").mkdir()
+    (folder / "frames" / "edit" / "keep.txt").write_text("x\n")
+    text = open(os.path.join(INPUT, "figure7_circles.dat")).read().replace("frames 31", "frames 2")
+    for name in ("..", ".", "../..", "input/..", "...", "x\\..", "\0", ".dat/.."):
+        status, body = client.post("/api/run", {"text": text, "file": name})
+        assert status in (400, 403), (name, status, body)
+        assert "name" in body["error"], body
+    time.sleep(0.3)
+    assert own.read_text() == "the user's own frame\n"
+    assert sorted(os.listdir(folder / "frames" / "edit")) == ["keep.txt"]
+    os.symlink(folder / "frames", folder / "frames" / "edit" / "figure7_circles")
+    status, body = client.post("/api/run", {"text": text, "file": "figure7_circles.dat"})
+    assert status == 403 and "link" in body["error"], body
+    time.sleep(0.3)
+    assert own.read_text() == "the user's own frame\n"
+    assert client.get("/api/run")[1]["state"] == "idle"

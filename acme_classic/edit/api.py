@@ -32,6 +32,8 @@ from .geometry import GridCache, lattice_json, scene_json
 from .runs import Runner
 
 NEW_NAME_RE = re.compile(r"^[A-Za-z0-9_\-][A-Za-z0-9_.\-]*\.dat$")
+RUN_NAME_RE = re.compile(r"^(?!\.+$)[A-Za-z0-9_.\-]{1,200}$")     # a plain stem: not '.', '..', '...'
+
 SKIP_DIRS = {"frames", "node_modules", "__pycache__"}
 MAX_FILES = 300
 
@@ -59,6 +61,22 @@ def _write_atomic(full, data):
     if os.path.exists(full):
         os.chmod(tmp, os.stat(full).st_mode & 0o7777)
     os.replace(tmp, full)
+
+
+def run_name(file):
+    """The run's NAME (its folder ``frames/edit/NAME/``): the scene file's stem,
+    any character but letters, digits, _ - . made _ (``untitled`` for a new
+    scene).  Refused when nothing plain is left: '.' or '..' would put acme-sim's
+    ``--force`` on frames/edit/ itself or on the start folder's own frames/."""
+    if file is None:
+        return "untitled"
+    if not isinstance(file, str) or "\0" in file or "\\" in file:
+        raise Refused(400, "'file' must be the scene file's name (a run's name is its stem)")
+    stem = re.sub(r"[^A-Za-z0-9_.\-]", "_", os.path.splitext(os.path.basename(file))[0])
+    if not RUN_NAME_RE.match(stem):
+        raise Refused(400, f"refused: '{file}' gives no plain run name (a file stem of letters, digits, _ - ., "
+                      "not '.' or '..'); save the scene under a name first")
+    return stem
 
 
 class Editor:
@@ -223,9 +241,7 @@ class Editor:
     def run(self, body):
         text = string(body, "text")
         scene = parse(text, self._file_label(body))
-        file = body.get("file") if isinstance(body.get("file"), str) else None
-        stem = re.sub(r"[^A-Za-z0-9_.\-]", "_", os.path.splitext(os.path.basename(file or "untitled"))[0])
-        return self.runner.start(text, stem or "untitled", scene.frames, "xy" if scene.dim == 2 else "iso")
+        return self.runner.start(text, run_name(body.get("file")), scene.frames, "xy" if scene.dim == 2 else "iso")
 
     def run_status(self, query):
         return self.runner.status()

@@ -26,8 +26,10 @@ from collections import deque
 
 from ..frames import list_frames
 from .edits import Refused
+from .files import write_new
 
 PROGRESS_RE = re.compile(r"frame (\d+)/(\d+)")
+STEM_RE = re.compile(r"^(?!\.+$)[A-Za-z0-9_.\-]{1,200}$")     # a run's NAME: not '.', '..'; no separator
 # acme-animate in the Python that runs the editor (no console script needed on PATH)
 ANIMATE = "import sys; from acme_classic.cli import animate_main; sys.exit(animate_main())"
 RUNS_DIR = os.path.join("frames", "edit")
@@ -47,18 +49,36 @@ class Runner:
     def folder(self, stem):
         return os.path.join(self.root, RUNS_DIR, stem)
 
+    def own_folder(self, stem):
+        """``frames/edit/NAME/`` made (when it is not there) and checked to be the
+        run's own: ``stem`` a plain name, and no part of the path from the start
+        folder a symbolic link (acme-sim's ``--force`` replaces what is in it)."""
+        if not STEM_RE.match(stem):
+            raise Refused(400, f"refused: '{stem}' is not a plain run name")
+        path = self.root
+        for part in (*RUNS_DIR.split(os.sep), stem):
+            path = os.path.join(path, part)
+            if os.path.islink(path):
+                raise Refused(403, f"refused: {os.path.relpath(path, self.root)} is a symbolic link; a run "
+                              "writes only into a folder of its own (remove the link)")
+            try:
+                os.mkdir(path)
+            except FileExistsError:
+                if not os.path.isdir(path):
+                    raise Refused(403, f"refused: {os.path.relpath(path, self.root)} is a file, not a run's "
+                                  "folder") from None
+        return path
+
     def start(self, text, stem, frames, view):
         with self.lock:
             if self.info["state"] in ("running", "animating"):
                 raise Refused(409, "a run is going already: stop it first")
-            folder = self.folder(stem)
-            os.makedirs(folder, exist_ok=True)
-            if os.path.commonpath([os.path.realpath(folder), self.root]) != self.root:
-                raise Refused(403, f"refused: {os.path.relpath(folder, self.root)} leads outside the start folder")
-            scene_file = os.path.join(folder, "scene.dat")
-            with open(scene_file + ".tmp", "w", encoding="utf-8") as handle:
-                handle.write(text)
-            os.replace(scene_file + ".tmp", scene_file)
+            try:
+                folder = self.own_folder(stem)
+                write_new(os.path.join(folder, "scene.dat"), text.encode("utf-8"))
+            except OSError as exc:
+                raise Refused(403, f"cannot write {os.path.join(RUNS_DIR, stem, 'scene.dat')}: "
+                              f"{exc.strerror or exc}") from None
             self.run_id += 1
             self.info = {"state": "running", "run": self.run_id, "done": 0, "total": frames,
                          "folder": os.path.relpath(folder, self.root), "summary": None, "message": None,
