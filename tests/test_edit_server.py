@@ -525,3 +525,112 @@ def test_a_run_replaces_only_its_own_folder(client, folder):
     time.sleep(0.3)
     assert own.read_text() == "the user's own frame\n"
     assert client.get("/api/run")[1]["state"] == "idle"
+
+
+# -- the HTTP layer under abuse --------------------------------------------------------
+
+def raw_request(server, data, timeout=5, linger=False):
+    """Send ``data`` on a fresh socket; the status line and headers of the answer
+    (b'' when the server closed without one).  ``linger``: reset the connection
+    (RST) right after sending instead of reading."""
+    import socket
+    import struct
+    sock = socket.create_connection(("127.0.0.1", server.port), timeout=timeout)
+    try:
+        sock.sendall(data)
+        if linger:
+            sock.setsockopt(socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0))
+            return b""
+        answer = b""
+        while b"\r\n\r\n" not in answer:
+            chunk = sock.recv(65536)
+            if not chunk:
+                break
+            answer += chunk
+        return answer
+    finally:
+        sock.close()
+
+
+def head_of(server, method="POST", path="/api/check", extra=b""):
+    host = f"127.0.0.1:{server.port}".encode()
+    return (method.encode() + b" " + path.encode() + b" HTTP/1.1\r\nHost: " + host + b"\r\nX-ACME-Token: "
+            + server.token.encode() + b"\r\nContent-Type: application/json\r\n" + extra)
+
+
+def test_a_body_length_that_is_negative_missing_or_garbled_is_refused(client):
+    server = client.server
+    for length, status in ((b"-1", b"400"), (b"-99999999", b"400"), (b"12abc", b"400"), (b"1e3", b"400"),
+                           (b"5000001", b"413")):
+        # the body is not ended: a server that reads to the end of it (length -1) hangs here
+        answer = raw_request(server, head_of(server, extra=b"Content-Length: " + length + b"\r\n\r\n{\"text\": "))
+        assert answer.split(b" ")[1] == status, (length, answer[:200])
+    answer = raw_request(server, head_of(server, extra=b"\r\n"))
+    assert answer.split(b" ")[1] == b"411", answer[:200]
+    assert client.get("/api/files")[0] == 200
+
+
+def test_every_answer_carries_the_security_headers(client):
+    """http.server's own error pages too: a bad request line (400), a header too long
+    (431), a method it does not know (501), an HTTP version it does not speak (505)."""
+    from acme_classic.edit.server import HEADERS
+    server = client.server
+    host = f"Host: 127.0.0.1:{server.port}\r\n".encode()
+    cases = {b"400": b"GARBAGE\r\n\r\n", b"431": b"GET / HTTP/1.1\r\n" + host + b"X-Long: " + b"a" * 70000 + b"\r\n\r\n",
+             b"501": b"BREW / HTTP/1.1\r\n" + host + b"\r\n", b"505": b"GET / HTTP/2.0\r\n" + host + b"\r\n",
+             b"403": b"GET /api/scene HTTP/1.1\r\n" + host + b"\r\n"}
+    for status, request in cases.items():
+        answer = raw_request(server, request).decode("latin-1")
+        assert answer.split(" ")[1] == status.decode(), (status, answer[:300])
+        for key, value in HEADERS.items():
+            assert f"\r\n{key}: {value}\r\n" in answer, (status, key)
+
+
+def test_an_internal_error_does_not_tell_the_page_where_files_are(tmp_path, capsys):
+    """A 500 says what failed, not the absolute path of the start folder; the console has the rest."""
+    (tmp_path / "sub").mkdir()
+    server = start(str(tmp_path), str(tmp_path / "sub" / "scene.dat"))
+    try:
+        client = Client(server)
+        _, page = client.get("/api/scene")
+        shutil.rmtree(tmp_path / "sub")                  # the scene's folder goes away under the editor
+        status, body = client.post("/api/save", {"file": page["file"], "text": page["text"], "base": None})
+        assert status >= 500 and "scene.dat" in body["error"], body
+        assert str(tmp_path) not in json.dumps(body), body
+        server.editor.files = lambda query: (_ for _ in ()).throw(RuntimeError(f"broken at {tmp_path}/x"))
+        status, body = client.get("/api/files")
+        assert status == 500 and "RuntimeError" in body["error"] and str(tmp_path) not in json.dumps(body), body
+    finally:
+        server.shutdown()
+        server.server_close()
+    assert f"broken at {tmp_path}/x" in capsys.readouterr().err          # the console is the user's own
+
+
+def test_a_client_that_hangs_up_leaves_no_traceback(client, capsys):
+    server = client.server
+    host = f"Host: 127.0.0.1:{server.port}\r\n".encode()
+    for request in (b"GET /api/scene HTTP/1.1\r\n" + host,                  # reset while the request is read
+                    b"GET /api/scene HTTP/1.1\r\n" + host + b"\r\n",        # reset before the 403 is written
+                    head_of(server, "POST", "/api/files", b"Content-Length: 100000\r\n\r\n{")):   # mid-body
+        for _ in range(5):
+            raw_request(server, request, linger=True)
+    time.sleep(0.5)
+    assert client.get("/api/files")[0] == 200
+    err = capsys.readouterr().err
+    assert "Traceback" not in err and "Error" not in err, err
+
+
+def test_a_save_does_not_follow_a_link_planted_at_a_temporary_name(client, folder):
+    outside = folder.parent / "outside"
+    for name in (".figure7_circles.dat.acme-edit.tmp", ".figure7_circles.dat.tmp"):
+        os.symlink(outside / "planted.dat", folder / name)
+    os.symlink(outside / "secret.dat", folder / ".figure7_circles.dat.acme-edit.tmp2")
+    _, page = client.get("/api/scene")
+    _, changed = edit(client, page["text"], op="set", name="left", key="mass", value="2")
+    status, _ = client.post("/api/save", {"file": "figure7_circles.dat", "text": changed["text"],
+                                          "base": page["version"]})
+    assert status == 200
+    assert (folder / "figure7_circles.dat").read_text() == changed["text"]
+    assert not os.path.islink(folder / "figure7_circles.dat")
+    assert sorted(os.listdir(outside)) == ["secret.dat"] and (outside / "secret.dat").read_text() == "extents 0 0 1 1\n"
+    assert not [n for n in os.listdir(folder) if n.startswith(".") and not os.path.islink(folder / n)]

@@ -28,6 +28,7 @@ from .. import creation
 from ..document import SceneText
 from . import edits, start_checks, templates
 from .edits import Refused, parse, string
+from .files import write_new
 from .geometry import GridCache, lattice_json, scene_json
 from .runs import Runner
 
@@ -51,16 +52,6 @@ def _read(full):
         return None
     except OSError as exc:
         raise Refused(403, f"cannot read {os.path.basename(full)}: {exc.strerror}") from None
-
-
-def _write_atomic(full, data):
-    """Write ``full`` under a temporary name beside it and rename: a scene on disk is always whole."""
-    tmp = os.path.join(os.path.dirname(full), f".{os.path.basename(full)}.acme-edit.tmp")
-    with open(tmp, "wb") as handle:
-        handle.write(data)
-    if os.path.exists(full):
-        os.chmod(tmp, os.stat(full).st_mode & 0o7777)
-    os.replace(tmp, full)
 
 
 def run_name(file):
@@ -219,7 +210,11 @@ class Editor:
                     raise Refused(409, f"{self.display(full)} has changed since this page loaded it (saved from "
                                   "another tab or program): reload it to see that version, or save yours under a "
                                   "new name", version=current)
-                _write_atomic(full, data)
+                try:
+                    write_new(full, data)
+                except OSError as exc:
+                    raise Refused(500, f"cannot write {self.display(full)}: {exc.strerror or type(exc).__name__}") \
+                        from None
         return {"file": self.display(full), "version": version_of(data), "writable": True}
 
     def _create(self, name, text, data):
@@ -232,8 +227,14 @@ class Editor:
             fd = os.open(full, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o644)
         except FileExistsError:
             raise Refused(409, f"{name} exists already: choose another name") from None
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(data)
+        except OSError as exc:
+            raise Refused(500, f"cannot create {name}: {exc.strerror or type(exc).__name__}") from None
+        try:
+            with os.fdopen(fd, "wb") as handle:
+                handle.write(data)
+        except OSError as exc:
+            os.unlink(full)
+            raise Refused(500, f"cannot write {name}: {exc.strerror or type(exc).__name__}") from None
         self.created.add(full)
         return full
 

@@ -26,6 +26,7 @@ a content security policy that lets the page load nothing from outside.
 import hmac
 import json
 import os
+import re
 import secrets
 import sys
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -43,6 +44,7 @@ HEADERS = {
     "Cache-Control": "no-store", "Cross-Origin-Resource-Policy": "same-origin",
 }
 MAX_BODY = 4_000_000
+LENGTH_RE = re.compile(r"^[0-9]{1,12}$")
 GET_ROUTES = {"/api/scene": "load", "/api/files": "files", "/api/new": "new", "/api/run": "run_status"}
 POST_ROUTES = {"/api/edit": "edit", "/api/template": "template", "/api/lattice": "lattice", "/api/check": "check",
                "/api/save": "save", "/api/run": "run", "/api/run/stop": "run_stop"}
@@ -64,6 +66,14 @@ class EditorServer(ThreadingHTTPServer):
     @property
     def url(self):
         return f"http://127.0.0.1:{self.port}/?token={self.token}"
+
+    def handle_error(self, request, client_address):
+        """socketserver's hook for what a handler let through: nothing for a client
+        that hung up or went quiet, one line (no traceback) for anything else."""
+        exc = sys.exc_info()[1]
+        if isinstance(exc, (ConnectionError, TimeoutError)):
+            return
+        sys.stderr.write(f"acme-edit: a request failed: {type(exc).__name__}: {exc}\n")
 
 
 class Handler(BaseHTTPRequestHandler):
@@ -106,12 +116,25 @@ class Handler(BaseHTTPRequestHandler):
             raise Refused(403, "refused: this needs the token of the URL acme-edit printed (?token=...)")
 
     # -- answering ---------------------------------------------------------------------
-    def _send(self, status, body, content_type, extra=()):
+    def end_headers(self):
+        """Every answer's headers end with ``HEADERS``: ours and http.server's own error pages."""
+        for key, value in HEADERS.items():
+            self.send_header(key, value)
+        super().end_headers()
+
+    def send_error(self, code, message=None, explain=None):
+        """http.server's own refusals (a bad request line 400, headers too long 431,
+        an unknown method 501, an HTTP version 505) as this server's: JSON, with
+        ``HEADERS``, and a status line even to a request too broken to have a version."""
+        if self.request_version == "HTTP/0.9":
+            self.request_version = "HTTP/1.0"
+        self.close_connection = True
+        self._reply(code, {"error": message or self.responses.get(code, ("refused",))[0]})
+
+    def _send(self, status, body, content_type):
         self.send_response(status)
         self.send_header("Content-Type", content_type)
         self.send_header("Content-Length", str(len(body)))
-        for key, value in list(HEADERS.items()) + list(extra):
-            self.send_header(key, value)
         self.end_headers()
         if self.command != "HEAD":
             self.wfile.write(body)
@@ -119,13 +142,22 @@ class Handler(BaseHTTPRequestHandler):
     def _send_json(self, status, data):
         self._send(status, json.dumps(data, allow_nan=False).encode("utf-8"), "application/json")
 
+    def _reply(self, status, data):
+        """An answer that may find the client gone: then nothing (no traceback)."""
+        try:
+            self._send_json(status, data)
+        except OSError:
+            self.close_connection = True
+
     def _body(self):
         if (self.headers.get("Content-Type") or "").split(";")[0].strip() != "application/json":
             raise Refused(415, "a POST body must be application/json")
-        try:
-            length = int(self.headers.get("Content-Length") or 0)
-        except ValueError:
-            raise Refused(400, "bad Content-Length") from None
+        given = self.headers.get("Content-Length")
+        if given is None:
+            raise Refused(411, "a POST needs a Content-Length")
+        if not LENGTH_RE.match(given.strip()):
+            raise Refused(400, f"bad Content-Length '{given[:40]}' (a whole number of bytes)")
+        length = int(given.strip())
         if length > MAX_BODY:
             raise Refused(413, f"request body over {MAX_BODY} bytes")
         try:
@@ -173,13 +205,11 @@ class Handler(BaseHTTPRequestHandler):
             arg = {k: v[0] for k, v in query.items() if k != "token"} if method == "GET" else self._body()
             self._send_json(200, getattr(editor, routes[path])(arg))
         except Refused as exc:
-            self._send_json(exc.status, dict(exc.extra, error=exc.message))
-        except (BrokenPipeError, ConnectionResetError):
-            pass
-        except Exception as exc:                    # a bug: one line on the console, the page told
-            message = f"internal error in {self.command} {self.path.partition('?')[0]}: {type(exc).__name__}: {exc}"
-            sys.stderr.write(f"acme-edit: {message}\n")
-            try:
-                self._send_json(500, {"error": message})
-            except OSError:
-                pass
+            self._reply(exc.status, dict(exc.extra, error=exc.message))
+        except ConnectionError:                     # the client hung up
+            self.close_connection = True
+        except Exception as exc:                    # a bug: one line on the console, the page told less
+            where = f"{self.command} {self.path.partition('?')[0]}"
+            sys.stderr.write(f"acme-edit: internal error in {where}: {type(exc).__name__}: {exc}\n")
+            self._reply(500, {"error": f"internal error in {where} ({type(exc).__name__}); acme-edit's "
+                                       "console says more"})
