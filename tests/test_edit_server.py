@@ -634,3 +634,17 @@ def test_a_save_does_not_follow_a_link_planted_at_a_temporary_name(client, folde
     assert not os.path.islink(folder / "figure7_circles.dat")
     assert sorted(os.listdir(outside)) == ["secret.dat"] and (outside / "secret.dat").read_text() == "extents 0 0 1 1\n"
     assert not [n for n in os.listdir(folder) if n.startswith(".") and not os.path.islink(folder / n)]
+
+
+def test_a_new_object_in_a_cells_auto_scene_gets_cells_auto(client):
+    text = open(os.path.join(INPUT, "auto_cells.dat")).read()
+    status, answer = client.post("/api/edit", {"text": text, "file": "input/auto_cells.dat", "op": "add",
+                                               "kind": "circle", "at": [50, 30]})
+    assert status == 200, answer
+    added = parse_scene_text(answer["text"]).objects[-1]
+    assert added.name == "circle1" and added.auto and added.cells is None
+    _, pasted = client.post("/api/template", {"text": text, "kind": "polygon"})
+    assert "\n  cells auto\n" in pasted["block"]
+    _, plain = client.post("/api/template", {"text": open(os.path.join(INPUT, "figure7_circles.dat")).read(),
+                                             "kind": "polygon"})
+    assert "\n  cells 16\n" in plain["block"]

@@ -192,7 +192,8 @@ def _free_spot(scene, size):
 
 def new_block(scene, kind, at=None, vertices=None):
     """A new object block of ``kind`` for ``scene``: a free name and colour, a
-    size from the box, at ``at`` (or a free spot)."""
+    size from the box, at ``at`` (or a free spot); ``cells auto`` when an
+    object of the scene has it, else the template's cells."""
     if kind not in templates.KINDS:
         raise Refused(400, f"'kind' must be one of {', '.join(templates.KINDS)}")
     names = {o.name for o in scene.objects}
@@ -200,7 +201,8 @@ def new_block(scene, kind, at=None, vertices=None):
     if at is None:
         at = _free_spot(scene, size)
     return templates.object_block(kind, templates.free_name(kind, names), scene.dim, at, size,
-                                  templates.free_colour(o.color for o in scene.objects), vertices)
+                                  templates.free_colour(o.color for o in scene.objects), vertices,
+                                  "auto" if any(o.auto for o in scene.objects) else None)
 
 
 def op_add(doc, scene, body):

@@ -92,11 +92,12 @@ def shape_lines(kind, at, size, vertices=None):
     return _sphere_surface(at, float(size))
 
 
-def object_block(kind, name, dim, at, size, colour, vertices=None):
-    """An object block of ``kind`` (a word of ``KINDS``) named ``name``."""
+def object_block(kind, name, dim, at, size, colour, vertices=None, cells=None):
+    """An object block of ``kind`` (a word of ``KINDS``) named ``name``, with
+    ``cells`` (a number or ``auto``; default ``CELLS[dim]``)."""
     lines = [f"object {name}", f"  type {kind}", "  velocity " + " ".join(["0"] * dim),
              "  color " + " ".join(str(c) for c in colour), *("  " + m for m in MATERIAL),
-             f"  cells {CELLS[dim]}"]
+             f"  cells {cells or CELLS[dim]}"]
     lines += shape_lines(kind, at, size, vertices)
     lines.append("end")
     return "\n".join(lines) + "\n"
