@@ -33,6 +33,7 @@ Required in an object block: ``type``, ``mass``, ``youngs``, ``restitution``,
 
 import math
 import re
+import unicodedata
 from dataclasses import dataclass, field
 
 from .errors import Reader, SceneError, suggest
@@ -78,6 +79,10 @@ ALL_SHAPE_KEYWORDS = set().union(*SHAPE_KEYWORDS.values())
 REPEATABLE = {"vertex", "edge", "face", "control"}
 
 NAME_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
+# A line ends at \n (a \r before it is dropped); every other control character (C0 but the tab,
+# DEL, C1) and the Unicode line and paragraph separators is refused where it stands: str.splitlines()
+# would break a line there that no editor, grep or diff shows as broken.
+HIDDEN_RE = re.compile("[\x00-\x08\x0a-\x1f\x7f-\x9f\u2028\u2029]")
 
 
 @dataclass
@@ -152,8 +157,8 @@ class Scene:
 def parse_scene(path):
     """Read and validate the scene file at ``path``."""
     try:
-        with open(path, encoding="utf-8") as handle:
-            text = handle.read()
+        with open(path, encoding="utf-8", newline="") as handle:     # no newline translation: a lone \r
+            text = handle.read()                                      # is refused where it stands
     except OSError as exc:
         raise SceneError(path, None, f"cannot read scene file: {exc.strerror}") from None
     except UnicodeDecodeError:
@@ -164,12 +169,19 @@ def parse_scene(path):
 def parse_scene_text(text, path="<scene>"):
     """Parse scene text; ``path`` is used in error messages."""
     rd = Reader(path)
-    scene = Scene(path=path, text=text)
+    scene = Scene(path=path, text=text.replace("\r\n", "\n"))      # the text a checkpoint is checked against
     current = None          # ObjectSpec being read
     shape = None            # its current Shape
     names = {}
 
-    for lineno, raw in enumerate(text.splitlines(), start=1):
+    lines = split_lines(text)
+    for lineno, raw in enumerate(lines, start=1):
+        hidden = HIDDEN_RE.search(raw)
+        if hidden:
+            char = hidden.group()
+            rd.fail(lineno, f"column {hidden.start() + 1} holds the control character U+{ord(char):04X} "
+                            f"({unicodedata.name(char, _CONTROL_NAMES.get(char, 'a control character'))}); "
+                            f"a scene line ends only at a newline: remove it")
         tokens = raw.split("#", 1)[0].split()
         if not tokens:
             continue
@@ -234,9 +246,23 @@ def parse_scene_text(text, path="<scene>"):
 
     if current is not None:
         rd.fail(current.line, f"object '{current.name}' has no 'end'")
-    scene.last_line = max(1, len(text.splitlines()))
+    scene.last_line = max(1, len(lines))
     _validate(rd, scene)
     return scene
+
+
+_CONTROL_NAMES = {"\x0b": "LINE TABULATION", "\x0c": "FORM FEED", "\r": "CARRIAGE RETURN", "\x85": "NEXT LINE",
+                  "\x1c": "FILE SEPARATOR", "\x1d": "GROUP SEPARATOR", "\x1e": "RECORD SEPARATOR",
+                  "\x00": "NULL", "\x7f": "DELETE"}
+
+
+def split_lines(text):
+    """The lines an editor shows: split at \n only, a \r\n's \r dropped, no empty
+    line after a final newline."""
+    lines = text.split("\n")
+    if lines and lines[-1] == "":
+        lines.pop()
+    return [line[:-1] if line.endswith("\r") else line for line in lines]
 
 
 def _global_directive(rd, scene, key, args, line):

@@ -5,6 +5,7 @@ import pytest
 
 from acme_classic import methods
 from acme_classic.cli import sim_main
+from acme_classic.errors import SceneError
 from acme_classic.scene import parse_scene_text
 
 GOOD = """\
@@ -167,3 +168,32 @@ def test_material_properties_give_the_thresholds_they_stand_for():
     l8 = 10 / 8
     assert f8 == pytest.approx((35 * 0.5 / (71 * 300 * l8)) ** 0.5, rel=1e-12)   # the diagonal lattice's f
     assert f16 / f8 == pytest.approx(2 ** 0.5, rel=1e-12)
+
+
+# -- lines end at \n (and \r\n) only ------------------------------------------------------
+HIDDEN = ["\u2028", "\u2029", "\x85", "\x0b", "\x0c", "\x1c", "\x00", "\x7f", "\x9b", "\r"]
+
+
+@pytest.mark.parametrize("char", HIDDEN, ids=[f"U+{ord(c):04X}" for c in HIDDEN])
+def test_a_hidden_line_break_is_an_error_on_the_line_an_editor_shows(tmp_path, capsys, char):
+    """``# comment<U+2028>gravity 0 -50`` is one line in every editor and in
+    grep: a comment.  str.splitlines() would apply the gravity and count one
+    line more; the parser must refuse it on the comment's own line."""
+    text = insert(GOOD, 2, f"# a comment{char}gravity 0 -50")
+    path = tmp_path / "scene.dat"
+    path.write_bytes(text.encode("utf-8"))
+    rc = sim_main([str(path), "-o", str(tmp_path / "out"), "--quiet"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2, err
+    assert err.startswith(f"{path}:2: "), err
+    assert f"U+{ord(char):04X}" in err and "column 12" in err, err
+    assert len(err.splitlines()) == 1 and "Traceback" not in err
+
+
+def test_crlf_lines_and_tabs_parse_and_count_as_an_editor_counts():
+    crlf = GOOD.replace("  mass 1\n", "\tmass\t1\n").replace("\n", "\r\n")
+    scene = parse_scene_text(crlf, "scene.dat")
+    assert scene.objects[0].mass == 1.0 and scene.last_line == GOOD.count("\n")
+    with pytest.raises(SceneError) as caught:
+        parse_scene_text(with_line(GOOD, 20, "  mass -1").replace("\n", "\r\n"), "scene.dat")
+    assert caught.value.line == 20
