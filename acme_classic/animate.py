@@ -28,7 +28,8 @@ import time
 
 import numpy as np
 
-from .frames import FrameError, atomic, check_names, list_frames, read_run
+from .frames import FrameError, check_names, list_frames, read_run
+from .outputs import atomic, check_output
 
 try:
     from PIL import Image, ImageDraw
@@ -259,6 +260,8 @@ def animate(folder, output=None, size=(512, 512), fps=None, view="xy", png=False
                          else "no such folder")
     check_names(paths)
     output = output_path(folder, output)
+    for path in [output] + [png_path(p) for p in paths if png]:    # refused before anything is drawn
+        check_output(path, [folder])
     renderer = None
     images, times = [], []
     start = time.monotonic()
@@ -267,7 +270,7 @@ def animate(folder, output=None, size=(512, 512), fps=None, view="xy", png=False
             renderer = Renderer(frame, size, view, colour_by)
         image = renderer.draw(frame)
         if png:
-            with atomic(os.path.splitext(frame.path)[0] + ".png", "wb") as handle:
+            with atomic(png_path(frame.path), "wb") as handle:
                 image.save(handle, format="PNG")
         images.append(image.quantize(colors=255, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE))
         times.append(frame.time)
@@ -278,6 +281,11 @@ def animate(folder, output=None, size=(512, 512), fps=None, view="xy", png=False
         images[0].save(handle, format="GIF", save_all=True, append_images=images[1:], duration=durations,
                        loop=0, disposal=1, optimize=False)
     return output, len(images)
+
+
+def png_path(frame_path):
+    """``--png``: the picture of a frame, ``frameNNNN.png`` beside its file."""
+    return os.path.splitext(frame_path)[0] + ".png"
 
 
 def output_path(folder, output=None):

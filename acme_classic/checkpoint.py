@@ -18,7 +18,6 @@ keeps nodes where objects can fracture).  ``read`` refuses a checkpoint of
 another format, scene or set of flags (``CheckpointError``, exit 2).
 """
 
-import contextlib
 import hashlib
 import json
 import os
@@ -28,6 +27,7 @@ import numpy as np
 
 from . import __version__
 from .frames import CHECKPOINT_NAME
+from .outputs import atomic
 from .objects import SimObject
 from .state import CONTACT_TABLES, Asleep, ContactState, ObjectRecord, RunState, State, Table
 
@@ -178,18 +178,8 @@ def write(folder, manifest, run, state, contact):
                 quiet_since=list(state.quiet_since.items()), sleep_steps=state.sleep_steps, extra=state.extra,
                 contact=sorted(contact.tables))
     arrays["manifest"] = np.frombuffer(json.dumps(meta).encode("utf-8"), dtype=np.uint8)
-    path = os.path.join(folder, CHECKPOINT_NAME)
-    tmp = os.path.join(folder, f".{CHECKPOINT_NAME}.tmp")
-    try:
-        with open(tmp, "wb") as handle:
-            np.savez(handle, **arrays)
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.remove(tmp)
-        raise
+    with atomic(os.path.join(folder, CHECKPOINT_NAME), "wb", fsync=True) as handle:
+        np.savez(handle, **arrays)
 
 
 def read(folder):

@@ -14,15 +14,15 @@ unstable run (acme-sim: the frames so far stay), 130 Ctrl-C.
 
 import math
 import os
-import re
 import sys
 import time
 
-from . import methods
+from . import methods, outputs
 from .checkpoint import CheckpointError
 from .errors import OptionError, SceneError, UnstableError
-from .frames import CHECKPOINT_NAME, FRAME_RE, PIECES_NAME, STATS_NAME, FrameError
+from .frames import FrameError
 from .methods import METHODS
+from .outputs import OutputError
 from .options import DEFAULT_ENGINE, animate_parser, export_parser, sim_parser
 from .scene import parse_scene
 
@@ -69,7 +69,7 @@ def run_frame_tool(prog, action, target, summary, errors=()):
     line on stderr, Ctrl-C 130; on success ``summary(result)`` on stdout."""
     try:
         result = action()
-    except (FrameError,) + tuple(errors) as exc:
+    except (FrameError, OutputError) + tuple(errors) as exc:
         sys.stderr.write(f"{prog}: {exc}\n")
         return 2
     except OSError as exc:
@@ -133,7 +133,7 @@ def _sim_main(argv):
     except (OptionError, CheckpointError) as exc:      # an option the scene makes wrong (--particle), a checkpoint
         _err(str(exc))
         return 2
-    refused = None if args.resume else clear_output(args.output, args.force)
+    refused = None if args.resume else outputs.run_folder_refusal(args.output, args.force, keep=[args.scene])
     if refused:
         _err(refused)
         return 2
@@ -227,7 +227,12 @@ def _run(sim, args):
         _err(f"warning: {message}")
     sim.warn = warn
     try:
-        stored = sim.run(folder, progress if bar else None)
+        stored = sim.run(folder, progress if bar else None, force=args.force)
+    except OutputError as exc:
+        if bar:
+            bar.interrupt()
+        _err(str(exc))
+        return 2
     except UnstableError as exc:
         if bar:
             bar.interrupt()
@@ -235,12 +240,11 @@ def _run(sim, args):
         return 3
     except KeyboardInterrupt:
         sys.stderr.write("\n")
-        _err(f"interrupted at step {sim.state.step}; the frames written so far are whole, in {folder} "
-             f"(--resume goes on from the last one)")
+        _err(f"interrupted at step {sim.state.step}; {_kept(sim, folder)}")
         return 130
     except OSError as exc:
-        _err(f"cannot write {exc.filename or folder}: {exc.strerror or exc}; the frames written so far are whole, "
-             f"in {folder}")
+        _err(f"cannot write {_final_name(exc.filename) if exc.filename else folder}: {exc.strerror or exc}; "
+             f"{_kept(sim, folder)}")
         return 2
     said = f"  (warning: {'; '.join(sim.warnings.values())})" if sim.warnings else ""
     resumed = f"resumed from frame {sim.resumed_from}, " if sim.resumed_from is not None else ""
@@ -249,49 +253,19 @@ def _run(sim, args):
             "numpy": ", numpy" + _why_numpy(args, sim)}.get(sim.engine.kernels, "")
     try:
         print(f"{stored} frames, {resumed}{sim.state.step} steps, t = {sim.state.time:.6g}, "
-              f"{sim.world.particle_count()} particles, energy {sim.energy_start:.6g} -> {sim.engine.energy():.6g} "
+              f"{sim.world.particle_count()} particles, energy {sim.energy_start:.6g} -> {sim.balance():.6g} "
               f"-> {folder}  [{methods.describe(sim.methods)}{single}{path}]{said}")
     except BrokenPipeError:
         pass
     return 0
 
 
-def clear_output(folder, force):
-    """Make ``folder`` ready for a run: refuse one that holds frames without
-    ``force``, with it remove the old run's files (``run_files``).  Returns
-    the refusal's message, or None.  Nothing is removed unless everything
-    can be: a folder that cannot be written is refused as it is."""
-    old = run_files(folder)
-    if not old:
-        if os.path.exists(folder) and not os.path.isdir(folder):
-            return f"cannot write frames to {folder}: it is a file, not a folder"
-        return None
-    frames = [p for p in old if FRAME_RE.match(os.path.basename(p))]
-    if not force:
-        return (f"{folder} already holds {len(frames)} frame file(s); use --force to replace them, "
-                f"--resume to go on with them, or -o to choose another folder")
-    if not os.access(folder, os.W_OK | os.X_OK):
-        return f"cannot replace the frames in {folder}: {os.strerror(13)} (the folder is not writable)"
-    for path in old:
-        try:
-            os.remove(path)
-        except OSError as exc:
-            return f"cannot remove {path}: {exc.strerror or exc}"
-    return None
-
-
-def run_files(folder):
-    """What a run (and acme-animate after it) left in ``folder``: frame files,
-    ``stats.csv``, ``pieces.csv``, the checkpoint, their temporaries,
-    ``animation.gif`` and ``frameNNNN.png``.  Anything else stays."""
-    try:
-        names = sorted(os.listdir(folder))
-    except OSError:
-        return []
-    ours = {STATS_NAME, PIECES_NAME, CHECKPOINT_NAME, "animation.gif"}
-    return [os.path.join(folder, n) for n in names
-            if FRAME_RE.match(n) or re.fullmatch(r"frame\d{4,}\.png", n) or n in ours
-            or (n.startswith(".") and n.endswith(".tmp") and (n[1:-4] in ours or FRAME_RE.match(n[1:-4])))]
+def _kept(sim, folder):
+    """What a run that stopped leaves: the frames it stored, whole (or nothing)."""
+    last = sim.state.frame
+    if last < 0:
+        return "nothing was written"
+    return f"frames 0 to {last} are whole, in {folder} (--resume goes on from frame {last})"
 
 
 # -- acme-animate, acme-export -------------------------------------------------------------

@@ -42,6 +42,7 @@ import numpy as np
 from .classes import (AFFECTED_INTERIOR, AFFECTED_INTERIOR_TEMP, AFFECTED_PERIPHERAL, AFFECTED_PERIPHERAL_TEMP,
                       COLLIDING, COLLIDING_INTERIOR, INTERIOR, PERIPHERAL)
 from .frames import FrameError, check_names, frame_number, list_frames, read_run
+from .outputs import atomic, check_output
 
 FORMATS = ("xyz", "vtk")
 
@@ -230,6 +231,7 @@ def export(folder, output=None, fmt="xyz", frames=None, progress=None):
     parent = os.path.dirname(output)
     if not os.path.isdir(parent):
         raise ExportError(f"cannot write {output}: no folder {parent}")
+    check_output(output, [folder])                 # never one of a run's own files, a FIFO or a device
     start = time.monotonic()
     if fmt == "xyz":
         return _export_xyz(chosen, output, progress, start)
@@ -237,26 +239,19 @@ def export(folder, output=None, fmt="xyz", frames=None, progress=None):
 
 
 def _export_xyz(paths, output, progress, start):
-    tmp = os.path.join(os.path.dirname(output), f".{os.path.basename(output)}.tmp")
-    try:
-        with open(tmp, "w", encoding="utf-8") as out:
-            for frame in _frames(paths, progress, start):
-                out.write(xyz_frame(frame))
-        os.replace(tmp, output)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    with atomic(output, "w", encoding="utf-8") as out:
+        for frame in _frames(paths, progress, start):
+            out.write(xyz_frame(frame))
     return output, len(paths), frame.full
 
 
 def _export_vtk(paths, output, progress, start):
     stem = os.path.splitext(os.path.basename(output))[0]
     data_dir = os.path.join(os.path.dirname(output), stem)
-    if os.path.exists(data_dir) and (not os.path.isdir(data_dir)
-                                     or any(not n.endswith(".vtp") for n in os.listdir(data_dir))):
-        raise ExportError(f"{data_dir} is in the way: it would hold the .vtp files, and holds other files")
+    if os.path.lexists(data_dir) and (os.path.islink(data_dir) or not os.path.isdir(data_dir)
+                                      or any(not n.endswith(".vtp") for n in os.listdir(data_dir))):
+        raise ExportError(f"{data_dir} is in the way: it would hold the .vtp files, and is not a folder of them")
     tmp_dir = os.path.join(os.path.dirname(output), f".{stem}.vtp.tmp")
-    tmp_pvd = os.path.join(os.path.dirname(output), f".{os.path.basename(output)}.tmp")
     shutil.rmtree(tmp_dir, ignore_errors=True)
     os.mkdir(tmp_dir)
     entries = []
@@ -266,14 +261,11 @@ def _export_vtk(paths, output, progress, start):
             with open(os.path.join(tmp_dir, name), "w", encoding="utf-8") as out:
                 out.write(vtp_frame(frame))
             entries.append((frame.time, f"{stem}/{name}"))
-        with open(tmp_pvd, "w", encoding="utf-8") as out:
+        with atomic(output, "w", encoding="utf-8") as out:     # the collection renamed last
             out.write(pvd(entries))
-        if os.path.isdir(data_dir):
-            shutil.rmtree(data_dir)
-        os.replace(tmp_dir, data_dir)
-        os.replace(tmp_pvd, output)
+            if os.path.isdir(data_dir):
+                shutil.rmtree(data_dir)
+            os.replace(tmp_dir, data_dir)
     finally:
         shutil.rmtree(tmp_dir, ignore_errors=True)
-        if os.path.exists(tmp_pvd):
-            os.remove(tmp_pvd)
     return output, len(paths), frame.full

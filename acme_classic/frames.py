@@ -36,21 +36,18 @@ reads the first 2 or 3 numbers of a line, reads the positions unchanged.
 raises ``FrameError`` naming the file and line of anything malformed.
 """
 
-import contextlib
+import math
 import os
-import re
 
 import numpy as np
 
-MAGIC = "ACME-FRAME 1"
-FRAME_RE = re.compile(r"^frame(\d{4,})\.txt$")
-STATS_NAME = "stats.csv"
+from .outputs import (CHECKPOINT_NAME, FRAME_MAGIC as MAGIC, FRAME_RE, PIECES_NAME, STATS_NAME, OutputError,  # noqa: F401
+                      atomic)
+
 BLOCK = 8192         # particles formatted at a time
 STATS_COLUMNS = ("frame", "step", "time", "dt", "kinetic", "potential", "momentum_x", "momentum_y",
                  "momentum_z", "objects", "particles", "springs", "broken", "dented",
-                 "colliding_pairs", "affected", "sleeping", "dropped")
-PIECES_NAME = "pieces.csv"
-CHECKPOINT_NAME = "checkpoint.npz"    # the run's state at its last frame (``checkpoint``)
+                 "colliding_pairs", "affected", "sleeping", "dropped", "gravity")
 PIECES_COLUMNS = ("piece", "parent", "step", "time", "particles")
 
 
@@ -66,22 +63,6 @@ class FrameError(Exception):
 def frame_name(number, total):
     width = max(4, len(str(max(0, total - 1))))
     return f"frame{number:0{width}d}.txt"
-
-
-@contextlib.contextmanager
-def atomic(path, mode="w", encoding="ascii"):
-    """A file to write that appears at ``path`` whole, or not at all (a
-    failed write leaves neither the file nor its temporary behind)."""
-    folder, name = os.path.split(path)
-    tmp = os.path.join(folder, f".{name}.tmp")
-    try:
-        with open(tmp, mode, encoding=None if "b" in mode else encoding) as handle:
-            yield handle
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(OSError):
-            os.remove(tmp)
-        raise
 
 
 def format_positions(positions, extra=None):
@@ -232,16 +213,27 @@ def read_frame(path):
         raise FrameError(path, 1, f"not an ACME frame file (first line must be '{MAGIC}')")
     full = "#" in first
     (number,) = keyed("frame", 1, int)
+    if number < 0:
+        raise FrameError(path, pos, f"the frame number must be 0 or more, got {number}")
     (step,) = keyed("step", 1, int)
+    if step < 0:
+        raise FrameError(path, pos, f"the step must be 0 or more, got {step}")
     (time,) = keyed("time", 1, float)
+    if not math.isfinite(time):
+        raise FrameError(path, pos, f"the time must be a finite number, got {time}")
     ext = keyed("extents", None, float)
     if len(ext) not in (4, 6):
         raise FrameError(path, pos, f"extents needs 4 or 6 numbers, got {len(ext)}")
     dim = len(ext) // 2
+    if not all(math.isfinite(x) for x in ext) or any(ext[dim + a] <= ext[a] for a in range(dim)):
+        raise FrameError(path, pos, f"extents must be finite, each upper bound above its lower one, got "
+                         f"'{lines[pos - 1][:60]}'")
     if full and first.split("#", 1)[1].split() != ["columns", *"xyz"[:dim], "#", *("v" + a for a in "xyz"[:dim]),
                                                    "class"]:
         raise FrameError(path, 1, f"unknown columns announced: '{first[:80]}'")
     (count,) = keyed("objects", 1, int)
+    if count < 0:
+        raise FrameError(path, pos, f"the object count must be 0 or more, got {count}")
     objects, velocities, classes = [], [], []
     for _ in range(count):
         line = next_line("an 'object NAME R G B N' line")
@@ -253,19 +245,30 @@ def read_frame(path):
             n = int(words[5])
         except ValueError:
             raise FrameError(path, pos, f"bad number in '{line[:60]}'") from None
+        if not all(0 <= c <= 255 for c in color):
+            raise FrameError(path, pos, f"a colour is 3 whole numbers 0..255, got '{' '.join(words[2:5])}'")
+        if n < 0:
+            raise FrameError(path, pos, f"the particle count must be 0 or more, got {n}")
         start = pos
         block = lines[start:start + n]
         if len(block) < n or (n and block[-1] == "" and start + n == len(lines)):
             raise FrameError(path, len(lines), f"file ends early: object '{words[1]}' needs {n} particle lines")
+        width = 2 * dim + 1 if full else dim
+        arr = _parse_block(path, [row.replace("#", " ") for row in block] if full else block, start, n, width)
+        finite = np.isfinite(arr).all(axis=1)
+        if not finite.all():
+            bad = int(np.argmin(finite))
+            raise FrameError(path, start + bad + 1, f"a particle's numbers must be finite, got '{block[bad][:60]}'")
         if full:
-            arr = _parse_block(path, [row.replace("#", " ") for row in block], start, n, 2 * dim + 1)
             velocities.append(arr[:, dim:2 * dim])
             classes.append(arr[:, 2 * dim].astype(np.int8))
             arr = arr[:, :dim]
-        else:
-            arr = _parse_block(path, block, start, n, dim)
         pos = start + n
         objects.append((words[1], color, arr))
+    extra = next((k for k in range(pos, len(lines)) if lines[k].strip()), None)
+    if extra is not None:
+        raise FrameError(path, extra + 1, f"a line after the last object's particles: '{lines[extra][:60]}' (a "
+                         f"particle or object count too small, or lines added)")
     return Frame(path, number, step, time, tuple(ext[:dim]), tuple(ext[dim:]), objects,
                  velocities if full else None, classes if full else None)
 
@@ -312,12 +315,47 @@ def _check_continues(prev, frame):
     if not frame.time > prev.time:
         raise FrameError(frame.path, 4, f"time {frame.time:.12g} is not after {prev.time:.12g} in {before}: the "
                          f"folder holds frames of two runs")
+    if not frame.step > prev.step:
+        raise FrameError(frame.path, 3, f"step {frame.step} is not after step {prev.step} in {before}: the folder "
+                         f"holds frames of two runs")
     if (frame.lo, frame.hi) != (prev.lo, prev.hi):
         what = f"a {frame.dim}D frame among {prev.dim}D ones" if frame.dim != prev.dim else "other extents"
         raise FrameError(frame.path, 5, f"{what} than {before}: the folder holds frames of two runs")
     if frame.full != prev.full:
         raise FrameError(frame.path, 1, f"{'with' if frame.full else 'without'} --frame-data full columns, unlike "
                          f"{before}: make every frame of the folder in one run")
+    why = _other_objects(prev, frame)
+    if why:
+        raise FrameError(frame.path, 6, f"{why} in {before}: the folder holds frames of two runs")
+
+
+def _roots(name):
+    """The names an object's pieces may be named after: the object's own, and
+    for a piece ``ROOT.K`` its ROOT (docs/FORMATS.md, frame files)."""
+    head, _, tail = name.rpartition(".")
+    return {name, head} if head and tail.isdigit() else {name}
+
+
+def _other_objects(prev, frame):
+    """Why ``frame``'s objects cannot follow ``prev``'s in one run, or None.
+    From one frame to the next an object stays as it was (its name, colour
+    and particle count), breaks into pieces ``ROOT.K`` of its colour, or
+    leaves; the particles never grow in number."""
+    was = {name: (color, len(pts)) for name, color, pts in prev.objects}
+    for name, color, pts in frame.objects:
+        if name in was:
+            if was[name] != (color, len(pts)):
+                return (f"object '{name}' has colour {' '.join(map(str, color))} and {len(pts)} particles, "
+                        f"not colour {' '.join(map(str, was[name][0]))} and {was[name][1]} as")
+            continue
+        head, _, tail = name.rpartition(".")
+        parents = [c for n, (c, _) in was.items() if head and tail.isdigit() and head in _roots(n)]
+        if color not in parents:
+            return f"object '{name}' is neither an object nor a piece of one (ROOT.K, in its colour)"
+    now, then = sum(len(p) for _, _, p in frame.objects), sum(n for _, n in was.values())
+    if now > then:
+        return f"{now} particles, more than the {then}"
+    return None
 
 
 def _parse_block(path, block, start, n, dim):

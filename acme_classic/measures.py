@@ -1,5 +1,5 @@
 """The study's measures of one finished run: a folder of frame files and
-``stats.csv`` (SPEC §2-3), read back, never the simulation itself.
+``stats.csv`` (docs/FORMATS.md), read back, never the simulation itself.
 
     from acme_classic.measures import measure_run
     measure_run("sweep/left.cells=8")     # {'restitution': 0.78, 'contact_time': 0.21, ...}
@@ -31,9 +31,9 @@ Everything comes from the files, so a run made anywhere (a sweep's worker,
   length units and in lattice spacings; the spacing is d_t, the largest of
   the objects' lattice spacings in frame 0 (the gap between neighbouring grid
   coordinates: frame 0 is the creation lattice).
-* **Energy** is ``kinetic + potential`` (+ ``dropped``, the energy sleep has
-  frozen out, where that column exists: SPEC §3's balance).  ``stats.csv``
-  has no gravitational energy, so neither has this.
+* **Energy** is ``kinetic + potential + gravity + dropped``, the balance of
+  ``stats.csv`` (docs/FORMATS.md) and the total the acme-sim summary line
+  prints; a column an older ``stats.csv`` lacks counts 0.
 * **Broken** springs and **pieces** (objects) from the last row.
 
 A measure that does not apply (one body, no contact, a contact that never
@@ -66,8 +66,9 @@ def frame_paths(folder):
 
 
 def energy(row):
-    """Kinetic + elastic energy of a stats row, plus ``dropped`` if recorded."""
-    return row["kinetic"] + row["potential"] + row.get("dropped", 0.0)
+    """The energy balance of a stats row: kinetic + elastic + gravitational +
+    what sleep dropped (a column an older ``stats.csv`` lacks counts 0)."""
+    return row["kinetic"] + row["potential"] + row.get("gravity", 0.0) + row.get("dropped", 0.0)
 
 
 def contact_frames(stats):

@@ -27,7 +27,7 @@ on leave it out.
 import math
 import os
 
-from . import checkpoint, checks
+from . import checkpoint, checks, outputs
 from .engines import engine_class, make_engine
 from .engines.vector import compiled
 from .errors import UnstableError
@@ -205,6 +205,12 @@ class Simulation:
     def frame_objects(self):
         return self.engine.frame_objects(self.full_frames)
 
+    def balance(self):
+        """The energy balance now, the summary line's: kinetic + elastic +
+        gravitational (``engine.energy``) + what falling asleep dropped, the
+        sum of ``stats.csv``'s kinetic, potential, gravity and dropped."""
+        return self.engine.energy() + self.state.sleep_dropped
+
     def stats_row(self, number):
         m = self.engine.measure()
         w = self.state
@@ -215,7 +221,7 @@ class Simulation:
                 "objects": m.objects, "particles": m.particles, "springs": m.springs,
                 "broken": w.broken, "dented": w.dented, "colliding_pairs": m.colliding_pairs,
                 "affected": m.affected, "sleeping": self.engine.sleeping_particles(),
-                "dropped": w.sleep_dropped}
+                "dropped": w.sleep_dropped, "gravity": m.gravitational}
 
     def write(self, folder, number, stats, pieces=None):
         """Frame ``number``, its stats row, the pieces so far and the
@@ -236,12 +242,23 @@ class Simulation:
         record = self.engine.record()
         checkpoint.write(folder, dict(self.manifest(), stats=stats.rows[1:]), state, *record)
 
-    def run(self, folder, progress=None):
+    def run(self, folder, progress=None, force=False):
         """Store all frames in ``folder`` (a resumed run: the ones after its
         checkpoint's); ``progress(frames done, self)`` after each.  Returns
-        the number of frames."""
-        os.makedirs(folder, exist_ok=True)
+        the number of frames.
+
+        The folder rules are acme-sim's (``outputs``): a new run writes into
+        a new or empty folder, or over a run there with ``force`` (which
+        removes only the files ACME wrote); a resumed run needs every frame
+        up to its checkpoint's.  ``outputs.OutputError`` says why not,
+        before anything is written."""
         first = self.state.frame + 1
+        if first == 0:
+            outputs.prepare_run_folder(folder, force, keep=[self.scene.path])
+        else:
+            refusal = outputs.resume_refusal(folder, [frame_name(n, self.frames) for n in range(first)])
+            if refusal:
+                raise outputs.OutputError(refusal)
         stats = stats_writer(folder, self.stats_rows)
         pieces = pieces_writer(folder, [csv_line(row) for row in self.state.pieces])
         if first == 0:

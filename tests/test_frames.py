@@ -80,7 +80,7 @@ def test_refuses_to_overwrite_without_force(tmp_path, capsys):
     assert rc == 2 and "--force" in capsys.readouterr().err
     assert (out / "frame0003.txt").read_text() == before
     (out / "animation.gif").write_bytes(b"GIF89a")  # what acme-animate made of the old frames
-    (out / "frame0005.png").write_bytes(b"png")
+    (out / "frame0005.png").write_bytes(b"\x89PNG\r\n\x1a\n")
     (out / "notes.txt").write_text("mine")
     rc, _ = run(tmp_path, TWO.replace("frames 6", "frames 2"), "--force")
     assert rc == 0
@@ -237,3 +237,111 @@ def test_pieces_csv_names_every_piece_root_k_with_its_parent_step_time_and_size(
     total = {n: len(p) for n, _, p in last.objects}
     sizes = {p[0]: int(p[4]) for p in pieces}
     assert all(total[n] == sizes[n] for n in total if n != "ball")
+
+
+def _mutate(lines, how):
+    """A frame file's lines (2D, two objects) damaged as hand-made folders are."""
+    lines = list(lines)
+    first = next(i for i, line in enumerate(lines) if line.startswith("object "))
+    if how == "negative objects":
+        lines[5] = "objects -5"
+        return lines, 6
+    if how == "zero extents":
+        lines[4] = "extents 0 0 0 0"
+        return lines, 5
+    if how == "nan extents":
+        lines[4] = "extents 0 0 nan 40"
+        return lines, 5
+    if how == "colour 999":
+        words = lines[first].split()
+        lines[first] = " ".join(["object", words[1], "999", *words[3:]])
+        return lines, first + 1
+    if how == "negative particles":
+        words = lines[first].split()
+        lines[first] = " ".join([*words[:5], "-3"])
+        return lines, first + 1
+    if how in ("nan coordinate", "inf coordinate"):
+        lines[first + 2] = "nan 20" if how == "nan coordinate" else "12 -inf"
+        return lines, first + 3
+    if how == "extra particle line":
+        lines.insert(len(lines), "12.5 20")
+        return lines, len(lines)
+    raise ValueError(how)
+
+
+DAMAGE = ["negative objects", "zero extents", "nan extents", "colour 999", "negative particles", "nan coordinate",
+          "inf coordinate", "extra particle line"]
+
+
+@pytest.mark.parametrize("how", DAMAGE)
+def test_a_damaged_frame_is_a_frame_error_at_its_line(tmp_path, how):
+    rc, out = run(tmp_path, TWO, "--frames", "2")
+    assert rc == 0
+    path = out / "frame0001.txt"
+    lines, line = _mutate(path.read_text().splitlines(), how)
+    path.write_text("\n".join(lines) + "\n")
+    with pytest.raises(FrameError) as info:
+        read_frame(str(path))
+    assert str(info.value).startswith(f"{path}:{line}: "), str(info.value)
+
+
+@pytest.mark.parametrize("how", DAMAGE)
+@pytest.mark.parametrize("tool", ["acme-animate", "acme-export"])
+def test_the_frame_tools_say_where_a_hand_made_frame_is_wrong(tmp_path, capsys, tool, how):
+    from acme_classic.cli import animate_main, export_main
+    rc, out = run(tmp_path, TWO, "--frames", "2")
+    assert rc == 0
+    path = out / "frame0000.txt"
+    lines, line = _mutate(path.read_text().splitlines(), how)
+    path.write_text("\n".join(lines) + "\n")
+    capsys.readouterr()
+    main = animate_main if tool == "acme-animate" else export_main
+    assert main([str(out), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == err.splitlines()[0] and err.startswith(f"{tool}: {path}:{line}: "), err
+
+
+def test_a_frame_of_another_run_with_the_same_extents_is_refused(tmp_path, capsys):
+    """Another 2D scene in the same box: other objects, other particle counts."""
+    import shutil
+    from acme_classic.frames import read_run
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    rc, a = run(tmp_path / "a", TWO, "--frames", "3")
+    other = scene_text([circle("ball", (10, 20), 3, (1, 0), cells=8), circle("right", (26, 20), 4, (-2, 0), cells=8)],
+                       frames=3, frame_time=0.2)
+    rc2, b = run(tmp_path / "b", other)
+    assert rc == rc2 == 0
+    shutil.copy(b / "frame0002.txt", a / "frame0002.txt")
+    with pytest.raises(FrameError, match="frame0001.txt") as info:
+        list(read_run(list_frames(str(a))))
+    assert str(info.value).startswith(str(a / "frame0002.txt"))
+    shutil.copy(b / "frame0001.txt", a / "frame0001.txt")   # and the frame before it of the same other run too
+    with pytest.raises(FrameError):
+        list(read_run(list_frames(str(a))))
+
+
+def test_stats_gravity_column_closes_the_balance_the_summary_and_sweep_report(tmp_path, capsys):
+    """A disc falling under gravity, nothing to hit: kinetic + potential grows
+    as it falls, kinetic + potential + gravity + dropped stays; the summary
+    line's energies and acme-sweep's measures are that same sum."""
+    import re
+    from acme_classic.measures import measure_run
+    fall = scene_text([circle("disc", (20, 30), 3, (1, 0), cells=6)], frames=4, frame_time=0.2, gravity="0 -2")
+    rc, out = run(tmp_path, fall)
+    assert rc == 0
+    header = (out / "stats.csv").read_text().splitlines()[0].split(",")
+    assert header[-1] == "gravity" and tuple(header) == STATS_COLUMNS
+    rows = read_stats(str(out))
+    balance = [r["kinetic"] + r["potential"] + r["gravity"] + r["dropped"] for r in rows]
+    assert rows[0]["gravity"] == pytest.approx(1 * 2 * 30, rel=0.02)       # m·|g|·height above the floor y = 0
+    assert rows[-1]["kinetic"] + rows[-1]["potential"] > 1.5 * (rows[0]["kinetic"] + rows[0]["potential"])
+    assert balance == pytest.approx([balance[0]] * len(rows), rel=1e-6)
+    start, end = map(float, re.search(r"energy (\S+) -> (\S+) ", capsys.readouterr().out).groups())
+    assert (start, end) == (pytest.approx(balance[0], rel=1e-5), pytest.approx(balance[-1], rel=1e-5))
+    got = measure_run(str(out))
+    assert (got["energy_start"], got["energy_end"]) == (pytest.approx(balance[0]), pytest.approx(balance[-1]))
+    (tmp_path / "flat").mkdir()
+    rc, flat = run(tmp_path / "flat", TWO, "--frames", "2")
+    assert rc == 0 and all(r["gravity"] == 0 for r in read_stats(str(flat)))
+
