@@ -5,9 +5,10 @@
 are read from file and displayed on the screen consecutively."  Here the
 screen is an image: the scene box, and every particle as a dot in its
 object's colour, sized to the object's lattice spacing.  3D scenes are
-projected for a view (``xy``, ``xz``, ``yz`` or ``iso``); nearer particles are
-drawn over farther ones (a per-pixel depth test) and shaded by depth, so a
-sphere reads as a sphere.
+projected for a view (``xy``, ``xz``, ``yz`` or ``iso``; ``iso`` stands the
+scene upright, its up, opposite its gravity, straight up on the image);
+nearer particles are drawn over farther ones (a per-pixel depth test) and
+shaded by depth, so a sphere reads as a sphere.
 
 Frames are streamed: one frame file is read, drawn into a numpy image buffer
 (vectorised, no per-particle Python loop), reduced to a palette image and
@@ -54,22 +55,46 @@ VIEWS = {
 }
 
 
-def _iso_axes():
-    right = np.array([1.0, -1.0, 0.0]) / math.sqrt(2)
-    toward = np.array([1.0, 1.0, 1.0]) / math.sqrt(3)
-    up = np.cross(toward, right)
-    return right, up, toward
+def _iso_axes(up=(0.0, 1.0, 0.0)):
+    """(right, screen up, toward the viewer) of the isometric view with the
+    scene's ``up`` straight up on the image.  The viewer looks down at
+    atan(1/√2) = 35.26° (toward·up = 1/√3, as (1, 1, 1) is to an axis),
+    from the horizontal direction nearest (1, 1, 1): with y up that is the
+    classic view along (1, 1, 1)."""
+    up = np.asarray(up, dtype=float)
+    up = up / np.linalg.norm(up)
+    level = np.ones(3) - (np.ones(3) @ up) * up             # (1, 1, 1) made horizontal
+    if np.linalg.norm(level) < 1e-9:                         # up along (1, 1, 1) itself
+        level = np.array([1.0, -1.0, 0.0])
+    level /= np.linalg.norm(level)
+    toward = (up + math.sqrt(2.0) * level) / math.sqrt(3.0)
+    screen_up = up - (up @ toward) * toward
+    screen_up /= np.linalg.norm(screen_up)
+    return np.cross(screen_up, toward), screen_up, toward
+
+
+def scene_up(folder):
+    """The scene's up for ``--view iso``: opposite its gravity, as the run's
+    checkpoint records it; +y without gravity or a checkpoint
+    (docs/FORMATS.md, "Axes, up and units")."""
+    from .checkpoint import read_manifest
+    gravity = (read_manifest(folder) or {}).get("gravity") or ()
+    g = np.asarray(gravity, dtype=float)
+    if len(g) != 3 or not np.isfinite(g).all() or not g.any():
+        return (0.0, 1.0, 0.0)
+    return tuple(-g / np.linalg.norm(g))
 
 
 class Projector:
-    """Scene coordinates -> pixel coordinates and depth for one view."""
+    """Scene coordinates -> pixel coordinates and depth for one view;
+    ``up``, the scene's up (``scene_up``), is straight up in ``iso``."""
 
-    def __init__(self, lo, hi, size, view, margin=12, caption=18):
+    def __init__(self, lo, hi, size, view, margin=12, caption=18, up=None):
         self.dim = len(lo)
         if self.dim == 2:
             self.right, self.up, self.toward = np.array([1.0, 0.0]), np.array([0.0, 1.0]), None
         elif view == "iso":
-            self.right, self.up, self.toward = _iso_axes()
+            self.right, self.up, self.toward = _iso_axes((0.0, 1.0, 0.0) if up is None else up)
         else:
             self.right, self.up, self.toward = (np.asarray(v, float) for v in VIEWS[view])
         grids = np.meshgrid(*[(a, b) for a, b in zip(lo, hi)], indexing="ij")
@@ -142,14 +167,14 @@ def piece_colour(index):
 class Renderer:
     """Draws frames of one run with a fixed view, size, dot sizes and colouring."""
 
-    def __init__(self, first, size, view, colour_by="thesis"):
+    def __init__(self, first, size, view, colour_by="thesis", up=None):
         if colour_by == "class" and not first.full:
             raise FrameError(first.path, None, "--colour-by class needs the particles' classes: make the frames "
                              "with acme-sim --frame-data full")
         self.colour_by = colour_by
         self.size = size
         self.view = view if first.dim == 3 else "xy"
-        self.proj = Projector(first.lo, first.hi, size, self.view)
+        self.proj = Projector(first.lo, first.hi, size, self.view, up=up)
         self.spacing = {}
         for name, _, pts in first.objects:
             self.spacing[name] = _spacing(pts, first.dim)
@@ -252,8 +277,10 @@ def _durations(times, fps):
     return [ms] * len(times)
 
 
-def animate(folder, output=None, size=(512, 512), fps=None, view="xy", png=False, progress=None, colour_by="thesis"):
-    """Animate ``folder``; returns (output path, frame count)."""
+def animate(folder, output=None, size=(512, 512), fps=None, view="xy", png=False, progress=None, colour_by="thesis",
+            up=None):
+    """Animate ``folder``; returns (output path, frame count).  ``up``: the
+    scene's up for ``iso`` (default ``scene_up(folder)``)."""
     paths = list_frames(folder)
     if not paths:
         raise FrameError(folder, None, "no frame files (frameNNNN.txt) in this folder" if os.path.isdir(folder)
@@ -267,7 +294,7 @@ def animate(folder, output=None, size=(512, 512), fps=None, view="xy", png=False
     start = time.monotonic()
     for count, frame in enumerate(read_run(paths), start=1):
         if renderer is None:
-            renderer = Renderer(frame, size, view, colour_by)
+            renderer = Renderer(frame, size, view, colour_by, scene_up(folder) if up is None else up)
         image = renderer.draw(frame)
         if png:
             with atomic(png_path(frame.path), "wb") as handle:

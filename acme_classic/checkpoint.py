@@ -216,6 +216,18 @@ def read(folder):
     return meta, RunState.from_json(meta["run"]), state, contact
 
 
+def read_manifest(folder):
+    """The manifest of ``folder``'s checkpoint alone, its arrays left unread
+    (what the run was made from, and its ``gravity``, for the animator);
+    None when there is none or it cannot be read."""
+    try:
+        with zipfile.ZipFile(os.path.join(folder, CHECKPOINT_NAME)) as archive, archive.open("manifest.npy") as handle:
+            data = np.lib.format.read_array(handle, allow_pickle=False)
+        return json.loads(data.tobytes().decode("utf-8"))
+    except (OSError, ValueError, KeyError, zipfile.BadZipFile, EOFError, UnicodeDecodeError):
+        return None
+
+
 def mismatch(meta, manifest):
     """What differs between a checkpoint's manifest and this run's, or None."""
     if meta.get("scene") != manifest["scene"]:

@@ -240,7 +240,7 @@ class Simulation:
         self._overrun(checks.closest_between_objects([(o[0], o[2]) for o in objects], spacings), "by")
         state.frame = number
         record = self.engine.record()
-        checkpoint.write(folder, dict(self.manifest(), stats=stats.rows[1:]), state, *record)
+        checkpoint.write(folder, dict(self.manifest(), stats=stats.rows[1:], gravity=list(w.gravity)), state, *record)
 
     def run(self, folder, progress=None, force=False):
         """Store all frames in ``folder`` (a resumed run: the ones after its

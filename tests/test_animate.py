@@ -160,3 +160,42 @@ def test_colour_by_class_draws_a_key_of_every_class_colour(tmp_path):
     assert main([str(tmp_path), "--size", "400x300", "--quiet", "--png", "-o", str(tmp_path / "t.gif")]) == 0
     plain = np.asarray(Image.open(tmp_path / "frame0000.png").convert("RGB")).astype(int)[:90, 200:]
     assert (np.abs(plain - np.array(CLASS_COLOURS[5][1])).max(axis=2) <= 2).sum() == 0    # no key without it
+
+
+@pytest.mark.parametrize("up", [(0, 1, 0), (0, 0, 1), (1, 0, 0), (0, -1, 0), (0.6, 0.8, 0)])
+def test_iso_puts_up_straight_up_on_the_image(up):
+    """--view iso: the scene's up (opposite its gravity) is straight up on the
+    image, seen from 35.26° above the horizontal (an isometric view)."""
+    up = np.asarray(up, float) / np.linalg.norm(up)
+    proj = Projector((0, 0, 0), (40, 40, 40), (300, 300), "iso", up=up)
+    base = np.array([20.0, 20.0, 20.0])
+    x, y = proj.pixels(np.array([base, base + 5 * up]))
+    assert abs(x[1] - x[0]) < 1e-9 and y[1] < y[0] - 1
+    assert proj.toward @ up == pytest.approx(1 / np.sqrt(3))
+    assert proj.right @ up == pytest.approx(0, abs=1e-12)
+
+
+@pytest.mark.parametrize("gravity, axis", [("0 -9.8 0", 1), ("0 0 -9.8", 2)])
+def test_iso_draws_a_scene_upright_for_its_gravity(tmp_path, gravity, axis):
+    """Two spheres one above the other (along the axis opposite the scene's
+    gravity): under --view iso the upper one is drawn straight above the lower."""
+    from acme_classic.cli import sim_main
+    from helpers import scene_text
+    low, high = [20, 20, 20], [20, 20, 20]
+    low[axis], high[axis] = 11, 29
+    objs = [{"name": n, "type": "sphere", "velocity": "0 0 0", "color": c, "mass": 1, "youngs": 300,
+             "restitution": 0.8, "cells": 4, "center": " ".join(map(str, p)), "radius": 3}
+            for n, c, p in (("low", "255 0 0", low), ("high", "0 0 255", high))]
+    (tmp_path / "s.dat").write_text(scene_text(objs, dim=3, frames=2, frame_time=0.001, gravity=gravity))
+    out = tmp_path / "run"
+    assert sim_main([str(tmp_path / "s.dat"), "-o", str(out), "--quiet"]) == 0
+    assert main([str(out), "--view", "iso", "--png", "--size", "200x200", "--quiet"]) == 0
+    rgb = np.asarray(Image.open(out / "frame0000.png").convert("RGB")).astype(int)
+    r, g, b = rgb[..., 0], rgb[..., 1], rgb[..., 2]
+    centres = []
+    for mask in ((r > 60) & (r > 2 * np.maximum(g, b)), (b > 60) & (b > 2 * np.maximum(r, g))):
+        ys, xs = np.nonzero(mask)
+        assert len(xs) > 20
+        centres.append((xs.mean(), ys.mean()))
+    (x_low, y_low), (x_high, y_high) = centres
+    assert y_high < y_low - 20 and abs(x_high - x_low) < 3, centres
