@@ -21,7 +21,8 @@ Three rules, so that nothing a user has is lost:
 * **A run writes into an empty folder or over its own run.**
   ``run_folder_refusal`` is acme-sim's and ``Simulation.run``'s rule: a
   folder that does not exist is made; an empty one is used (hidden files,
-  names starting with ``.``, and the scene file being run do not count);
+  names starting with ``.``, subfolders, such as the editor's ``frames/edit``,
+  and the scene file being run do not count);
   one holding a run is refused unless ``force``, which removes only the
   files ACME wrote (``ours``: a file counts as ACME's when its name is one
   ACME gives and its first bytes are what ACME writes there); any other
@@ -204,7 +205,8 @@ def check_output(path, inputs=()):
 
 def _survey(folder, keep):
     """(ours, others) in ``folder``: ACME's files, and everything else that
-    counts (not hidden, not one of ``keep``)."""
+    counts (not hidden, not a subfolder unless it has a run file's name, not
+    one of ``keep``)."""
     keep = {os.path.realpath(k) for k in keep if k}
     ours, others = [], []
     for name in sorted(os.listdir(folder)):
@@ -213,7 +215,7 @@ def _survey(folder, keep):
             continue
         if written_by_acme(path):
             ours.append(path)
-        elif not name.startswith("."):
+        elif not name.startswith(".") and (is_run_name(name) or not os.path.isdir(path)):
             others.append(path)
     return ours, others
 

@@ -199,12 +199,14 @@ def test_force_removes_only_what_acme_wrote(fresh, capsys):
     assert (run / "notes.txt").read_text() == "mine"
 
 
-def test_the_scene_and_hidden_files_in_the_output_folder_do_not_make_it_someone_elses(tmp_path):
-    """The editor runs ``frames/edit/NAME/scene.dat -o frames/edit/NAME --force``."""
+def test_the_scene_hidden_files_and_subfolders_do_not_make_a_folder_someone_elses(tmp_path):
+    """The editor runs ``frames/edit/NAME/scene.dat -o frames/edit/NAME --force``,
+    and leaves ``frames/edit/`` in the default output folder ``frames/``."""
     folder = tmp_path / "edit"
     folder.mkdir()
     (folder / "scene.dat").write_text(TWO)
     (folder / ".DS_Store").write_text("")
+    (folder / "edit" / "old").mkdir(parents=True)
     assert sim_main([str(folder / "scene.dat"), "-o", str(folder), "--quiet", "--force"]) == 0
     assert sim_main([str(folder / "scene.dat"), "-o", str(folder), "--quiet", "--force"]) == 0
     assert len(list_frames(str(folder))) == 3 and (folder / "scene.dat").read_text() == TWO
