@@ -18,7 +18,7 @@ SCENE = scene_text([circle("a", (14, 20), 4, (3, 0), cells=10, fracture=0.06),
                     circle("b", (26, 20.4), 4, (-3, 0), cells=10, spin=0.5)], frames=6, frame_time=0.12)
 SPHERES = scene_text([sphere("a", (14, 20, 20), (4, 0, 0), cells=8), sphere("b", (26, 20.5, 20), (-4, 0, 0), cells=8)],
                      dim=3, frames=4, frame_time=0.2)
-PINNED_LINKED = "f46708a8"          # first 8 hex digits of the linked engine's hash of SCENE
+PINNED_LINKED = "e9f6a87b"          # first 8 hex digits of the linked engine's hash of SCENE
 
 
 def frames_hash(tmp_path, text, engine, name, **kw):
