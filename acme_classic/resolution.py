@@ -243,33 +243,71 @@ def can_touch(a, b):
 
 
 def _consistency(scene, choices, cutter):
-    """Refine auto objects until spacings of objects that can touch are within SPACING_RATIO."""
+    """Refine auto objects until spacings of objects that can touch are within SPACING_RATIO.
+
+    An object only ever moves up its ladder, and only when that makes it finer, so the
+    passes end: at most one per rung of every object.  An object whose ladder runs out
+    (its finest rung, or the finest under ``MAX_NODES``, is still too coarse) stays
+    there with a warning naming the object it cannot match."""
     specs = scene.objects
     ladder = LADDER[scene.dim]
-    changed = True
-    while changed:
+    spacings = [c.spacing for c in choices]
+    ran_out = {}                     # object index -> the warning of a ladder that ran out
+    for _ in range(len(specs) * len(ladder) + 1):
         changed = False
+        finest = _finest_others(specs, spacings)
         for i, (spec, ch) in enumerate(zip(specs, choices)):
-            near = [(c.spacing, c.name) for j, (s, c) in enumerate(zip(specs, choices))
-                    if j != i and can_touch(spec, s)]
-            if not near:
+            if finest[i] is None:
                 continue
-            finest, other = min(near)
-            if ch.spacing <= SPACING_RATIO * finest * (1 + 1e-9):
+            near, j = finest[i]
+            other = specs[j].name
+            if ch.spacing <= SPACING_RATIO * near * (1 + 1e-9):
+                ran_out.pop(i, None)
                 continue
             if not ch.auto:
-                ch.warning = (f"its spacing is {ch.spacing / finest:.2g}x '{other}''s (more than "
+                ch.warning = (f"its spacing is {ch.spacing / near:.2g}x '{other}''s (more than "
                               f"{SPACING_RATIO:g}x: every contact is as coarse as d_t = the largest spacing); "
                               f"give it cells auto or more cells")
                 continue
             extent = ch.spacing * ch.cells
-            finer = [n for n in ladder if extent / n <= SPACING_RATIO * finest * (1 + 1e-9)]
-            cells = finer[0] if finer else ladder[-1]
-            ch.cells, ch.spacing, ch.rule = cells, extent / cells, "consistency"
-            ch.why = (f"spacing within {SPACING_RATIO:g}x of '{other}''s l = {finest:.4g} "
-                      f"(objects that can touch); its own rules asked for less")
-            spec.cells = cells
-            changed = True
+            affordable = [n for n in ladder if n > ch.cells and nodes_at(spec, n, cutter) <= MAX_NODES]
+            finer = [n for n in affordable if extent / n <= SPACING_RATIO * near * (1 + 1e-9)]
+            cells = finer[0] if finer else (affordable[-1] if affordable else ch.cells)
+            if cells != ch.cells:
+                ch.cells, ch.spacing, ch.rule = cells, extent / cells, "consistency"
+                ch.why = (f"spacing within {SPACING_RATIO:g}x of '{other}''s l = {near:.4g} "
+                          f"(objects that can touch); its own rules asked for less")
+                spec.cells, spacings[i] = cells, ch.spacing
+                finest = _finest_others(specs, spacings)
+                changed = True
+            if not finer:
+                ch.why = (f"as fine as its ladder goes towards '{other}''s l = {near:.4g} "
+                          f"(objects that can touch); its own rules asked for less")
+                ran_out[i] = (f"its finest rung, {ch.cells} cells (l = {ch.spacing:.4g}), is still "
+                              f"{ch.spacing / near:.2g}x '{other}''s spacing, more than {SPACING_RATIO:g}x: every "
+                              f"contact with '{other}' is as coarse as d_t = {ch.spacing:.4g}; give '{spec.name}' "
+                              f"cells {math.ceil(extent / (SPACING_RATIO * near) - 1e-9)} or more, or '{other}' "
+                              f"fewer cells")
+        if not changed:
+            break
+    for i, text in ran_out.items():
+        choices[i].warning = "; ".join(w for w in (choices[i].warning, text) if w)
+
+
+def _finest_others(specs, spacings):
+    """For each object, (the finest spacing among the others it can touch, that one's
+    index), or None; ties go to the first name.  From the two finest of all objects and
+    the two finest movable ones, so a pass costs O(n log n), not O(n²)."""
+    def two_finest(indices):
+        return sorted(indices, key=lambda k: (spacings[k], specs[k].name))[:2]
+    every = two_finest(range(len(specs)))
+    movable = two_finest([k for k, s in enumerate(specs) if not s.fixed])
+    out = []
+    for i, spec in enumerate(specs):
+        pool = movable if spec.fixed else every                 # two fixed objects never touch
+        j = next((k for k in pool if k != i), None)
+        out.append(None if j is None else (spacings[j], j))
+    return out
 
 
 def report(scene, choices):

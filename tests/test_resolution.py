@@ -152,3 +152,44 @@ def test_the_run_prints_its_choices_and_plan_first(tmp_path):
     plan_at = next(i for i, l in enumerate(lines) if l.startswith("acme-sim: plan: "))
     assert all(l.startswith("acme-sim:   ") or "cells auto" in l for l in lines[1:plan_at])   # the choices, then the plan
     assert math.isfinite(float(re.search(r"(\d+) frames", done.stdout).group(1)))
+
+
+BEAM_AND_BALL = """extents 0 0 2100 100
+object beam
+  type polygon
+  mass 1
+  youngs 1000
+  restitution 0.8
+  cells auto
+  vertex 10 10
+  vertex 2010 10
+  vertex 2010 30
+  vertex 10 30
+end
+object ball
+  type circle
+  mass 1
+  youngs 1000
+  restitution 0.8
+  cells auto
+  center 100 60
+  radius 1
+end
+"""
+
+
+def test_consistency_ends_when_a_ladder_runs_out_and_says_which_two_conflict(tmp_path):
+    """A beam 2,000 long cannot come within 2x of a ball of radius 1's spacing
+    on any rung (it would need 4,000 cells): the refinement used to go round
+    for ever.  It must stop at the beam's finest rung and warn naming both."""
+    path = tmp_path / "beam.dat"
+    path.write_text(BEAM_AND_BALL)
+    done = subprocess.run([sys.executable, "-m", "acme_classic.cli", str(path), "--plan"], capture_output=True,
+                          text=True, cwd=ROOT, timeout=30)
+    assert done.returncode == 0, done.stderr
+    scene = parse_scene_text(BEAM_AND_BALL, "beam.dat")
+    beam, ball = resolution.resolve(scene)
+    assert beam.cells == resolution.LADDER[2][-1] and beam.rule == "consistency"
+    assert beam.spacing > resolution.SPACING_RATIO * ball.spacing           # what could not be met ...
+    assert "'ball'" in beam.warning and str(beam.cells) in beam.warning     # ... is said, naming the other
+    assert "warning: 'beam':" in done.stdout and "'ball'" in done.stdout
