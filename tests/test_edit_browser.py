@@ -21,6 +21,7 @@ import io
 import os
 import shutil
 import threading
+import time
 
 import numpy as np
 import pytest
@@ -258,3 +259,52 @@ def test_edit_a_2d_and_a_3d_scene_in_the_browser(editor, driver):
     image = screenshot(d)
     for view, point in (("xy", (11, 20, 18)), ("xz", (11, 23, 14)), ("yz", (20, 18, 18))):
         assert colour_near(image, where(d, view, point), ball.color), view
+
+
+def test_the_page_draws_at_once_says_what_it_waits_for_and_asks_before_leaving(tmp_path, driver, monkeypatch):
+    """A scene whose cells auto takes long to resolve (here made 2.5 s slow) is drawn
+    before it is resolved; the spinner names what the page waits for; a reload
+    with an edit not saved asks first."""
+    from acme_classic import resolution
+    real = resolution.resolve
+
+    def slow(scene, cutter="exact", data=None):
+        time.sleep(2.5)
+        return real(scene, cutter, data)
+    monkeypatch.setattr(resolution, "resolve", slow)
+    root = tmp_path / "start"
+    root.mkdir()
+    shutil.copy(os.path.join(REPO, "input", "auto_cells.dat"), root / "auto_cells.dat")
+    server = EditorServer(Editor(str(root), str(root / "auto_cells.dat")))
+    threading.Thread(target=server.serve_forever, kwargs={"poll_interval": 0.05}, daemon=True).start()
+    d = driver
+    try:
+        d.get(server.url)
+        WebDriverWait(d, 1.5).until(lambda d: js(d, "!!(window.acmeEditor && acmeEditor.state.scene)"))
+        assert set(the_scene(d)) == {"ball", "plank"}
+        assert d.find_element(By.ID, "file-name").text == "auto_cells.dat"
+        busy = d.find_element(By.ID, "busy")
+        WebDriverWait(d, 1).until(lambda d: busy.is_displayed())
+        assert busy.text == "start checks (resolving cells auto)…"
+        assert d.find_element(By.ID, "problems").text == "checking…"
+        settle(d)
+        assert not busy.is_displayed() and "start checks pass" in d.find_element(By.ID, "problems").text
+        # A reload asks first when an edit is not saved: the page cancels beforeunload (the browser's
+        # own dialog, which headless Chromium answers by itself), and only then.
+        assert reload_asks(d) is False
+        set_field(d, "scene-form-frames", "5")
+        assert reload_asks(d) is True
+    finally:
+        server.shutdown()
+        server.server_close()
+
+
+def reload_asks(d):
+    """Reload the page; whether its beforeunload was cancelled (a listener added
+    after the page's own notes it in sessionStorage, which outlives the reload)."""
+    d.execute_script("sessionStorage.removeItem('asked'); window.addEventListener('beforeunload', (e) => "
+                     "sessionStorage.setItem('asked', String(e.defaultPrevented && !!e.returnValue)));"
+                     "setTimeout(() => location.reload(), 0);")
+    WebDriverWait(d, 10).until(lambda d: js(d, "sessionStorage.getItem('asked')") is not None)
+    settle(d)
+    return js(d, "sessionStorage.getItem('asked')") == "true"

@@ -42,7 +42,8 @@ class Client:
         self.server = server
         self.base = f"http://127.0.0.1:{server.port}"
 
-    def call(self, method, path, body=None, token=True, headers=None, raw=None, content_type="application/json"):
+    def call(self, method, path, body=None, token=True, headers=None, raw=None, content_type="application/json",
+             timeout=30):
         data = raw if raw is not None else (None if body is None else json.dumps(body).encode())
         req = urllib.request.Request(self.base + path, data=data, method=method)
         if data is not None:
@@ -52,7 +53,7 @@ class Client:
         for key, value in (headers or {}).items():
             req.add_header(key, value)
         try:
-            with urllib.request.urlopen(req, timeout=30) as res:
+            with urllib.request.urlopen(req, timeout=timeout) as res:
                 status, payload, ctype = res.status, res.read(), res.headers.get("Content-Type", "")
         except urllib.error.HTTPError as err:
             status, payload, ctype = err.code, err.read(), err.headers.get("Content-Type", "")
@@ -648,3 +649,123 @@ def test_a_new_object_in_a_cells_auto_scene_gets_cells_auto(client):
     _, plain = client.post("/api/template", {"text": open(os.path.join(INPUT, "figure7_circles.dat")).read(),
                                              "kind": "polygon"})
     assert "\n  cells 16\n" in plain["block"]
+
+
+# -- time limits and work done once ----------------------------------------------------
+
+AUTO = open(os.path.join(INPUT, "auto_cells.dat")).read()
+
+
+@pytest.fixture
+def spinning(monkeypatch):
+    """``resolution.resolve`` replaced by a loop that never ends by itself (as the
+    consistency refinement did on a beam 2,000 long beside a ball of radius 1):
+    yields the record of the loops started and ended."""
+    from acme_classic import resolution
+    record, real = {"started": 0, "ended": 0, "stop": threading.Event()}, resolution.resolve
+
+    def resolve(scene, cutter="exact", data=None):
+        record["started"] += 1
+        try:
+            while not record["stop"].is_set():
+                sum(range(100))
+        finally:
+            record["ended"] += 1
+        return real(scene, cutter, data)          # let go by the test: the real one
+    monkeypatch.setattr(resolution, "resolve", resolve)
+    yield record
+    record["stop"].set()                    # a server that cannot stop it: the test's loops end anyway
+
+
+def test_a_request_that_runs_too_long_is_stopped_and_says_so(client, spinning):
+    client.server.editor.time_limit = 1.0
+    began = time.monotonic()
+    status, body = client.post("/api/check", {"text": AUTO, "file": "input/auto_cells.dat"}, timeout=8)
+    took = time.monotonic() - began
+    assert status == 503 and "longer than 1 s" in body["error"] and "start checks" in body["error"], body
+    assert 1.0 <= took < 3.0
+    end = time.monotonic() + 3
+    while spinning["ended"] < spinning["started"] and time.monotonic() < end:
+        time.sleep(0.05)
+    assert spinning["started"] == spinning["ended"] == 1            # the loop was stopped, not left spinning
+    status, body = client.post("/api/lattice", {"text": AUTO, "name": "ball"}, timeout=8)
+    assert status == 503 and "lattice" in body["error"]
+    began = time.monotonic()
+    status, page = client.get("/api/scene?file=input/auto_cells.dat")       # drawing needs no resolution
+    assert status == 200 and [o["name"] for o in page["scene"]["objects"]] == ["ball", "plank"]
+    assert time.monotonic() - began < 1.0
+
+
+def test_a_newer_check_from_the_page_supersedes_the_running_one(client, spinning):
+    results = {}
+
+    def ask(label, text):
+        results[label] = client.post("/api/check", {"text": text, "file": "input/auto_cells.dat", "page": "p1"},
+                                     timeout=10)
+    first = threading.Thread(target=ask, args=("first", AUTO))
+    first.start()
+    time.sleep(0.3)
+    began = time.monotonic()
+    moved = AUTO.replace("center 30 26", "center 30 27")
+    second = threading.Thread(target=ask, args=("second", moved))
+    second.start()
+    first.join(timeout=5)
+    assert not first.is_alive() and time.monotonic() - began < 2.0
+    status, body = results["first"]
+    assert status == 409 and body["superseded"], body
+    spinning["stop"].set()
+    second.join(timeout=5)
+    assert results["second"][0] == 200
+
+
+def test_the_resolution_is_made_once_for_a_text_and_kept_across_edits_that_leave_it(client, monkeypatch):
+    from acme_classic import resolution
+    real, calls = resolution.resolve, []
+
+    def counted(scene, cutter="exact", data=None):
+        calls.append(scene.objects[0].shapes[0].center)
+        time.sleep(0.3)                     # long enough for the requests below to meet
+        return real(scene, cutter, data)
+    monkeypatch.setattr(resolution, "resolve", counted)
+    file = "input/auto_cells.dat"
+    status, page = client.get("/api/scene?file=" + file)
+    assert status == 200 and calls == []                   # the drawing needs no resolution
+    answers = []
+    asks = [("/api/check", {"text": AUTO, "file": file})] * 2 + [
+        ("/api/lattice", {"text": AUTO, "file": file, "name": name}) for name in ("ball", "plank")]
+    threads = [threading.Thread(target=lambda a: answers.append(client.post(*a)), args=(a,)) for a in asks]
+    for t in threads:
+        t.start()
+    time.sleep(0.1)
+    began = time.monotonic()
+    assert client.get("/api/files")[0] == 200 and time.monotonic() - began < 0.25     # not behind them
+    for t in threads:
+        t.join(timeout=20)
+    assert [a[0] for a in answers] == [200] * 4 and len(calls) == 1
+    scene = parse_scene_text(AUTO, file)
+    real(scene, "exact")
+    cells = {o.name: o.cells for o in scene.objects}
+    assert {a[1]["name"]: a[1]["cells"] for a in answers if "particles" in a[1]} == cells
+    # a colour, a comment, the frame count: the same resolution
+    _, recoloured = edit(client, AUTO, op="set", name="ball", key="color", value="10 20 30")
+    _, refr = edit(client, recoloured["text"] + "# a comment\n", op="set", key="frames", value="5")
+    assert client.post("/api/check", {"text": refr["text"], "file": file})[0] == 200 and len(calls) == 1
+    # a move can change it (the fall height under gravity, the spacing next to another): resolved again
+    _, moved = edit(client, AUTO, op="move", name="ball", delta=[0, 3])
+    _, checked = client.post("/api/check", {"text": moved["text"], "file": file})
+    assert len(calls) == 2 and checked["problems"] == []
+
+
+def test_a_resolution_that_fails_is_the_first_start_problem(client, monkeypatch):
+    from acme_classic import resolution
+
+    def conflict(scene, cutter="exact", data=None):
+        raise SceneError(scene.path, scene.objects[1].line, "cells auto: 'plank' and 'ball' cannot meet")
+    monkeypatch.setattr(resolution, "resolve", conflict)
+    status, body = client.post("/api/check", {"text": AUTO, "file": "input/auto_cells.dat"})
+    assert status == 200, body
+    first = body["problems"][0]
+    assert first["kind"] == "resolution" and first["line"] == 23
+    assert first["message"] == "input/auto_cells.dat:23: cells auto: 'plank' and 'ball' cannot meet"
+    status, body = client.post("/api/lattice", {"text": AUTO, "file": "input/auto_cells.dat", "name": "ball"})
+    assert status == 422 and body["error"] == first["message"]

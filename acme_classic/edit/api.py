@@ -24,12 +24,14 @@ import os
 import re
 import threading
 
-from .. import creation
+from .. import creation, resolution
 from ..document import SceneText
+from ..errors import SceneError
 from . import edits, start_checks, templates
 from .edits import Refused, parse, string
 from .files import write_new
-from .geometry import GridCache, lattice_json, scene_json
+from .geometry import GridCache, grid_key, lattice_json, scene_json
+from .limits import Flights, Superseded, TimeUp, Watchdog
 from .runs import Runner
 
 NEW_NAME_RE = re.compile(r"^[A-Za-z0-9_\-][A-Za-z0-9_.\-]*\.dat$")
@@ -37,6 +39,44 @@ RUN_NAME_RE = re.compile(r"^(?!\.+$)[A-Za-z0-9_.\-]{1,200}$")     # a plain stem
 
 SKIP_DIRS = {"frames", "node_modules", "__pycache__"}
 MAX_FILES = 300
+TIME_LIMIT = 120.0           # seconds a request may take (limits.Watchdog); a resolution of a 3D mesh takes ~50
+# The requests that parse, resolve or cut, under the time limit, and what the page is told took too long.
+LIMITED = {"load": "reading the scene", "new": "the new scene", "edit": "the edit", "template": "the object block",
+           "lattice": "the lattice", "check": "the start checks"}
+# What resolution.resolve never reads: a change of these alone keeps the cells it chose.
+NOT_RESOLVED = {"objects", "text", "lines", "last_line", "frames", "color", "line", "shapes"}
+
+
+def _frozen(value):
+    if isinstance(value, dict):
+        return tuple(sorted((k, _frozen(v)) for k, v in value.items()))
+    if isinstance(value, (list, tuple)):
+        return tuple(_frozen(v) for v in value)
+    return value
+
+
+def resolution_key(scene, cutter):
+    """What ``resolution.resolve`` reads of ``scene``: every field but a colour,
+    the frame count, line numbers and the text itself (so comments and layout),
+    and every shape's numbers (``geometry.grid_key``)."""
+    fields = lambda record: tuple((k, _frozen(v)) for k, v in sorted(vars(record).items()) if k not in NOT_RESOLVED)
+    return (cutter, fields(scene), tuple((fields(o), grid_key(o, cutter)) for o in scene.objects))
+
+
+class ResolutionFailed(Refused):
+    """``cells auto`` could not be resolved: what acme-sim would stop with."""
+
+
+def _resolve(scene, cutter):
+    """``resolution.resolve`` of ``scene``: (every object's cells, its warnings), or the ResolutionFailed."""
+    try:
+        choices = resolution.resolve(scene, cutter)
+    except creation.ShellLeak as exc:
+        return ResolutionFailed(422, f"{scene.path}: cells auto: {exc}")
+    except SceneError as exc:
+        return ResolutionFailed(422, str(exc), line=exc.line)
+    warnings = [f"cells auto: '{c.name}': {c.warning}" for c in choices or () if getattr(c, "warning", "")]
+    return [spec.cells for spec in scene.objects], warnings
 
 
 def version_of(data):
@@ -83,7 +123,33 @@ class Editor:
         self.created = set()
         self.lock = threading.Lock()
         self.cache = GridCache()
+        self.resolutions = Flights(16)
+        self.watchdog = Watchdog()
+        self.time_limit = TIME_LIMIT
         self.runner = Runner(self.root)
+
+    def call(self, route, arg):
+        """The answer to one request: ``route`` (a method's name) with its query or
+        body, under the time limit when it is one of ``LIMITED``.  A page's
+        checks, and its lattice of each object, are channels (``limits``): a newer
+        text asked on one supersedes the request still running there."""
+        method = getattr(self, route)
+        what = LIMITED.get(route)
+        if what is None:
+            return method(arg)
+        channel = key = None
+        page, name, text = arg.get("page"), arg.get("name"), arg.get("text")
+        if route in ("check", "lattice") and isinstance(page, str) and page and isinstance(text, str):
+            channel = (page[:64], route, name if route == "lattice" and isinstance(name, str) else None)
+            key = hashlib.sha256(text.encode("utf-8", "replace")).digest()
+        try:
+            return self.watchdog.run(self.time_limit, lambda: method(arg), channel, key)
+        except TimeUp:
+            raise Refused(503, f"{what} took longer than {self.time_limit:g} s and was stopped (the editor's time "
+                          "limit for a request): give the large objects cells N, or see acme-sim SCENE --plan") \
+                from None
+        except Superseded:
+            raise Refused(409, f"{what}: superseded by a newer request from the page", superseded=True) from None
 
     # -- files ---------------------------------------------------------------------
     def resolve(self, rel):
@@ -172,8 +238,25 @@ class Editor:
         scene = parse(string(body, "text"), self._file_label(body))
         return {"block": edits.new_block(scene, string(body, "kind"))}
 
+    def resolved(self, text, label):
+        """(the scene of ``text``, the resolution's warnings), every ``cells auto``
+        resolved as acme-sim resolves it (``resolution.resolve``), so the lattice and
+        the checks are the run's: once for all requests that ask with the same
+        ``resolution_key``.  ResolutionFailed (422) when it cannot be resolved."""
+        scene = parse(text, label)
+        if not any(o.auto for o in scene.objects):
+            return scene, []
+        cutter = scene.methods()["cutter"]
+        value = self.resolutions.get(resolution_key(scene, cutter), lambda: _resolve(scene, cutter))
+        if isinstance(value, ResolutionFailed):
+            raise ResolutionFailed(value.status, value.message, **value.extra)
+        cells, warnings = value
+        for spec, n in zip(scene.objects, cells):
+            spec.cells = n
+        return scene, warnings
+
     def lattice(self, body):
-        scene = parse(string(body, "text"), self._file_label(body))
+        scene, _ = self.resolved(string(body, "text"), self._file_label(body))
         name = string(body, "name")
         spec = next((o for o in scene.objects if o.name == name), None)
         if spec is None:
@@ -188,8 +271,13 @@ class Editor:
         return dict(lattice_json(spec, grid), cutter=scene.methods()["cutter"])
 
     def check(self, body):
-        scene = parse(string(body, "text"), self._file_label(body))
-        return {"problems": start_checks.start_checks(scene, self.cache)}
+        try:
+            scene, warnings = self.resolved(string(body, "text"), self._file_label(body))
+        except ResolutionFailed as exc:
+            line = exc.extra.get("line")
+            return {"problems": [dict(kind="resolution", objects=[], message=exc.message, line=line, points=[])],
+                    "warnings": []}
+        return {"problems": start_checks.start_checks(scene, self.cache), "warnings": warnings}
 
     # -- saving ----------------------------------------------------------------------
     def save(self, body):

@@ -75,20 +75,13 @@ def numbers(body, key, count):
 
 
 def parse(text, path):
-    """The scene of ``text``, or a 422 with the parser's message; ``cells auto``
-    resolved as acme-sim resolves it (``resolution``), so the lattice shown is the run's."""
+    """The scene of ``text``, or a 422 with the parser's message.  ``cells auto``
+    is left unresolved (drawing and editing need no cells): ``api.Editor.resolved``
+    resolves it for the lattice and the checks, once a text."""
     try:
-        scene = parse_scene_text(text, path)
+        return parse_scene_text(text, path)
     except SceneError as exc:
         raise Refused(422, str(exc), line=exc.line) from None
-    if any(o.auto for o in scene.objects):
-        from ..creation import ShellLeak
-        from ..resolution import resolve
-        try:
-            resolve(scene, scene.methods()["cutter"])
-        except ShellLeak as exc:
-            raise Refused(422, f"cells auto: {exc}") from None
-    return scene
 
 
 def _object(doc, body):

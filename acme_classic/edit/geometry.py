@@ -22,15 +22,13 @@ are cached by what they depend on (type, cells, shape lines, cutter), so
 moving one object does not cut the others again.
 """
 
-import threading
-from collections import OrderedDict
-
 import numpy as np
 
 from .. import creation
 from ..classes import PERIPHERAL, UNDEFINED
 from ..scene import GLOBAL_KEYWORDS, TYPE_NAMES
 from ..shapes import nurbs
+from .limits import Flights
 
 CURVE_SAMPLES = 160
 SURFACE_SAMPLES = (25, 17)          # u × v points of a drawn spline surface
@@ -149,25 +147,11 @@ def grid_key(spec, cutter):
 
 class GridCache:
     """``creation.make_grid`` and ``creation.object_bounds`` results by
-    ``grid_key``, the last ``size`` of them (thread-safe; a grid two requests
-    ask for at once is simply cut twice)."""
+    ``grid_key``, the last ``size`` of them, each cut once (``limits.Flights``:
+    a grid two requests ask for at once is cut by one, waited for by the other)."""
 
     def __init__(self, size=64):
-        self.size = size
-        self.lock = threading.Lock()
-        self.items = OrderedDict()
-
-    def _get(self, key, make):
-        with self.lock:
-            if key in self.items:
-                self.items.move_to_end(key)
-                return self.items[key]
-        value = make()
-        with self.lock:
-            self.items[key] = value
-            while len(self.items) > self.size:
-                self.items.popitem(last=False)
-        return value
+        self.flights = Flights(size)
 
     def grid(self, spec, cutter):
         """The classified grid, or the ``creation.ShellLeak`` it raised."""
@@ -176,10 +160,10 @@ class GridCache:
                 return creation.make_grid(spec, cutter)
             except creation.ShellLeak as exc:
                 return exc
-        return self._get(("grid",) + grid_key(spec, cutter), make)
+        return self.flights.get(("grid",) + grid_key(spec, cutter), make)
 
     def bounds(self, spec, cutter):
-        return self._get(("bounds",) + grid_key(spec, cutter), lambda: creation.object_bounds(spec, cutter))
+        return self.flights.get(("bounds",) + grid_key(spec, cutter), lambda: creation.object_bounds(spec, cutter))
 
 
 def lattice_json(spec, grid):

@@ -33,6 +33,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from urllib.parse import parse_qs
 
 from .edits import Refused
+from .limits import TimeLimit
 
 STATIC_DIR = os.path.join(os.path.dirname(os.path.abspath(__file__)), "static")
 STATIC = {"/": ("index.html", "text/html; charset=utf-8"), "/index.html": ("index.html", "text/html; charset=utf-8"),
@@ -203,11 +204,13 @@ class Handler(BaseHTTPRequestHandler):
             if path not in routes:
                 raise Refused(404, f"no such page: {path}")
             arg = {k: v[0] for k, v in query.items() if k != "token"} if method == "GET" else self._body()
-            self._send_json(200, getattr(editor, routes[path])(arg))
+            self._send_json(200, editor.call(routes[path], arg))
         except Refused as exc:
             self._reply(exc.status, dict(exc.extra, error=exc.message))
         except ConnectionError:                     # the client hung up
             self.close_connection = True
+        except TimeLimit:                           # Editor.call answers these; one that slipped past it
+            self._reply(503, {"error": "the request was stopped (the editor's time limit)"})
         except Exception as exc:                    # a bug: one line on the console, the page told less
             where = f"{self.command} {self.path.partition('?')[0]}"
             sys.stderr.write(f"acme-edit: internal error in {where}: {type(exc).__name__}: {exc}\n")

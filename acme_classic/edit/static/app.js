@@ -7,6 +7,8 @@
 "use strict";
 (() => {
   const TOKEN = new URLSearchParams(location.search).get("token") || "";
+  // This page's name to the server: a newer check (or lattice) from it supersedes the one still running.
+  const PAGE = Array.from(crypto.getRandomValues(new Uint8Array(9)), (b) => b.toString(16).padStart(2, "0")).join("");
   const $ = (id) => document.getElementById(id);
   const DPR = window.devicePixelRatio || 1;
   const VIEWS_3D = [{ name: "xy", axes: [0, 1] }, { name: "xz", axes: [0, 2] }, { name: "yz", axes: [1, 2] }];
@@ -16,11 +18,15 @@
     selected: null, tool: "select", undo: [], redo: [], views: [], viewsKey: "",
     latticeOn: false, lattices: new Map(), latticeAsked: new Set(), problems: [], polygon: [],
     drag: null, pending: 0, checkSeq: 0, checkTimer: null, run: null, runTimer: null,
+    busy: new Map(), busySeq: 0, busyTimer: null, warnings: [],
   };
 
   // -- the server ------------------------------------------------------------------
-  async function api(method, path, body) {
+  // ``label``: what the page is waiting for, shown beside the spinner while it waits.
+  async function api(method, path, body, label) {
     state.pending++;
+    const id = ++state.busySeq;
+    if (label) { state.busy.set(id, { label, start: performance.now() }); renderBusy(); }
     try {
       const opts = { method, headers: { "X-ACME-Token": TOKEN }, credentials: "omit" };
       if (body !== undefined) {
@@ -35,7 +41,22 @@
       return { ok: false, status: 0, data: { error: "the editor's server does not answer (was it stopped?)" } };
     } finally {
       state.pending--;
+      if (state.busy.delete(id)) renderBusy();
     }
+  }
+
+  // The spinner and what it waits for: the oldest request first, with its seconds past the first two.
+  function renderBusy() {
+    const box = $("busy");
+    clearTimeout(state.busyTimer);
+    state.busyTimer = null;
+    if (!state.busy.size) { box.hidden = true; return; }
+    const [first, ...rest] = state.busy.values();
+    const seconds = (performance.now() - first.start) / 1000;
+    $("busy-text").textContent = `${first.label}…` + (seconds >= 2 ? ` ${Math.floor(seconds)} s` : "") +
+      (rest.length ? ` (and ${rest.length} more)` : "");
+    box.hidden = false;
+    state.busyTimer = setTimeout(renderBusy, 500);
   }
 
   function status(message, isError) {
@@ -75,7 +96,7 @@
   function adopt(page) {
     Object.assign(state, { file: page.file, version: page.version, writable: page.writable, text: page.text,
       savedText: page.text, scene: page.scene || null, error: page.error || null, selected: null,
-      undo: [], redo: [], problems: [], polygon: [], checking: false });
+      undo: [], redo: [], problems: [], polygon: [], checking: false, checkError: null, warnings: [] });
     state.arrowScale = arrowScale(state.scene);
     state.lattices.clear();
     state.latticeAsked.clear();
@@ -96,7 +117,7 @@
   }
 
   async function edit(body) {
-    const r = await api("POST", "/api/edit", Object.assign({ text: state.text, file: state.file }, body));
+    const r = await api("POST", "/api/edit", Object.assign({ text: state.text, file: state.file }, body), "checking the edit");
     if (r.ok) { commit(r.data.text, r.data.scene, r.data.selected); status(""); }
     return r;
   }
@@ -564,20 +585,17 @@
     const list = $("problems");
     list.innerHTML = "";
     if (!state.scene) return;
-    if (state.checking) {
-      list.innerHTML = "<li class='ok'>checking…</li>";
-      return;
-    }
-    if (!state.problems.length) {
-      list.innerHTML = "<li class='ok'>✓ the start checks pass (objects inside the extents, no overlaps)</li>";
-      return;
-    }
-    state.problems.forEach((p, i) => {
+    const item = (text, className) => {
       const li = document.createElement("li");
-      li.textContent = (i === 0 ? "acme-sim would stop here: " : "") + p.message;
-      if (i === 0) li.className = "first";
+      li.textContent = text;
+      if (className) li.className = className;
       list.appendChild(li);
-    });
+    };
+    if (state.checking) item("checking…", "ok");
+    else if (state.checkError) item(`the start checks were not made: ${state.checkError}`, "first");
+    else if (!state.problems.length) item("✓ the start checks pass (objects inside the extents, no overlaps)", "ok");
+    else state.problems.forEach((p, i) => item((i === 0 ? "acme-sim would stop here: " : "") + p.message, i ? "" : "first"));
+    if (!state.checking) for (const w of state.warnings) item(w, "warning");
   }
 
   function renderLegend() {
@@ -632,24 +650,34 @@
       const seq = ++state.checkSeq;
       state.checking = true;
       renderProblems();
-      const r = await api("POST", "/api/check", { text: state.text, file: state.file });
+      const auto = objects().some(isAuto);
+      const r = await api("POST", "/api/check", { text: state.text, file: state.file, page: PAGE },
+        auto ? "start checks (resolving cells auto)" : "start checks");
       if (seq !== state.checkSeq) return;
       state.checking = false;
       state.problems = r.ok ? r.data.problems : [];
+      state.warnings = r.ok ? r.data.warnings || [] : [];
+      state.checkError = r.ok ? null : r.data.error;
       renderProblems();
       draw();
     }, 120);
   }
 
-  const latticeKey = (obj) => `${state.scene.methods.cutter}|${obj.block.replace(/^object\s+\S+/, "")}`;
+  // What an object's lattice depends on: its block and the cutter; with cells auto the whole scene
+  // (the resolution looks at every object: impacts, spacings of objects that can touch).
+  const isAuto = (obj) => !!obj.attrs.cells && /^auto$/i.test(obj.attrs.cells.trim());
+  const latticeKey = (obj) => `${state.scene.methods.cutter}|` +
+    (isAuto(obj) ? `${obj.name}|${state.text}` : obj.block.replace(/^object\s+\S+/, ""));
 
   function askLattices() {
     for (const obj of objects()) {
       const key = latticeKey(obj);
       if (state.lattices.has(key) || state.latticeAsked.has(key)) continue;
       state.latticeAsked.add(key);
-      api("POST", "/api/lattice", { text: state.text, file: state.file, name: obj.name }).then((r) => {
+      api("POST", "/api/lattice", { text: state.text, file: state.file, name: obj.name, page: PAGE },
+        `cutting ${obj.name}'s lattice`).then((r) => {
         state.latticeAsked.delete(key);
+        if (r.data.superseded) return;              // a newer text asked for it since
         state.lattices.set(key, r.ok ? r.data : { error: r.data.error });
         if (state.lattices.size > 80) state.lattices.delete(state.lattices.keys().next().value);
         renderLegend();
@@ -660,7 +688,8 @@
 
   // -- files ---------------------------------------------------------------------------
   async function load(file) {
-    const r = await api("GET", "/api/scene" + (file ? `?file=${encodeURIComponent(file)}` : ""));
+    const r = await api("GET", "/api/scene" + (file ? `?file=${encodeURIComponent(file)}` : ""), undefined,
+      `reading ${file || "the scene"}`);
     if (!r.ok) { status(r.data.error, true); return; }
     adopt(r.data);
     listFiles();
@@ -686,7 +715,7 @@
 
   async function save() {
     if (!state.file || !state.writable) { openSaveAs(); return; }
-    const r = await api("POST", "/api/save", { file: state.file, text: state.text, base: state.version });
+    const r = await api("POST", "/api/save", { file: state.file, text: state.text, base: state.version }, "saving");
     if (r.ok) savedAs(r.data);
     else if (r.status === 409) banner(r.data.error);
     else status(r.data.error, true);
@@ -707,7 +736,7 @@
   }
 
   async function saveAsOk() {
-    const r = await api("POST", "/api/save", { name: $("save-as-name").value, text: state.text });
+    const r = await api("POST", "/api/save", { name: $("save-as-name").value, text: state.text }, "saving");
     if (!r.ok) { $("save-as-error").textContent = r.data.error; return; }
     $("save-as-dialog").close();
     $("banner").hidden = true;
@@ -722,7 +751,7 @@
 
   // -- runs ----------------------------------------------------------------------------
   async function run() {
-    const r = await api("POST", "/api/run", { text: state.text, file: state.file });
+    const r = await api("POST", "/api/run", { text: state.text, file: state.file }, "starting the run");
     if (!r.ok) { status(r.data.error, true); return; }
     $("animation").hidden = true;
     showRun(r.data);
@@ -784,7 +813,7 @@
       const dim = $("new-scene").value;
       $("new-scene").value = "";
       if (!dim || !leave()) return;
-      const r = await api("GET", `/api/new?dim=${dim}`);
+      const r = await api("GET", `/api/new?dim=${dim}`, undefined, "a new scene");
       if (r.ok) { adopt(r.data); listFiles(); }
     });
     $("banner-reload").addEventListener("click", () => { $("banner").hidden = true; load(state.file); });
@@ -813,7 +842,12 @@
       if (r.ok) showRun(r.data);
     });
     document.addEventListener("keydown", onKey);
-    window.addEventListener("beforeunload", (ev) => { if (dirty()) { ev.preventDefault(); ev.returnValue = ""; } });
+    window.addEventListener("beforeunload", (ev) => {      // a reload or a closed tab asks first
+      if (!dirty()) return undefined;
+      ev.preventDefault();
+      ev.returnValue = "The scene has changes that are not saved.";      // browsers before preventDefault()
+      return ev.returnValue;
+    });
   }
 
   async function deleteSelected() {
