@@ -577,7 +577,8 @@ def test_every_answer_carries_the_security_headers(client):
     from acme_classic.edit.server import HEADERS
     server = client.server
     host = f"Host: 127.0.0.1:{server.port}\r\n".encode()
-    cases = {b"400": b"GARBAGE\r\n\r\n", b"431": b"GET / HTTP/1.1\r\n" + host + b"X-Long: " + b"a" * 70000 + b"\r\n\r\n",
+    cases = {b"400": b"GARBAGE\r\n\r\n",
+             b"431": b"GET / HTTP/1.1\r\n" + host + b"X-Long: " + b"a" * 70000 + b"\r\n\r\n",
              b"501": b"BREW / HTTP/1.1\r\n" + host + b"\r\n", b"505": b"GET / HTTP/2.0\r\n" + host + b"\r\n",
              b"403": b"GET /api/scene HTTP/1.1\r\n" + host + b"\r\n"}
     for status, request in cases.items():

@@ -39,7 +39,7 @@ RUN_NAME_RE = re.compile(r"^(?!\.+$)[A-Za-z0-9_.\-]{1,200}$")     # a plain stem
 
 SKIP_DIRS = {"frames", "node_modules", "__pycache__"}
 MAX_FILES = 300
-TIME_LIMIT = 120.0           # seconds a request may take (limits.Watchdog); a resolution of a 3D mesh takes ~50
+TIME_LIMIT = 300.0           # seconds a request may take (limits): mesh_die.dat with cells auto resolves in 50-90 s
 # The requests that parse, resolve or cut, under the time limit, and what the page is told took too long.
 LIMITED = {"load": "reading the scene", "new": "the new scene", "edit": "the edit", "template": "the object block",
            "lattice": "the lattice", "check": "the start checks"}
