@@ -202,3 +202,67 @@ def test_a_mesh_face_whose_edges_cross_is_refused():
         parse(scene_text([mesh], dim=3))
     assert "mesh polygon 1's edges 2-4 and 3-1 cross at (0.5, 0.5, 0)" in str(info.value)
     parse(scene_text([dict(mesh, face=["1 2 3 4", "1 2 5", "2 3 5", "3 4 5", "4 1 5"])], dim=3))   # the square: fine
+
+
+def _outline(n, radius=40.0, wobble=0.05):
+    return [(50 + radius * math.cos(2 * math.pi * i / n) * (1 + wobble * math.sin(14 * math.pi * i / n)),
+             50 + radius * math.sin(2 * math.pi * i / n) * (1 + wobble * math.sin(14 * math.pi * i / n)))
+            for i in range(n)]
+
+
+def _polygon_text(points, cells=20):
+    return scene_text([{"name": "p", "type": "polygon", "mass": 1, "youngs": 300, "restitution": 0.8, "cells": cells,
+                        "vertex": [f"{x!r} {y!r}" for x, y in points]}], extents=(0, 0, 100, 100))
+
+
+def test_a_polygon_of_10000_vertices_is_checked_and_cut_in_seconds():
+    """Checking that no two edges cross was every pair (10,000 vertices: 50
+    million pairs, minutes); a scan-line met every edge in Python."""
+    from deadlines import deadline
+    from acme_classic.model import build_world
+    points = _outline(10_000)
+    with deadline(10, "a 10,000-vertex polygon"):
+        world = build_world(parse(_polygon_text(points)), {})
+        crossed = list(points)
+        crossed[7000], crossed[7001] = crossed[7001], crossed[7000]       # two edges now cross
+        with pytest.raises(SceneError) as caught:
+            parse(_polygon_text(crossed))
+    assert "edges 7000-7001 and 7002-7003 cross" in caught.value.message     # the first pair, numbered from 1
+    assert caught.value.line == 2 + 6 + 6999
+    area = (world.objects.head.grid.cell != UNDEFINED).sum() * world.objects.head.spacing ** 2
+    assert area == pytest.approx(math.pi * 40 ** 2, rel=0.05)
+
+
+def test_polygon_crossings_and_the_crossing_test_agree_with_one_edge_at_a_time():
+    """The vectorised scan-line crossings and crossing test against the loop
+    they replaced (heapq's habit: the plain version is the reference)."""
+    import random
+    from acme_classic.shapes import polygon
+
+    def crossings_loop(vertices, axis, s):
+        out = []
+        for p, q in zip(vertices, vertices[1:] + vertices[:1]):
+            a, b = p[1 - axis], q[1 - axis]
+            if a != b and min(a, b) <= s < max(a, b):
+                out.append(p[axis] + (s - a) / (b - a) * (q[axis] - p[axis]))
+        return sorted(out)
+
+    def first_pair_loop(points):
+        n = len(points)
+        for i in range(n):
+            for j in range(i + 2, n):
+                if not (i == 0 and j == n - 1):
+                    hit = polygon._segments_meet(points[i], points[(i + 1) % n], points[j], points[(j + 1) % n])
+                    if hit is not None:
+                        return i, j, hit
+        return None
+
+    rng = random.Random(7)
+    for _ in range(400):
+        points = [(float(rng.randint(0, 4)), float(rng.randint(0, 4))) if rng.random() < 0.5 else
+                  (rng.uniform(0, 4), rng.uniform(0, 4)) for _ in range(rng.randint(3, 9))]
+        assert polygon.crossing_edges(points) == first_pair_loop(points), points
+        shape = type("Shape", (), {"vertices": points})()
+        for axis in (0, 1):
+            s = float(rng.randint(0, 4)) if rng.random() < 0.5 else rng.uniform(0, 4)
+            assert polygon.crossings(shape, axis, [s]) == crossings_loop(points, axis, s)

@@ -7,23 +7,72 @@ otherwise leave a gap.  The parity test counts crossings with the half-open
 rule (an edge owns its lower end), so a ray through a vertex counts once.
 """
 
+import numpy as np
+
 
 def crossing_edges(points):
     """The first two edges of the closed loop ``points`` (2D) that cross or
     touch without being neighbours along the loop: (i, j, point), edge i
-    joining points i and i + 1; None for a simple polygon.  O(n²): loops are
-    typed by hand."""
+    joining points i and i + 1, the smallest i and then the smallest j; None
+    for a simple polygon.
+
+    Every pair would be O(n²) (a 5,000-vertex outline: 12 million pairs, minutes in
+    Python), so a sweep along x finds the pairs whose boxes overlap (edges sorted by
+    their left end; each meets only those starting before its right end), ``_meet_mask``
+    tests them together and ``_segments_meet`` gives the first one's point."""
     n = len(points)
-    for i in range(n):
-        p, q = points[i], points[(i + 1) % n]
-        for j in range(i + 2, n):
-            if i == 0 and j == n - 1:
-                continue                      # the last edge meets the first at vertex 0
-            r, s = points[j], points[(j + 1) % n]
-            hit = _segments_meet(p, q, r, s)
-            if hit is not None:
-                return i, j, hit
+    if n < 4:
+        return None                           # a triangle's edges are all neighbours
+    P = np.asarray(points, dtype=np.float64)
+    Q = np.roll(P, -1, axis=0)
+    lo, hi = np.minimum(P, Q), np.maximum(P, Q)
+    slack = 1e-9 * max(float(np.abs(P).max()), 1e-300)   # the tests' tolerances reach a hair past a box
+    lo, hi = lo - slack, hi + slack
+    order = np.argsort(lo[:, 0], kind="stable")
+    starts = lo[order, 0]
+    ends = np.searchsorted(starts, hi[order, 0], side="right")   # sorted edges a < b < ends[a] overlap on x
+    hits = []
+    chunk = 1 << 21
+    a = 0
+    while a < n:
+        counts = np.maximum(ends[a:] - np.arange(a, n) - 1, 0)
+        total = np.cumsum(counts)
+        stop = a + max(1, int(np.searchsorted(total, chunk, side="right")))
+        counts = counts[:stop - a]
+        first = np.repeat(np.arange(a, stop), counts)
+        second = first + 1 + (np.arange(len(first)) - np.repeat(np.cumsum(counts) - counts, counts))
+        i, j = order[first], order[second]
+        i, j = np.minimum(i, j), np.maximum(i, j)
+        keep = ((lo[i, 1] <= hi[j, 1]) & (lo[j, 1] <= hi[i, 1]) & (j - i > 1) & ~((i == 0) & (j == n - 1)))
+        i, j = i[keep], j[keep]
+        met = _meet_mask(P[i], Q[i], P[j], Q[j])
+        hits.extend(zip(i[met].tolist(), j[met].tolist()))
+        a = stop
+    for i, j in sorted(hits):
+        hit = _segments_meet(points[i], points[(i + 1) % n], points[j], points[(j + 1) % n])
+        if hit is not None:
+            return i, j, hit
     return None
+
+
+def _meet_mask(p, q, r, s):
+    """``_segments_meet(p, q, r, s) is not None`` for arrays of segments (k, 2),
+    the same arithmetic."""
+    d1, d2, w = q - p, s - r, r - p
+    den = d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]
+    scale = np.maximum(np.abs(d1[:, 0]) + np.abs(d1[:, 1]), np.abs(d2[:, 0]) + np.abs(d2[:, 1])) ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        parallel = np.abs(den) <= 1e-14 * scale
+        collinear = np.abs(w[:, 0] * d1[:, 1] - w[:, 1] * d1[:, 0]) <= 1e-14 * scale
+        length2 = d1[:, 0] * d1[:, 0] + d1[:, 1] * d1[:, 1]
+        on = np.zeros(len(p), dtype=bool)
+        for point in (r, s):
+            t = ((point[:, 0] - p[:, 0]) * d1[:, 0] + (point[:, 1] - p[:, 1]) * d1[:, 1]) / length2
+            on |= (0.0 <= t) & (t <= 1.0)
+        t = (w[:, 0] * d2[:, 1] - w[:, 1] * d2[:, 0]) / den
+        u = (w[:, 0] * d1[:, 1] - w[:, 1] * d1[:, 0]) / den
+        crossing = (0.0 <= t) & (t <= 1.0) & (0.0 <= u) & (u <= 1.0)
+    return np.where(parallel, collinear & (length2 != 0.0) & on, crossing)
 
 
 def _segments_meet(p, q, r, s):
@@ -93,19 +142,27 @@ def _edges(shape):
     return zip(verts, verts[1:] + verts[:1])
 
 
+def _edge_arrays(shape):
+    """The edges as two (n, 2) arrays of their ends, made once per vertex list."""
+    cached = getattr(shape, "_edge_arrays", None)
+    if cached is None or cached[0] is not shape.vertices:
+        p = np.asarray(shape.vertices, dtype=np.float64).reshape(-1, 2)
+        cached = shape._edge_arrays = (shape.vertices, p, np.roll(p, -1, axis=0))
+    return cached[1], cached[2]
+
+
 def crossings(shape, axis, fixed):
+    """Where the scan-line along ``axis`` at ``fixed`` meets the edges, in
+    increasing order; all edges at once, the arithmetic of one edge at a time."""
     (s,) = fixed                      # the line's coordinate on the other axis
     other = 1 - axis
-    out = []
-    for p, q in _edges(shape):
-        a, b = p[other], q[other]
-        if a == b:
-            continue                  # parallel to the scan-line
-        lo, hi = (a, b) if a < b else (b, a)
-        if lo <= s < hi:              # half-open: each vertex belongs to one edge
-            t = (s - a) / (b - a)
-            out.append(p[axis] + t * (q[axis] - p[axis]))
-    return sorted(out)
+    p, q = _edge_arrays(shape)
+    a, b = p[:, other], q[:, other]
+    # Half-open: each vertex belongs to one edge; an edge parallel to the line meets it nowhere.
+    on = (a != b) & (np.minimum(a, b) <= s) & (s < np.maximum(a, b))
+    a, b = a[on], b[on]
+    t = (s - a) / (b - a)
+    return sorted((p[on, axis] + t * (q[on, axis] - p[on, axis])).tolist())
 
 
 def extra_shell(shape):
