@@ -45,7 +45,8 @@
     }
   }
 
-  // The spinner and what it waits for: the oldest request first, with its seconds past the first two.
+  // The spinner and what it waits for: the oldest request first, with its seconds past the first two;
+  // shown once a request has taken a third of a second (a quick edit does not flicker it).
   function renderBusy() {
     const box = $("busy");
     clearTimeout(state.busyTimer);
@@ -53,6 +54,7 @@
     if (!state.busy.size) { box.hidden = true; return; }
     const [first, ...rest] = state.busy.values();
     const seconds = (performance.now() - first.start) / 1000;
+    if (box.hidden && seconds < 0.3) { state.busyTimer = setTimeout(renderBusy, 300 - 1000 * seconds); return; }
     $("busy-text").textContent = `${first.label}…` + (seconds >= 2 ? ` ${Math.floor(seconds)} s` : "") +
       (rest.length ? ` (and ${rest.length} more)` : "");
     box.hidden = false;
@@ -125,7 +127,8 @@
   async function undoRedo(from, to, how) {
     if (!from.length) return;
     const text = from.pop();
-    const r = await api("POST", "/api/edit", { text: state.text, file: state.file, op: "text", value: text });
+    const r = await api("POST", "/api/edit", { text: state.text, file: state.file, op: "text", value: text },
+      how === "undo" ? "undoing" : "redoing");
     if (!r.ok) { status(r.data.error, true); return; }
     to.push(state.text);
     commit(r.data.text, r.data.scene, null, how);
