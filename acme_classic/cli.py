@@ -1,4 +1,4 @@
-"""The commands (SPEC §4), in one place: ``acme-sim``, ``acme-animate`` and
+"""The commands (docs/FORMATS.md), in one place: ``acme-sim``, ``acme-animate`` and
 ``acme-export`` (their options are ``options``), the one progress reporter
 they share, and the doors to ``acme-sweep`` (``sweep``) and ``acme-edit``
 (``edit``).
@@ -8,8 +8,9 @@ user's words (``acme-sim: --frames must be a whole number ≥ 1, got 'abc'``,
 ``scene.dat:14: restitution must be in (0, 1], got 1.7``), the nearest
 option, choice or keyword suggested for a misspelt one; progress on stderr;
 a one-line summary on stdout; exit 0 done, 2 bad input or an output that
-cannot be written (the path and the reason, nothing half-written), 3 an
-unstable run (acme-sim: the frames so far stay), 130 Ctrl-C.
+cannot or must not be written (the path and the reason, nothing
+half-written; what may be written is ``outputs``), 3 an unstable run
+(acme-sim: the frames so far stay), 130 Ctrl-C.
 """
 
 import math

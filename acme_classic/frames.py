@@ -1,4 +1,4 @@
-"""Chapter 6, "Animation": the frame files and ``stats.csv`` (SPEC §2-3).
+"""Chapter 6, "Animation": the frame files and ``stats.csv`` (docs/FORMATS.md).
 
 "Results from the simulation are stored in data files and animation is a
 post-simulation function based on the data files."  One file per stored
@@ -18,7 +18,7 @@ of its particles:
 
 Files are ``frame0000.txt``, ``frame0001.txt``, … (at least 4 digits).  Every
 file, ``stats.csv`` included, is written to a temporary name in the same
-folder and renamed, so a file on disk is always whole.
+folder and renamed (``outputs.atomic``), so a file on disk is always whole.
 
 Extension, ``acme-sim --frame-data full``: each particle line also carries
 its velocity and its class (``classes``: 1 peripheral, 2 interior, 5
@@ -29,11 +29,14 @@ after a ``#``, and the first line announces them:
     ...
     4.25 3.5 2.0 # -1.5 0 0.25 7
 
-A reader of SPEC §2 that drops what follows a ``#`` (as scene files do), or
+A reader of the plain format that drops what follows a ``#`` (as scene files do), or
 reads the first 2 or 3 numbers of a line, reads the positions unchanged.
 
 ``read_frame`` parses a frame back (for the animator and the tests) and
-raises ``FrameError`` naming the file and line of anything malformed.
+raises ``FrameError`` naming the file and line of anything malformed (a
+count below 0, extents not finite or empty, a colour beyond 0..255, a number
+not finite, a line too many or too few); ``read_run`` also refuses a frame
+that cannot follow the one before it in one run.
 """
 
 import math
@@ -41,8 +44,10 @@ import os
 
 import numpy as np
 
-from .outputs import (CHECKPOINT_NAME, FRAME_MAGIC as MAGIC, FRAME_RE, PIECES_NAME, STATS_NAME, OutputError,  # noqa: F401
-                      atomic)
+# The names of a run's files and the way every file is written live in ``outputs``
+# (what may be written); kept importable from here.
+from .outputs import CHECKPOINT_NAME, FRAME_MAGIC as MAGIC, FRAME_RE, PIECES_NAME, STATS_NAME  # noqa: F401
+from .outputs import OutputError, atomic  # noqa: F401
 
 BLOCK = 8192         # particles formatted at a time
 STATS_COLUMNS = ("frame", "step", "time", "dt", "kinetic", "potential", "momentum_x", "momentum_y",
@@ -142,12 +147,12 @@ class TableWriter:
 
 
 def stats_writer(folder, rows=()):
-    """The writer of ``stats.csv`` (SPEC §3)."""
+    """The writer of ``stats.csv`` (docs/FORMATS.md)."""
     return TableWriter(folder, STATS_NAME, STATS_COLUMNS, rows)
 
 
 def pieces_writer(folder, rows=()):
-    """The writer of ``pieces.csv``: a row per piece when it appears (SPEC §2)."""
+    """The writer of ``pieces.csv``: a row per piece when it appears (docs/FORMATS.md)."""
     return TableWriter(folder, PIECES_NAME, PIECES_COLUMNS, rows)
 
 
@@ -293,9 +298,10 @@ def check_names(paths):
 def read_run(paths):
     """The frames of ``paths`` read one at a time (``read_frame``), each
     checked to continue the one before it: its number is its file name's and
-    the one before plus one, its time later, its dimension, extents and
-    columns the same.  Raises FrameError naming the first file that does not
-    (frames of two runs in one folder, say)."""
+    the one before plus one, its time and step later, its dimension, extents
+    and columns the same, its objects the ones before (``_other_objects``).
+    Raises FrameError naming the first file that does not (frames of two
+    runs in one folder, say)."""
     prev = None
     for path in paths:
         frame = read_frame(path)

@@ -282,14 +282,20 @@ def resume_refusal(folder, names):
     """Why the run in ``folder`` cannot go on from its checkpoint, whose
     frames are ``names`` (frame 0 to the checkpoint's): the frame files that
     are missing or are not frame files; None when they are all there."""
-    missing = [n for n in names if not os.path.lexists(os.path.join(folder, n))]
-    foreign = [n for n in names if n not in missing and not written_by_acme(os.path.join(folder, n), "frame")]
+    missing, foreign = [], []
+    for name in names:
+        path = os.path.join(folder, name)
+        if not os.path.lexists(path):
+            missing.append(name)
+        elif not written_by_acme(path, "frame"):
+            foreign.append(name)
     if not missing and not foreign:
         return None
 
-    def listed(found):
-        return ", ".join(found[:4]) + (f" and {len(found) - 4} more" if len(found) > 4 else "")
-    what = "; ".join(filter(None, [f"{listed(missing)} missing" if missing else "",
-                                   f"{listed(foreign)} not frame files" if foreign else ""]))
-    return (f"cannot resume the run in {folder}: its checkpoint is of {names[-1]}, and of the frames before it "
-            f"{what}; run the scene again with --force")
+    def listed(found, one, many):
+        shown = ", ".join(found[:4]) + (f" and {len(found) - 4} more" if len(found) > 4 else "")
+        return f"{shown} {one if len(found) == 1 else many}"
+    what = "; ".join(filter(None, [listed(missing, "is missing", "are missing") if missing else "",
+                                   listed(foreign, "is not a frame file", "are not frame files") if foreign else ""]))
+    return (f"cannot resume the run in {folder}: {what} (its checkpoint is of {names[-1]}, and needs every frame "
+            f"up to it); run the scene again with --force")
