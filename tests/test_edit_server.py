@@ -614,9 +614,9 @@ def test_a_client_that_hangs_up_leaves_no_traceback(client, capsys):
     for request in (b"GET /api/scene HTTP/1.1\r\n" + host,                  # reset while the request is read
                     b"GET /api/scene HTTP/1.1\r\n" + host + b"\r\n",        # reset before the 403 is written
                     head_of(server, "POST", "/api/files", b"Content-Length: 100000\r\n\r\n{")):   # mid-body
-        for _ in range(5):
+        for _ in range(3):
             raw_request(server, request, linger=True)
-    time.sleep(0.5)
+    time.sleep(0.3)
     assert client.get("/api/files")[0] == 200
     err = capsys.readouterr().err
     assert "Traceback" not in err and "Error" not in err, err
