@@ -7,8 +7,9 @@ standard library's, on 127.0.0.1) serving one page (``static/``: plain
 HTML, CSS and JavaScript, nothing fetched from outside) that draws the
 scene to scale and edits its text through the project's own parser
 (``edits``), shows the lattice the cutter makes and the start checks that
-would fail (``geometry``, ``start_checks``), saves the file (``api``) and runs it
-(``runs``).  docs/editor.md is the user's page.
+would fail (``geometry``, ``start_checks``), saves the file (``api``, ``files``) and
+runs it (``runs``); every request that parses, resolves or cuts has a time
+limit (``limits``).  docs/editor.md is the user's page.
 
     acme-edit input/figure7_circles.dat          prints the URL to open, with its token
     acme-edit --open                             a new scene, in the default browser
