@@ -27,7 +27,8 @@ Three rules, so that nothing a user has is lost:
   files ACME wrote (``ours``: a file counts as ACME's when its name is one
   ACME gives and its first bytes are what ACME writes there); any other
   non-empty folder is refused, ``force`` or not.  ``resume_refusal`` refuses
-  to go on with a run whose stored frames are missing or are not frames.
+  to go on with a run whose stored frames are missing, or whose folder holds
+  a run file ACME did not write (going on would write through it).
 
 Glossary: *run file*, a file a run writes (frames, ``stats.csv``,
 ``pieces.csv``, ``checkpoint.npz``); *ACME file*, a run file or what
@@ -280,15 +281,17 @@ def prepare_run_folder(folder, force=False, keep=()):
 
 def resume_refusal(folder, names):
     """Why the run in ``folder`` cannot go on from its checkpoint, whose
-    frames are ``names`` (frame 0 to the checkpoint's): the frame files that
-    are missing or are not frame files; None when they are all there."""
-    missing, foreign = [], []
-    for name in names:
-        path = os.path.join(folder, name)
-        if not os.path.lexists(path):
-            missing.append(name)
-        elif not written_by_acme(path, "frame"):
-            foreign.append(name)
+    frames are ``names`` (frame 0 to the checkpoint's), or None: a frame
+    file of those missing, or any run file there that ACME did not write (a
+    user's file, a symlink), which going on would write through or leave
+    standing as a frame."""
+    missing = [n for n in names if not os.path.lexists(os.path.join(folder, n))]
+    try:
+        present = sorted(os.listdir(folder))
+    except OSError as exc:
+        return f"cannot read the folder {folder}: {exc.strerror or exc}"
+    foreign = [n for n in present if is_run_name(n) and kind_of(n) != "temporary"
+               and not written_by_acme(os.path.join(folder, n))]
     if not missing and not foreign:
         return None
 
@@ -296,6 +299,7 @@ def resume_refusal(folder, names):
         shown = ", ".join(found[:4]) + (f" and {len(found) - 4} more" if len(found) > 4 else "")
         return f"{shown} {one if len(found) == 1 else many}"
     what = "; ".join(filter(None, [listed(missing, "is missing", "are missing") if missing else "",
-                                   listed(foreign, "is not a frame file", "are not frame files") if foreign else ""]))
+                                   listed(foreign, "was not written by ACME", "were not written by ACME")
+                                   if foreign else ""]))
     return (f"cannot resume the run in {folder}: {what} (its checkpoint is of {names[-1]}, and needs every frame "
-            f"up to it); run the scene again with --force")
+            f"up to it, ACME's own); run the scene again with --force")

@@ -68,8 +68,6 @@ def test_an_output_that_names_a_run_file_is_refused_and_the_run_resumes_whole(fr
                                                                               spelling):
     monkeypatch.chdir(fresh)
     target = SPELLINGS[spelling](fresh)
-    if tool == "export vtk" and not target.endswith(".txt"):
-        pytest.skip("vtk: the .pvd outputs are covered by the frame names")
     before = contents(fresh / "run")
     if tool == "animate":
         code = animate_main(["run", "-o", target, "--quiet"])
@@ -233,3 +231,28 @@ def test_simulation_run_keeps_the_rules_of_acme_sim(fresh):
     with pytest.raises(outputs.OutputError, match="not an ACME run"):
         Simulation(parse(TWO), frames=2).run(str(fresh / "mine"), force=True)
     assert os.listdir(fresh / "mine") == ["a.txt"]
+
+
+def test_resume_never_writes_through_a_file_it_did_not_make(fresh, capsys, monkeypatch):
+    """A run stopped after frame 1, and a symlink planted where frame 2 goes:
+    resuming would write the frame into the user's file."""
+    from acme_classic.simulation import Simulation
+    real = Simulation.advance_frame
+
+    def stop_at_2(self, number):
+        if number == 2:
+            raise KeyboardInterrupt
+        return real(self, number)
+    monkeypatch.setattr(Simulation, "advance_frame", stop_at_2)
+    out = fresh / "stopped"
+    assert sim_main([str(fresh / "scene.dat"), "-o", str(out), "--quiet"]) == 130
+    monkeypatch.undo()
+    capsys.readouterr()
+    (fresh / "mine.txt").write_text("mine")
+    os.symlink(fresh / "mine.txt", out / "frame0002.txt")
+    assert sim_main([str(fresh / "scene.dat"), "-o", str(out), "--quiet", "--resume"]) == 2
+    assert "frame0002.txt" in one_line(capsys)
+    assert (fresh / "mine.txt").read_text() == "mine"
+    (out / "frame0002.txt").unlink()
+    assert sim_main([str(fresh / "scene.dat"), "-o", str(out), "--quiet", "--resume"]) == 0
+    assert contents(out)["frame0002.txt"] == contents(fresh / "run")["frame0002.txt"]
