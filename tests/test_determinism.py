@@ -41,9 +41,9 @@ def test_linked_engine_hash_is_pinned(tmp_path):
 def test_numpy_engine_is_the_same_every_run_and_thread_count(tmp_path, monkeypatch, text):
     monkeypatch.setattr(V, "THREADED", 0)               # split the pass into two jobs even here
     hashes = set()
-    for workers in (1, 2, 2):
+    for run, workers in enumerate((1, 2, 2)):
         monkeypatch.setattr(V, "WORKERS", workers)
-        hashes.add(frames_hash(tmp_path, text, "numpy", f"n{workers}{len(hashes)}"))
+        hashes.add(frames_hash(tmp_path, text, "numpy", f"n{workers}-{run}"))
     assert len(hashes) == 1, hashes
 
 

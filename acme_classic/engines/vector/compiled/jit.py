@@ -30,7 +30,10 @@ TINY_DIST = 1e-200        # stands in for d = 0 in T/d (then d's components are 
 
 
 def set_threads(n):
-    """Use ``n`` threads (at most the cores numba started with); returns the number used."""
+    """Use ``n`` threads (at most the cores numba started with), the
+    iterations of a parallel loop dealt one at a time to whichever thread
+    is free; returns the number used."""
     n = max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))
     numba.set_num_threads(n)
+    numba.set_parallel_chunksize(1)
     return n

@@ -13,29 +13,59 @@ from .jit import set_threads
 
 
 class Plan:
-    """One lattice's loops: its springs' ranges per slab and direction, its
-    particles' runs and blocks, the springs' constants (k/m folded in, as
-    the numpy pass does) and the per-slab outputs."""
+    """One lattice's loops: its springs' chunks by slab (``springs.chunks``),
+    its particles' runs and blocks, and the per-block outputs of the motion
+    kernels."""
 
     def __init__(self, eng, lat):
         occupied = eng.cls[lat.segment] != 0
-        lo, hi = springs.row_ranges(occupied.reshape(lat.shape), lat.shape, lat.shifts, lat.off)
-        rows_per_slab = 2 * (lat.shape[1] if len(lat.shape) == 3 else 1)          # two layers of the first axis
-        self.seg_lo, self.seg_hi, self.ptr = springs.segments(lo, hi, rows_per_slab)
+        self.c_lo, self.c_hi, self.ptr = springs.chunks(occupied, lat.shape, lat.off)
         self.run_lo, self.run_hi = motion.node_runs(occupied, lat.off)
         self.blocks = motion.blocks(self.run_lo, self.run_hi)
-        slabs, nd = len(self.ptr), len(lat.shifts)
-        self.shifts = np.asarray(lat.shifts, np.int64)
-        self.kc = np.asarray(lat.kc, np.float64) * lat.invm
-        self.ke = np.asarray(lat.ke, np.float64) * lat.invm
-        self.rest0 = np.asarray(lat.rest0, np.float64)
-        self.axial = np.asarray(lat.axial, np.bool_)
-        self.thresholds = np.array([lat.fracture, lat.dent, float(eng.bridge.check.plastic)])
+        nb = len(self.blocks) - 1
+        self.out_k, self.out_lo, self.out_hi = np.zeros(nb), np.zeros((nb, eng.dim)), np.zeros((nb, eng.dim))
+
+
+class Slabs:
+    """Every movable lattice's slabs in one table, the even slabs of all of
+    them first, then the odd ones (``springs.springs``' two phases); the
+    springs' constants per lattice and direction (k/m folded in, as the
+    numpy pass does); the per-slab outputs."""
+
+    def __init__(self, eng, lattices, plans):
+        nd = len(eng.half)
+        L = len(eng.lattices)
+        self.shifts = np.zeros((L, nd), np.int64)
+        self.kc, self.ke, self.rest0 = np.zeros((L, nd)), np.zeros((L, nd)), np.ones((L, nd))
+        self.thresholds = np.zeros((L, 3))
+        self.axial = np.asarray(eng.lattices[0].axial if eng.lattices else [], np.bool_)
+        lo, hi, ptr, lat_of, colours = [], [], [0], [], ([], [])
+        for lat, p in zip(lattices, plans):
+            i = lat.index
+            self.shifts[i] = lat.shifts
+            self.kc[i] = np.asarray(lat.kc, np.float64) * lat.invm
+            self.ke[i] = np.asarray(lat.ke, np.float64) * lat.invm
+            self.rest0[i] = lat.rest0
+            self.thresholds[i] = (lat.fracture, lat.dent, float(eng.bridge.check.plastic))
+            for k in range(len(p.ptr) - 1):
+                colours[k % 2].append((i, p.c_lo[p.ptr[k]:p.ptr[k + 1]], p.c_hi[p.ptr[k]:p.ptr[k + 1]]))
+        for i, a, b in colours[0] + colours[1]:
+            lo.append(a)
+            hi.append(b)
+            ptr.append(ptr[-1] + len(a))
+            lat_of.append(i)
+        empty = np.zeros(0, np.int64)
+        self.c_lo = np.concatenate(lo) if lo else empty
+        self.c_hi = np.concatenate(hi) if hi else empty
+        self.ptr = np.array(ptr, np.int64)
+        self.lat_of = np.array(lat_of, np.int64)
+        self.phase_ptr = np.array([0, len(colours[0]), len(colours[0]) + len(colours[1])], np.int64)
+        slabs = len(lat_of)
         self.out_e = np.zeros((slabs, nd))
         self.out_ext = np.zeros((slabs, 2))
         self.out_dented = np.zeros(slabs, np.int64)
-        nb = len(self.blocks) - 1
-        self.out_k, self.out_lo, self.out_hi = np.zeros(nb), np.zeros((nb, eng.dim)), np.zeros((nb, eng.dim))
+        self.flags = np.zeros((L, 4), np.bool_)
+        self.rng = np.zeros((L, 2), np.int64)
 
 
 class CompiledPass:
@@ -45,6 +75,7 @@ class CompiledPass:
         self.eng = eng
         self.threads = set_threads(threads)
         self.plans = [Plan(eng, lat) if lat.movable else None for lat in eng.lattices]
+        self.slabs = Slabs(eng, *zip(*self._movable_plans())) if self._movable_plans() else None
         nd = len(eng.half)
         self.none = np.zeros((nd, 1))                 # stands in for δ_m or rest lengths not kept
         checked = any(lat.dent > 0 or lat.fracture > 0 for lat in eng.lattices)
@@ -68,30 +99,36 @@ class CompiledPass:
 
     # -- the spring pass -------------------------------------------------------------------
     def run(self, summary, aff, tasks):
-        """Work ``tasks`` [(lattice, affected flat range)] (``SpringPass.run``);
-        returns the broken springs [(node, d)]."""
+        """Work ``tasks`` [(lattice, affected flat range)] (``SpringPass.run``),
+        every lattice's slabs in one call; returns the broken springs [(node, d)]."""
         eng = self.eng
         check = eng.bridge.check
         dm = eng.dm if eng.dm is not None else self.none
         rest = eng.rest if eng.rest is not None else self.none
+        sl = self.slabs
+        sl.rng[:] = 0
+        sl.flags[:] = False
+        for lat, rng in tasks:
+            checked = check.active and (lat.fracture > 0 or lat.dent > 0)
+            sl.flags[lat.index] = (bool(eng.all_affected[lat.index]), eng.dm is not None, eng.rest is not None, checked)
+            sl.rng[lat.index] = rng
+        springs.springs(eng.q, eng.a, eng.alive, dm, rest, aff, self.events, sl.c_lo, sl.c_hi, sl.ptr, sl.lat_of,
+                        sl.phase_ptr, sl.shifts, sl.kc, sl.ke, sl.rest0, sl.axial, sl.flags, sl.thresholds, sl.rng,
+                        sl.out_e, sl.out_ext, sl.out_dented, springs.WIDTH)
         broken = []
         for lat, rng in tasks:
-            p = self.plans[lat.index]
-            checked = check.active and (lat.fracture > 0 or lat.dent > 0)
-            flags = np.array([bool(eng.all_affected[lat.index]), eng.dm is not None, eng.rest is not None, checked])
-            springs.springs(eng.q, eng.a, eng.alive, dm, rest, aff, self.events, p.seg_lo, p.seg_hi, p.ptr,
-                            p.shifts, p.kc, p.ke, p.rest0, p.axial, flags, p.thresholds, np.array(rng, np.int64),
-                            p.out_e, p.out_ext, p.out_dented, springs.WIDTH)
-            per_d = p.out_e.sum(axis=0)
+            mine = sl.lat_of == lat.index
+            per_d = sl.out_e[mine].sum(axis=0)
             if eng.dm is not None:
-                energy = sum(laws.hysteretic_energy(float(per_d[d]), float(p.ke[d])) for d in range(len(per_d)))
+                energy = sum(laws.hysteretic_energy(float(per_d[d]), float(sl.ke[lat.index, d]))
+                             for d in range(len(per_d)))
             else:
                 energy = float(per_d.sum())
             summary.energy += energy / lat.invm
-            summary.d_min = min(summary.d_min, float(p.out_ext[:, 0].min()))
-            summary.d_max = max(summary.d_max, float(p.out_ext[:, 1].max()))
-            eng.state.dented += int(p.out_dented.sum())
-            if checked:
+            summary.d_min = min(summary.d_min, float(sl.out_ext[mine, 0].min()))
+            summary.d_max = max(summary.d_max, float(sl.out_ext[mine, 1].max()))
+            eng.state.dented += int(sl.out_dented[mine].sum())
+            if sl.flags[lat.index, 3]:
                 d_idx, g_idx = np.nonzero(self.events[:, lat.off:lat.off + lat.size])
                 if len(g_idx):
                     self.events[d_idx, g_idx + lat.off] = 0

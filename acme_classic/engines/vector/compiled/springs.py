@@ -3,22 +3,33 @@ grid layout (``layout``): for each half direction d the springs from node g
 to g + s_d, with the hysteretic law (or the thesis's), the dent and
 fracture checks, and the energy, d_min and d_max the pass reports.
 
-In parallel (thesis ch. 7): a lattice's rows (lines of nodes along its last
-axis) are cut into slabs of two layers of its first axis, and the slabs in
-two colours: all even slabs at once, then all odd ones.  A spring's second
-end is at most one layer on, so two slabs of one colour never write the
-same node, and every node's sum is added in the same order whatever the
-number of threads: the frames are the same to the bit with 1 thread or N.
+In parallel (thesis ch. 7): every lattice is cut into slabs, each one layer
+of its first axis (``LAYER_NODES`` nodes at least: thin lattices take a few
+layers a slab), and the slabs in two colours.  A spring's second end is at
+most one layer on, so two slabs of one colour never write the same node.
+All even slabs of every lattice are worked at once, then all odd ones: two
+waits an interval, and many more slabs than threads, dealt one at a time
+to whichever thread is free (``numba.set_parallel_chunksize``), so a thread
+the system takes away for a while holds up one slab, not half the pass.
+Every node's sum is added in the same order whatever the number of
+threads: the frames are the same to the bit with 1 thread or N.
 
-Within a slab, each direction's springs are worked in a few long flat
-ranges (``segments``: the rows' stretches of springs at creation, joined
-where few nodes lie between them; a sphere fills 52% of its box, the ranges
-skip most of the rest).  A range is worked ``WIDTH`` nodes at a time: one
-loop computes the forces (branch-free, so the processor runs it in vector
-registers), two more add them to both ends.  Where a lattice can dent or
-break, or follows the thesis's law, a scalar loop checks each spring
-(``laws.breaks``, ``dents``, ``dented``) and marks broken ones for the
-literal fracture code.
+Within a slab, the work goes chunk by chunk (``WIDTH`` nodes of its
+occupied runs, ``motion.node_runs``), and for each chunk direction by
+direction: a chunk's positions and accelerations and the rows one layer on
+stay in the first-level cache for all of its directions.  A direction's
+springs of one chunk are one loop that computes the forces, adds them to
+the first ends and keeps them (branch-free, so the processor runs it in
+vector registers: ``_row``), and one loop that takes them from the second
+ends.  Where a lattice can dent or break, or follows the thesis's law, a
+scalar loop checks each spring (``laws.breaks``, ``dents``, ``dented``)
+and marks broken ones in ``events`` (``_row_checked``).
+
+Why not the other orders (measured on the 60-cell pair, every particle
+affected): direction by direction over a whole slab (the earlier form)
+passes the slab through the cache 13 times; a node at a time with all its
+springs (the force on the first end in registers) cannot be vectorised,
+since the second ends of the springs along the rows are the next nodes.
 """
 
 import math
@@ -27,71 +38,57 @@ import numpy as np
 
 from .jit import (breaks, dented, dents, hysteretic_step, inline, jit, parallel, prange, summed, tension_thesis,
                   TINY_DIST)
+from .motion import node_runs
 
-GAP = 24                  # stretches of springs less than this many nodes apart are worked as one range
-WIDTH = 512               # nodes worked at once (the scratch forces stay in the first-level cache)
-
-
-# -- the ranges, made once per lattice ------------------------------------------------------
-
-def row_ranges(occupied, shape, shifts, off):
-    """(lo, hi) (D, R) flat node ranges of each row's springs in each
-    direction at creation: from the first node with a spring in that
-    direction to one past the last; empty (lo = hi) where a row has none."""
-    nx, ny, nz = shape if len(shape) == 3 else (shape[0], 1, shape[1])
-    rows = nx * ny
-    occ = occupied.reshape(-1)
-    lo = np.zeros((len(shifts), rows), np.int64)
-    hi = np.zeros((len(shifts), rows), np.int64)
-    base = off + np.arange(rows) * nz
-    for d, s in enumerate(shifts):
-        has = np.zeros(len(occ), bool)
-        has[:len(occ) - s] = occ[:len(occ) - s] & occ[s:]
-        seg = has.reshape(rows, nz)
-        any_ = seg.any(axis=1)
-        first = np.argmax(seg, axis=1)
-        last = nz - np.argmax(seg[:, ::-1], axis=1)
-        lo[d] = np.where(any_, base + first, base)
-        hi[d] = np.where(any_, base + last, base)
-    return lo, hi
+WIDTH = 256               # nodes a chunk (its forces, positions and the second ends' rows stay in the L1 cache)
+LAYER_NODES = 2048        # a slab holds at least this many nodes (whole layers of the first axis)
 
 
-def segments(lo, hi, rows_per_slab, gap=GAP):
-    """Each slab's springs of each direction as few long flat ranges: the
-    rows' ranges of one slab joined where less than ``gap`` nodes lie
-    between them (those nodes' springs are not alive: worked, they give
-    nothing), so the loops run long.  Returns seg_lo, seg_hi and ptr
-    (slabs, D + 1): slab k's ranges in direction d are
-    seg_*[ptr[k, d]:ptr[k, d + 1]]."""
-    nd, rows = lo.shape
-    slabs = (rows + rows_per_slab - 1) // rows_per_slab
-    seg_lo, seg_hi, ptr = [], [], np.zeros((slabs, nd + 1), np.int64)
+# -- the chunks, made once per lattice ------------------------------------------------------
+
+def slab_layers(shape):
+    """Layers of the first axis in a slab: one, or as many as make ``LAYER_NODES``."""
+    layer = int(np.prod(shape[1:]))
+    return max(1, -(-LAYER_NODES // layer))
+
+
+def chunks(occupied, shape, off, width=WIDTH):
+    """The lattice's occupied runs cut at slab boundaries and into pieces of
+    at most ``width`` nodes: (lo, hi) flat node ranges and ptr (slabs + 1,):
+    slab k's chunks are lo[ptr[k]:ptr[k + 1]].  Every spring's first end is
+    an occupied node, so the chunks hold every spring."""
+    run_lo, run_hi = node_runs(occupied, off)
+    slab_nodes = slab_layers(shape) * int(np.prod(shape[1:]))
+    size = int(np.prod(shape))
+    slabs = -(-size // slab_nodes)
+    lo, hi, ptr = [], [], [0]
+    r = 0
     for k in range(slabs):
-        rs = range(k * rows_per_slab, min(rows, (k + 1) * rows_per_slab))
-        for d in range(nd):
-            ptr[k, d] = len(seg_lo)
-            for r in rs:
-                a, b = int(lo[d, r]), int(hi[d, r])
-                if b <= a:
-                    continue
-                if len(seg_lo) > ptr[k, d] and a - seg_hi[-1] < gap:
-                    seg_hi[-1] = b
-                else:
-                    seg_lo.append(a)
-                    seg_hi.append(b)
-        ptr[k, nd] = len(seg_lo)
-    return np.array(seg_lo, np.int64), np.array(seg_hi, np.int64), ptr
+        a, b = off + k * slab_nodes, off + min(size, (k + 1) * slab_nodes)
+        while r < len(run_lo) and run_hi[r] <= a:
+            r += 1
+        j = r
+        while j < len(run_lo) and run_lo[j] < b:
+            x0, x1 = max(int(run_lo[j]), a), min(int(run_hi[j]), b)
+            for c in range(x0, x1, width):
+                lo.append(c)
+                hi.append(min(x1, c + width))
+            j += 1
+        ptr.append(len(lo))
+    return np.array(lo, np.int64), np.array(hi, np.int64), np.array(ptr, np.int64)
 
 
 # -- the loops ------------------------------------------------------------------------------
 
 @inline
-def _row(al, ag, ah, x0, y0, z0, x1, y1, z1, dm, F, kc, ke, r0, all_aff, n):
-    """n springs of one direction, the hysteretic law: F[0:3] the forces on
-    the first ends (times 1/m), F[3] T², F[4] the length (r0 where the
-    spring is not worked).  In 2D z0 and z1 are the same array, so dz = 0
-    and the length is the 2-component one to the bit.  No branches inside
-    the loop (the mask and the law are selects)."""
+def _row(al, ag, ah, x0, y0, z0, x1, y1, z1, dm, ax, ay, az, F, kc, ke, r0, all_aff, n, three):
+    """n springs of one direction, the hysteretic law: the forces (times
+    1/m) added to the first ends' accelerations ``ax, ay, az`` and kept in
+    F[0:3] for the second ends, F[3] T², F[4] the length (r0 where the
+    spring is not worked).  ``three`` False (2D): z0, z1 and az are x's,
+    dz = 0 and nothing is added along z (the length is the 2-component one
+    to the bit).  No branches inside the loop (the mask and the law are
+    selects)."""
     for i in range(n):
         m = al[i] & (all_aff | ag[i] | ah[i])
         dx = x1[i] - x0[i]
@@ -103,9 +100,16 @@ def _row(al, ag, ah, x0, y0, z0, x1, y1, z1, dm, F, kc, ke, r0, all_aff, n):
         t = t if m else 0.0
         dm[i] = new if m else old
         s = t / max(dist, TINY_DIST)
-        F[0, i] = s * dx
-        F[1, i] = s * dy
-        F[2, i] = s * dz
+        fx = s * dx
+        fy = s * dy
+        F[0, i] = fx
+        F[1, i] = fy
+        ax[i] += fx
+        ay[i] += fy
+        if three:
+            fz = s * dz
+            F[2, i] = fz
+            az[i] += fz
         F[3, i] = t * t
         F[4, i] = dist if m else r0
 
@@ -122,7 +126,7 @@ def _length(x0, x1, i, dim):
 
 
 @inline
-def _row_checked(al, ag, ah, x0, x1, dm, rest, F, kc, ke, r0, all_aff, hysteretic, use_rest, fracture, dent,
+def _row_checked(al, ag, ah, x0, x1, dm, rest, acc0, F, kc, ke, r0, all_aff, hysteretic, use_rest, fracture, dent,
                  plastic, events, n, dim):
     """``_row`` where springs can break or dent, or the law is the thesis's:
     fracture first (the spring is marked in ``events`` and gives no force),
@@ -152,7 +156,9 @@ def _row_checked(al, ag, ah, x0, x1, dm, rest, F, kc, ke, r0, all_aff, hystereti
         t = t if m else 0.0
         s = t / max(dist, TINY_DIST)
         for c in range(dim):
-            F[c, i] = s * (x1[c, i] - x0[c, i])
+            f = s * (x1[c, i] - x0[c, i])
+            F[c, i] = f
+            acc0[c, i] += f
         F[3, i] = e if m else 0.0
         F[4, i] = dist if m else r0
     return made
@@ -167,61 +173,63 @@ def _sum(x, n):
 
 
 @jit
-def _slab(q, acc, alive, dm, rest, aff, events, seg_lo, seg_hi, ptr, shifts, kc, ke, rest0, axial, flags,
-          thresholds, rng, out_e, out_ext, out_dented, slab, F):
-    """Every direction of one slab: its ranges, ``F``'s width at a time;
-    only the nodes of ``rng`` (the lattice's affected stretch) and their
-    springs' other ends."""
+def _slab(q, acc, alive, dm, rest, aff, events, c_lo, c_hi, ptr, slab, lat, shifts, kc, ke, rest0, axial, flags,
+          thresholds, rng, out_e, out_ext, out_dented, F):
+    """Every chunk of one slab of lattice ``lat``, each in every direction;
+    only the nodes of ``rng[lat]`` (the lattice's affected stretch) and
+    their springs' other ends."""
     dim = q.shape[0]
-    width = F.shape[1]
-    all_aff, hysteretic, use_rest, checked = flags[0], flags[1], flags[2], flags[3]
-    fracture, dent, plastic = thresholds[0], thresholds[1], thresholds[2] > 0.0
-    z = dim - 1 if dim == 3 else 0                # 2D: the third component is x at both ends, dz = 0
+    three = dim == 3
+    nd = shifts.shape[1]
+    all_aff, hysteretic, use_rest, checked = flags[lat, 0], flags[lat, 1], flags[lat, 2], flags[lat, 3]
+    fracture, dent, plastic = thresholds[lat, 0], thresholds[lat, 1], thresholds[lat, 2] > 0.0
+    r_lo, r_hi = rng[lat, 0], rng[lat, 1]
+    z = dim - 1 if three else 0                   # 2D: the third component is x at both ends, dz = 0
     dmin, dmax, made = math.inf, 0.0, 0
-    for d in range(shifts.shape[0]):
-        sh = shifts[d]
-        e = 0.0
-        for k in range(ptr[slab, d], ptr[slab, d + 1]):
-            start, stop = max(seg_lo[k], rng[0] - sh), min(seg_hi[k], rng[1])
-            for lo in range(start, stop, width):
-                hi = min(stop, lo + width)
-                n = hi - lo
-                al, ag, ah = alive[d, lo:hi], aff[lo:hi], aff[lo + sh:hi + sh]
-                if checked or not hysteretic:
-                    made += _row_checked(al, ag, ah, q[:, lo:hi], q[:, lo + sh:hi + sh], dm[d, lo:hi],
-                                         rest[d, lo:hi], F, kc[d], ke[d], rest0[d], all_aff, hysteretic,
-                                         use_rest, fracture, dent, plastic, events[d, lo:hi], n, dim)
-                else:
-                    _row(al, ag, ah, q[0, lo:hi], q[1, lo:hi], q[z, lo:hi], q[0, lo + sh:hi + sh],
-                         q[1, lo + sh:hi + sh], q[z, lo + sh:hi + sh] if dim == 3 else q[z, lo:hi],
-                         dm[d, lo:hi], F, kc[d], ke[d], rest0[d], all_aff, n)
-                for c in range(dim):
-                    a, b, f = acc[c, lo:hi], acc[c, lo + sh:hi + sh], F[c]
-                    for i in range(n):
-                        a[i] += f[i]
-                    for i in range(n):
-                        b[i] -= f[i]
-                e += _sum(F[3], n)
-                if axial[d]:
-                    for i in range(n):
-                        v = F[4, i]
-                        dmin = min(dmin, v)
-                        dmax = max(dmax, v)
-        out_e[slab, d] = e
+    for d in range(nd):
+        out_e[slab, d] = 0.0
+    for k in range(ptr[slab], ptr[slab + 1]):
+        for d in range(nd):
+            sh = shifts[lat, d]
+            lo, hi = max(c_lo[k], r_lo - sh), min(c_hi[k], r_hi)
+            if hi <= lo:
+                continue
+            n = hi - lo
+            al, ag, ah = alive[d, lo:hi], aff[lo:hi], aff[lo + sh:hi + sh]
+            if checked or not hysteretic:
+                made += _row_checked(al, ag, ah, q[:, lo:hi], q[:, lo + sh:hi + sh], dm[d, lo:hi], rest[d, lo:hi],
+                                     acc[:, lo:hi], F, kc[lat, d], ke[lat, d], rest0[lat, d], all_aff, hysteretic,
+                                     use_rest, fracture, dent, plastic, events[d, lo:hi], n, dim)
+            else:
+                _row(al, ag, ah, q[0, lo:hi], q[1, lo:hi], q[z, lo:hi], q[0, lo + sh:hi + sh],
+                     q[1, lo + sh:hi + sh], q[z, lo + sh:hi + sh] if three else q[z, lo:hi], dm[d, lo:hi],
+                     acc[0, lo:hi], acc[1, lo:hi], acc[z, lo:hi], F, kc[lat, d], ke[lat, d], rest0[lat, d],
+                     all_aff, n, three)
+            for c in range(dim):
+                b, f = acc[c, lo + sh:hi + sh], F[c]
+                for i in range(n):
+                    b[i] -= f[i]
+            out_e[slab, d] += _sum(F[3], n)
+            if axial[d]:
+                for i in range(n):
+                    v = F[4, i]
+                    dmin = min(dmin, v)
+                    dmax = max(dmax, v)
     out_ext[slab, 0], out_ext[slab, 1] = dmin, dmax
     out_dented[slab] = made
 
 
 @parallel
-def springs(q, acc, alive, dm, rest, aff, events, seg_lo, seg_hi, ptr, shifts, kc, ke, rest0, axial, flags,
-            thresholds, rng, out_e, out_ext, out_dented, width):
-    """The spring pass over one lattice: all even slabs at once, then all
-    odd ones.  Per slab: each direction's Σ T² (or energy) in ``out_e``,
-    the axial lengths' extremes in ``out_ext``, the dents in ``out_dented``."""
-    slabs = ptr.shape[0]
+def springs(q, acc, alive, dm, rest, aff, events, c_lo, c_hi, ptr, slab_lat, phase_ptr, shifts, kc, ke, rest0,
+            axial, flags, thresholds, rng, out_e, out_ext, out_dented, width):
+    """The spring pass over the slabs of ``slab_lat`` (each slab's lattice):
+    the slabs phase_ptr[0]:phase_ptr[1] (one colour) at once, then
+    phase_ptr[1]:phase_ptr[2] (the other).  Per slab: each direction's Σ T²
+    (or energy) in ``out_e``, the axial lengths' extremes in ``out_ext``,
+    the dents in ``out_dented``.  Constants are per lattice (rows) and
+    direction (columns)."""
     for colour in range(2):
-        for k in prange((slabs - colour + 1) // 2):
-            slab = 2 * k + colour
+        for k in prange(phase_ptr[colour], phase_ptr[colour + 1]):
             F = np.empty((5, width))
-            _slab(q, acc, alive, dm, rest, aff, events, seg_lo, seg_hi, ptr, shifts, kc, ke, rest0, axial, flags,
-                  thresholds, rng, out_e, out_ext, out_dented, slab, F)
+            _slab(q, acc, alive, dm, rest, aff, events, c_lo, c_hi, ptr, k, slab_lat[k], shifts, kc, ke, rest0,
+                  axial, flags, thresholds, rng, out_e, out_ext, out_dented, F)
