@@ -29,7 +29,6 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 from . import contact, friction, laws
-from .classes import COLLIDING
 from .forces import bonded, bumper_constants, note_closest, push, stiffer
 
 
@@ -301,9 +300,12 @@ def apply(solution, summary):
 
 def wall_forces(objects, lo, hi, d_t, hysteretic, state, summary, slips=None, dt=0.0):
     """Bumper springs against the box walls (``boundary wall``).  Returns the
-    ids of the objects touching a wall (their touching particles collide).
-    ``slips`` (where friction acts): (id, axis, side) -> the wall bumper's
-    tangential stretch ξ (``friction.slip``, μ the object's), updated."""
+    ids of the objects touching a wall.  Every particle of a movable object
+    meets the walls, not only the peripheral ones: a crushed lattice or a
+    piece can bring an interior particle to a wall first.  A touching
+    peripheral particle collides; an interior one is affected (its springs
+    act).  ``slips`` (where friction acts): (id, axis, side) -> the wall
+    bumper's tangential stretch ξ (``friction.slip``, μ the object's), updated."""
     rest = contact.wall_rest(d_t)
     kept, kept_slips, extra = {}, {}, {}
     touching_objects = set()
@@ -312,10 +314,10 @@ def wall_forces(objects, lo, hi, d_t, hysteretic, state, summary, slips=None, dt
             continue
         kc, ke = obj.material.bumper_comp, obj.material.bumper_extn
         mu = obj.friction if slips is not None else 0.0
-        for p in obj.peripherals():
+        for p in obj.particles():
             if _wall_bumpers(p, lo, hi, rest, kc, ke, mu, hysteretic, state, slips, dt, kept, kept_slips, summary,
                              extra):
-                p.cls = COLLIDING
+                p.cls = contact.wall_class(p.cls)
                 touching_objects.add(obj.id)
                 w = (p.k_sum + contact.wall_stiffness(len(p.pos), ke)) / p.mass
                 if w > summary.k_particle_max:
@@ -330,11 +332,17 @@ def wall_forces(objects, lo, hi, d_t, hysteretic, state, summary, slips=None, dt
 
 
 def _wall_bumpers(p, lo, hi, rest, kc, ke, mu, hysteretic, state, slips, dt, kept, kept_slips, summary, extra):
-    """One peripheral particle against every wall; True if it touches one."""
+    """One particle against every wall; True if it touches one.  A particle
+    found past a wall's plane is stopped on it first (``contact.wall_stop``)."""
     pos = p.pos
     touching = False
     for axis in range(len(pos)):
-        for side, gap in ((0, pos[axis] - lo[axis]), (1, hi[axis] - pos[axis])):
+        for side in (0, 1):
+            gap = pos[axis] - lo[axis] if side == 0 else hi[axis] - pos[axis]
+            if gap < 0.0:
+                pos[axis] = lo[axis] if side == 0 else hi[axis]
+                p.vel[axis] = contact.wall_stop(p.vel[axis], side)
+                gap = 0.0
             if gap >= rest:
                 if gap - rest < summary.contact_gap:
                     summary.contact_gap = gap - rest

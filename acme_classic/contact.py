@@ -69,6 +69,7 @@ largest distance reached (``young_rest``).
 import numpy as np
 
 from . import laws
+from .classes import AFFECTED_INTERIOR, COLLIDING, affected, peripheral
 
 SUPPORT = 2.0            # kernel support H / l
 CORE = 0.5               # rest length of the core bumper, per spacing
@@ -185,6 +186,34 @@ def wall_rest(d_t):
     """A wall bumper's rest length: half the collision tolerance, one bumper
     spring where two objects meet with two (``boundary wall``)."""
     return 0.5 * d_t
+
+
+def wall_stop(v, side):
+    """The velocity along a wall's axis of a particle found past the wall's
+    plane (``boundary wall``), which is put back on the plane: its velocity
+    into the wall is taken away.  The wall is rigid behind its bumper: a load
+    the bumper cannot hold within d_t/2 (a lone particle a heavy piece presses
+    down, a crushed lattice) meets the wall itself, a perfectly inelastic stop
+    that only takes energy out.  The array twin is ``wall_stop_array``."""
+    if side == 0:
+        return v if v > 0.0 else 0.0
+    return v if v < 0.0 else 0.0
+
+
+def wall_stop_array(v, side):
+    return np.where(v > 0.0, v, 0.0) if side == 0 else np.where(v < 0.0, v, 0.0)
+
+
+def wall_class(c):
+    """The class of a particle a wall bumper pushes: a peripheral particle
+    collides (``COLLIDING``, as in a collision pair list); an interior one
+    (a crushed lattice's, or one a piece brought to the wall) is affected,
+    so its springs act.  The array twin is ``wall_class_array``."""
+    return COLLIDING if peripheral(c) else (c if affected(c) else AFFECTED_INTERIOR)
+
+
+def wall_class_array(c):
+    return np.where(peripheral(c), COLLIDING, np.where(affected(c), c, AFFECTED_INTERIOR)).astype(c.dtype)
 
 
 def wall_stiffness(dim, k_extn):

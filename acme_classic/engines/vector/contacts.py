@@ -25,7 +25,7 @@ import numpy as np
 
 from ... import contact, laws
 from . import friction as tangential
-from ...classes import COLLIDING, peripheral
+from ...classes import peripheral
 
 EMPTY = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
 
@@ -201,21 +201,30 @@ class Contacts:
 
     # -- boundary wall ----------------------------------------------------------------
     def walls(self, summary, colliding_objs):
+        """``bumpers.wall_forces`` on arrays: every particle of a movable
+        object against every wall (a crushed lattice or a piece can bring an
+        interior particle to a wall first)."""
         eng = self.eng
         w = eng.world
         rest = contact.wall_rest(w.d_t)
-        per = self.per_g[~eng.obj_fixed[eng.obj_of[self.per_g]]]
+        nodes = eng.mov_g
         lo, hi = np.asarray(w.lo), np.asarray(w.hi)
-        kc = eng.obj_kc[eng.obj_of[per]]
-        ke = eng.obj_ke[eng.obj_of[per]]
-        touching = np.zeros(len(per), dtype=bool)
+        kc = eng.obj_kc[eng.obj_of[nodes]]
+        ke = eng.obj_ke[eng.obj_of[nodes]]
+        touching = np.zeros(len(nodes), dtype=bool)
         kept = {}
         friction = w.friction
         slips = {}
         rows = np.zeros(eng.G) if friction else None
         for axis in range(w.dim):
             for side in (0, 1):
-                gap = eng.q[axis, per] - lo[axis] if side == 0 else hi[axis] - eng.q[axis, per]
+                gap = eng.q[axis, nodes] - lo[axis] if side == 0 else hi[axis] - eng.q[axis, nodes]
+                past = gap < 0.0
+                if past.any():                    # stopped on the plane (``contact.wall_stop``)
+                    ids = nodes[past]
+                    eng.q[axis, ids] = lo[axis] if side == 0 else hi[axis]
+                    eng.qd[axis, ids] = contact.wall_stop_array(eng.qd[axis, ids], side)
+                    gap[past] = 0.0
                 far = gap >= rest
                 if far.any():
                     summary.contact_gap = min(summary.contact_gap, float((gap[far] - rest).min()))
@@ -223,7 +232,7 @@ class Contacts:
                 if not len(near):
                     continue
                 delta = gap[near] - rest
-                ids = per[near]
+                ids = nodes[near]
                 pids = eng.pid_of[ids]
                 dm = np.array([self.wall_state.get((int(i), axis, side), 0.0) for i in pids])
                 t, dm, energy = laws.tension_array(delta, dm, kc[near], ke[near], eng.hysteretic)
@@ -238,8 +247,8 @@ class Contacts:
         self.wall_state = kept
         self.wall_slips = slips
         if touching.any():
-            ids = per[touching]
-            eng.cls[ids] = COLLIDING
+            ids = nodes[touching]
+            eng.cls[ids] = contact.wall_class_array(eng.cls[ids])
             colliding_objs[eng.obj_of[ids]] = True
             wmax = ((eng.ksum[ids] + contact.wall_stiffness(w.dim, ke[touching])) / eng.mass_g[ids]).max()
             summary.k_particle_max = max(summary.k_particle_max, float(wmax))
