@@ -27,6 +27,7 @@ import argparse
 import contextlib
 import csv
 import hashlib
+import importlib.util
 import io
 import json
 import os
@@ -100,6 +101,24 @@ def run_variant(name, text, flags, compress=False):
 
 # -- the client: DIR ------------------------------------------------------------------
 
+RESULTS = ("status", "message", "wall_s")
+
+
+def value_columns(keys):
+    """sweep.csv's column for each varied key: the key itself, or
+    ``KEY_varied`` where the key is also the name of a result or measure
+    (``--vary frames=...``: the frames asked for beside the ``frames`` stored)."""
+    taken = {"run", *RESULTS, *measures.MEASURES}
+    out = {}
+    for key in keys:
+        column = key
+        while column in taken:
+            column += "_varied"
+        taken.add(column)
+        out[key] = column
+    return out
+
+
 def _cell(value):
     return "" if value is None else f"{value:.10g}" if isinstance(value, float) else str(value)
 
@@ -114,7 +133,8 @@ class Folder:
             if junk.startswith((".tmp-", ".old-")):
                 shutil.rmtree(os.path.join(path, junk), ignore_errors=True)
         keys = list(dict.fromkeys(k for run in runs for k in run.values))
-        self.columns = ["run", *keys, "status", "message", "wall_s", *measures.MEASURES]
+        self.value_columns = value_columns(keys)
+        self.columns = ["run", *self.value_columns.values(), *RESULTS, *measures.MEASURES]
         self.rows = {}
         for k, run in enumerate(runs):
             try:
@@ -129,8 +149,9 @@ class Folder:
 
     def row(self, run, result):
         """Run ``run``'s sweep.csv row (strings) from a worker's ``result``."""
-        out = {"run": run.name, **run.values, "status": result["status"], "message": result["message"],
-               "wall_s": result.get("wall_s"), **result.get("measures", {})}
+        out = {"run": run.name, **{self.value_columns[k]: v for k, v in run.values.items()},
+               "status": result["status"], "message": result["message"], "wall_s": result.get("wall_s"),
+               **result.get("measures", {})}
         return {key: _cell(out.get(key)) for key in self.columns}
 
     def write_run(self, k, result):
@@ -208,17 +229,35 @@ def dask_setup(worker):
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def say(text, quiet=False):
+    """One line of the sweep's progress on stderr (none with ``quiet``)."""
+    if not quiet:
+        sys.stderr.write(f"acme-sweep: {text}\n")
+        sys.stderr.flush()
+
+
+def dashboard(client, local):
+    """The Dask dashboard's address, and what it needs where it cannot show."""
+    link = getattr(client, "dashboard_link", None) or "none"
+    if local and importlib.util.find_spec("bokeh") is None:
+        link += " (it needs bokeh: pip install 'bokeh>=3.1')"
+    return link
+
+
 def progress_line(total, quiet=False):
-    """``update(done, failed, lost)``: the sweep's progress on stderr, in place on a terminal, else every 5 s."""
+    """``update(done, failed, lost, name, status)``: the sweep's progress on
+    stderr as each run finishes: in place on a terminal, else a line a run."""
     start, last, tty = time.monotonic(), [0.0], sys.stderr.isatty()
 
-    def update(done, failed, lost):
+    def update(done, failed, lost, name="", status=""):
         now = time.monotonic()
-        if quiet or (done < total and now - last[0] < (0.2 if tty else 5.0)):
+        if quiet or (tty and done < total and now - last[0] < 0.2):
             return
         last[0], elapsed = now, now - start
         text = (f"acme-sweep: {done}/{total} runs, {failed} failed, {lost} lost, {elapsed:.0f} s, "
                 f"{elapsed / done * (total - done):.0f} s left")
+        if not tty and name:
+            text += f"; {name}: {status}"
         sys.stderr.write(("\r" + text.ljust(90) + ("\n" if done >= total else "")) if tty else text + "\n")
         sys.stderr.flush()
     return update
@@ -244,9 +283,10 @@ def run_sweep(folder, client, retries=RETRIES, quiet=False):
                 folder.add(k, folder.row(runs[k], {"status": status, "message": f"{type(exc).__name__}: {exc}"}))
             else:
                 failed += result["status"] != 0
+                status = f"exit {result['status']}"
                 folder.write_run(k, result)
             future.release()
-            progress(done, failed, lost)
+            progress(done, failed, lost, runs[k].name, status)
     except BaseException:
         client.cancel(list(futures))
         raise
@@ -255,12 +295,21 @@ def run_sweep(folder, client, retries=RETRIES, quiet=False):
 
 def sweep(runs, out, client=None, workers=None, scheduler=None, quiet=False):
     """Make the ``runs`` into ``out`` (a ``Folder``): on ``client`` if given,
-    else on a cluster ``connect`` opens (only if a run is left to do)."""
+    else on a cluster ``connect`` opens (only if a run is left to do).  Says
+    on stderr (not with ``quiet``) what it starts, the cluster and its
+    dashboard once it is up, then each run as it finishes."""
     folder = Folder(out, runs)
+    folder.save()                   # the kept rows only (rows of runs not in this sweep go); DIR is writable
+    todo, kept = len(folder.todo), f" ({folder.kept} kept from before)" if folder.kept else ""
+    if todo and not client:
+        where = (f"connecting to the Dask scheduler at {scheduler}" if scheduler else
+                 f"starting a local Dask cluster of {workers or os.cpu_count() or 1} workers")
+        say(f"{todo} of {len(runs)} runs to make{kept}; {where}", quiet)
     with contextlib.nullcontext(client) if client or not folder.todo else connect(workers, scheduler) as client:
-        folder.save()               # the kept rows only: rows of runs not in this sweep go
         if folder.todo:
             folder.workers = len(client.scheduler_info().get("workers", {}))
+            say(f"{todo} runs under way on {folder.workers} workers; dashboard {dashboard(client, not scheduler)}",
+                quiet)
             run_sweep(folder, client, quiet=quiet)
     return folder
 
@@ -279,7 +328,8 @@ def parser():
                     "OBJECT.ATTRIBUTE (left.cells=8,12; *.cells: every object's; \"left.velocity=2 0,4 0\"), or a "
                     "method or engine by its acme-sim flag (contact=all,peripheral); repeat for more")
     ap.add_argument("--flags", default="", metavar='"..."',
-                    help="acme-sim flags for every run, e.g. \"--engine linked\" (one flag alone: --flags=--classic)")
+                    help="acme-sim flags for every run, e.g. \"--engine linked\" or --classic (not -o, --resume, "
+                    "--force, --plan, --trace: the sweep's business)")
     ap.add_argument("-o", "--output", required=True, metavar="DIR", help="folder for the runs and sweep.csv")
     ap.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask cluster (tcp://host:8786), "
                     "acme_classic installed on its workers; default: a local cluster")
@@ -288,13 +338,28 @@ def parser():
     return ap
 
 
+def _flags_joined(argv):
+    """``--flags VALUE`` as ``--flags=VALUE``: the value is acme-sim's flags,
+    which start with a dash, and argparse would take ``--flags --resume`` for
+    two options of acme-sweep."""
+    out, i = [], 0
+    while i < len(argv):
+        if argv[i] == "--flags" and i + 1 < len(argv):
+            out.append("--flags=" + argv[i + 1])
+            i += 2
+        else:
+            out.append(argv[i])
+            i += 1
+    return out
+
+
 def _err(message):
     sys.stderr.write(f"acme-sweep: {message}\n")
 
 
 def main(argv=None):
     """``acme-sweep SCENE --vary ... -o DIR``: 0 when every run has its row, 1 if one was lost, 2 bad input, 130 Ctrl-C."""
-    args = parser().parse_args(argv)
+    args = parser().parse_args(_flags_joined(sys.argv[1:] if argv is None else argv))
     start = time.monotonic()
     try:
         try:

@@ -100,20 +100,35 @@ def run_name(values, taken):
     return name
 
 
+# acme-sim flags that make no sense in a sweep, and why (``check_flags``)
+REFUSED = {
+    "output": "-o is the sweep's: each run gets its own folder under DIR",
+    "resume": "--resume cannot be used in a sweep: each run starts afresh in its own folder (to go on with a "
+              "sweep cut short, run the same acme-sweep command again: it keeps the runs that finished)",
+    "force": "--force cannot be used in a sweep: each run writes a fresh folder (a rerun into the same DIR "
+             "keeps the runs that finished and replaces the rest)",
+    "plan": "--plan cannot be used in a sweep: it runs nothing (acme-sim SCENE --plan prints one run's plan)",
+    "trace": "--trace cannot be used in a sweep: a run's stdout is not kept (trace one run with acme-sim)",
+    "particle": "--particle cannot be used in a sweep: it goes with --trace (trace one run with acme-sim)",
+}
+
+
 def check_flags(flags, axes):
-    """acme-sim flags for every run: parsed as acme-sim would, less the ones the sweep sets."""
+    """acme-sim flags for every run: parsed as acme-sim would, less the ones
+    the sweep sets or that make no sense in it (``REFUSED``)."""
     from .options import sim_parser
     said = io.StringIO()
+    ap = sim_parser()
+    ap.set_defaults(output=None)                # -o given at all, even as its default, is refused
     try:
         with contextlib.redirect_stderr(said):
-            args = sim_parser().parse_args(["scene.dat", *flags])
+            args = ap.parse_args(["scene.dat", *flags])
     except SystemExit:
         raise SweepError(f"--flags: {said.getvalue().strip().splitlines()[-1]}") from None
-    if args.output != "frames":
-        raise SweepError("--flags: -o is the sweep's (each run gets its own folder under DIR)")
-    for name in ("trace", "particle", "resume", "plan"):
-        if getattr(args, name, None):
-            raise SweepError(f"--flags: --{name.replace('_', '-')} cannot be used in a sweep")
+    for name, why in REFUSED.items():
+        given = getattr(args, name, None)
+        if given is not None and given is not False:        # (--particle 0 is given)
+            raise SweepError(f"--flags: {why}")
     for axis in axes:
         if axis.kind == "directive" and getattr(args, axis.name, None) not in (None, False):
             raise SweepError(f"--vary {axis.key}: --{axis.name.replace('_', '-')} in --flags would override it")
@@ -121,6 +136,9 @@ def check_flags(flags, axes):
 
 def plan(scene_path, varies, flags=()):
     """The runs of ``acme-sweep SCENE --vary ...``, every variant checked (SweepError if one is bad)."""
+    if not varies:
+        raise SweepError("no --vary: a sweep runs the scene for every combination of the --vary KEY=V1,V2,... "
+                         "values (for one run, use acme-sim)")
     try:
         with open(scene_path, encoding="utf-8") as handle:
             text = handle.read()

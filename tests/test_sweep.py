@@ -21,7 +21,7 @@ import pytest
 distributed = pytest.importorskip("distributed",
                                   reason="acme-sweep needs Dask distributed: pip install -e '.[cluster]'")
 
-from acme_classic import measures, sweep                # noqa: E402
+from acme_classic import measures, sweep, variants      # noqa: E402
 from acme_classic.cli import sim_main                   # noqa: E402
 from acme_classic.frames import frame_name, list_frames, read_stats, write_frame   # noqa: E402
 
@@ -133,6 +133,67 @@ def test_a_bad_vary_is_exit_2_before_anything_runs(tmp_path, capsys, vary, said)
     assert not (tmp_path / "out").exists()
 
 
+def test_no_vary_is_exit_2_and_runs_nothing(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(sweep, "connect", _no_cluster)
+    assert sweep.main([pair(tmp_path), "-o", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("acme-sweep: no --vary") and err.count("\n") == 1
+    assert not (tmp_path / "out").exists()
+
+
+def _no_cluster(*args, **kwargs):
+    raise AssertionError("a cluster was started for a sweep that is bad input")
+
+
+@pytest.mark.parametrize("flags, said", [
+    (["--flags", "--resume"], "--flags: --resume"),             # a flag as the value, without '='
+    (["--flags=--resume --engine linked"], "--flags: --resume"),
+    (["--flags", "--force"], "--flags: --force"),
+    (["--flags", "--plan"], "--flags: --plan"),
+    (["--flags", "-o elsewhere"], "--flags: -o"),
+    (["--flags", "--output=elsewhere"], "--flags: -o"),
+    (["--flags", "--frames"], "--flags: acme-sim: --frames"),   # acme-sim's own complaint, one line
+])
+def test_flags_that_make_no_sense_in_a_sweep_are_exit_2_before_any_cluster(tmp_path, capsys, monkeypatch, flags,
+                                                                          said):
+    monkeypatch.setattr(sweep, "connect", _no_cluster)
+    argv = [pair(tmp_path), "--vary", "frames=2,3", *flags, "-o", str(tmp_path / "out")]
+    assert sweep.main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("acme-sweep: " + said) and err.count("\n") == 1, err
+    assert not (tmp_path / "out").exists()
+
+
+def test_a_refused_flag_says_one_line_and_leaks_nothing(tmp_path):
+    """The command itself: one line on stderr, no traceback, no warning of a
+    leaked semaphore at exit (no cluster was started to leak one)."""
+    import subprocess
+    import sys
+    done = subprocess.run([sys.executable, "-c", "import sys; from acme_classic.sweep import main; sys.exit(main())",
+                           pair(tmp_path), "--vary", "frames=2,3", "--flags", "--resume", "-o", str(tmp_path / "out")],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2 and done.stdout == ""
+    assert done.stderr == f"acme-sweep: --flags: {variants.REFUSED['resume']}\n"
+
+
+def test_a_varied_column_and_a_measured_column_of_one_name_are_two_columns(tmp_path):
+    """``--vary frames=...``: the value asked for and the frames the run
+    stored are different things (a run that goes unstable stores fewer)."""
+    runs = sweep.plan(pair(tmp_path), ["frames=3,5", "left.cells=8"])
+    folder = sweep.Folder(str(tmp_path / "out"), runs)
+    assert len(set(folder.columns)) == len(folder.columns)
+    assert folder.columns[:3] == ["run", "frames_varied", "left.cells"]
+    row = folder.row(runs[1], {"status": 3, "message": "unstable", "wall_s": 0.5, "measures": {"frames": 2}})
+    assert (row["frames_varied"], row["frames"], row["left.cells"], row["status"]) == ("5", "2", "8", "3")
+
+
+def test_an_output_that_cannot_be_written_is_exit_2_before_any_cluster(tmp_path, capsys, monkeypatch):
+    monkeypatch.setattr(sweep, "connect", _no_cluster)
+    (tmp_path / "file").write_text("")
+    assert sweep.main([pair(tmp_path), "--vary", "frames=2,3", "-o", str(tmp_path / "file" / "out")]) == 2
+    assert capsys.readouterr().err.startswith(f"acme-sweep: cannot write to {tmp_path / 'file' / 'out'}")
+
+
 def test_a_missing_scene_is_exit_2(tmp_path, capsys):
     assert sweep.main([str(tmp_path / "none.dat"), "--vary", "frames=2", "-o", str(tmp_path / "out")]) == 2
     assert "cannot read scene file" in capsys.readouterr().err
@@ -145,7 +206,13 @@ def test_a_sweep_is_the_same_runs_as_acme_sim_one_by_one(tmp_path, capsys):
     out = tmp_path / "sweep"
     argv = [path, "--vary", "left.cells=8,10", "--vary", "contact=all,peripheral", "-o", str(out), "--workers", "2"]
     assert sweep.main(argv) == 0
-    assert "4 runs: 4 ok" in capsys.readouterr().out
+    said = capsys.readouterr()
+    assert "4 runs: 4 ok" in said.out
+    lines = said.err.splitlines()                   # progress from the start, then a line a run
+    assert lines[0] == "acme-sweep: 4 of 4 runs to make; starting a local Dask cluster of 2 workers"
+    assert lines[1].startswith("acme-sweep: 4 runs under way on 2 workers; dashboard http://127.0.0.1:")
+    assert [line.split(",")[0] for line in lines[2:]] == [f"acme-sweep: {k}/4 runs" for k in range(1, 5)]
+    assert all(line.endswith(": exit 0") for line in lines[2:])
     table = rows(out)
     assert [(r["left.cells"], r["contact"]) for r in table] == [("8", "all"), ("8", "peripheral"),
                                                                ("10", "all"), ("10", "peripheral")]
@@ -191,6 +258,19 @@ def test_a_failing_variant_is_a_row_and_a_rerun_keeps_what_finished(tmp_path, ca
     assert sweep.main(argv + ["--flags=--engine linked"]) == 0
     assert "4 runs: 1 ok, 3 failed, 0 lost, 0 kept" in capsys.readouterr().out
     assert all(r["status"] != "" for r in rows(out)) and len(rows(out)) == 4
+
+
+def test_a_frames_sweep_has_the_frames_asked_for_and_the_frames_stored(tmp_path, capsys, cluster):
+    address, _ = cluster
+    path, out = pair(tmp_path, frame_time=0.02), str(tmp_path / "sweep")
+    assert sweep.main([path, "--vary", "frames=2,3", "-o", out, "--scheduler", address]) == 0
+    err = capsys.readouterr().err.splitlines()
+    assert err[0] == f"acme-sweep: 2 of 2 runs to make; connecting to the Dask scheduler at {address}"
+    assert err[1].startswith("acme-sweep: 2 runs under way on 2 workers; dashboard http")
+    with open(os.path.join(out, "sweep.csv"), newline="") as handle:
+        header = next(csv.reader(handle))
+    assert len(header) == len(set(header)) and header[:2] == ["run", "frames_varied"]
+    assert [(r["frames_varied"], r["frames"]) for r in rows(out)] == [("2", "2"), ("3", "3")]
 
 
 def _executing(dask_worker):
