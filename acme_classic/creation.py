@@ -239,24 +239,38 @@ def inside_mask(module, shape, counts, origin, spacing):
     scan-line's crossings per grid row.  A node on the boundary (within
     ON_BOUNDARY·l) is inside: the row is looked at just left and just right of
     each node, and the ray just either side of it on the other axes (at
-    offsets in the irrational ratio 1 : √2, so no ray runs along an edge)."""
+    offsets in the irrational ratio 1 : √2, so no ray runs along an edge).
+
+    The crossings are asked row by row; the parities of all rows are then
+    counted together (a node's count is the crossings beyond it, ``c > x``)."""
     dim = len(counts)
     tol = ON_BOUNDARY * spacing
     xs = origin[0] + np.arange(counts[0]) * spacing
-    inside = np.zeros(counts, dtype=bool)
+    probes = np.concatenate([xs - tol, xs + tol])          # each node looked at just left and just right
     offsets = list(itertools.product(*((-tol * f, tol * f) for f in (1.0, math.sqrt(2.0))[:dim - 1])))
     crossings = ray_crossings(module)
-    for line in _lines(counts, 0):
+    lines = list(_lines(counts, 0))
+    rays = []
+    for line in lines:
         base = [origin[a] + j * spacing for a, j in zip(range(1, dim), line)]
-        row = np.zeros(counts[0], dtype=bool)
         for off in offsets:
-            ray = np.sort(np.asarray(crossings(shape, 0, [b + o for b, o in zip(base, off)]), dtype=np.float64))
-            if len(ray) == 0:
-                continue
-            for dx in (-tol, tol):
-                beyond = len(ray) - np.searchsorted(ray, xs + dx, side="right")
-                row |= beyond % 2 == 1
-        inside[(slice(None),) + tuple(line)] = row
+            rays.append(crossings(shape, 0, [b + o for b, o in zip(base, off)]))
+    width = max((len(r) for r in rays), default=0)
+    inside = np.zeros(counts, dtype=bool)
+    if width == 0:
+        return inside
+    table = np.full((len(rays), width), -np.inf)            # padding is never beyond a node
+    for k, ray in enumerate(rays):
+        table[k, :len(ray)] = ray
+    per_line = len(offsets)
+    block = max(per_line, (1 << 22) // (width * len(probes)) // per_line * per_line)
+    rows = inside.reshape(counts[0], -1)                     # column m: the m-th line in C order
+    for first in range(0, len(rays), block):
+        part = table[first:first + block]
+        beyond = (part[:, :, None] > probes[None, None, :]).sum(axis=1)     # (rays, 2·nx)
+        odd = (beyond % 2 == 1).reshape(-1, per_line, 2, counts[0]).any(axis=(1, 2))   # (lines, nx)
+        start = first // per_line
+        rows[:, start:start + len(odd)] = odd.T
     return inside
 
 
@@ -265,12 +279,64 @@ def scanline_shell(inside):
     of each run of inside nodes (each crossing rounded inward, to the
     ``inward_node``), i.e. the inside nodes with an outside neighbour."""
     shell = np.zeros(inside.shape, dtype=bool)
-    padded = np.pad(inside, 1, constant_values=False)
-    core = tuple(slice(1, -1) for _ in inside.shape)
     for axis in range(inside.ndim):
-        for step in (-1, 1):
-            shell |= inside & ~np.roll(padded, step, axis=axis)[core]
+        before = [slice(None)] * inside.ndim
+        after = [slice(None)] * inside.ndim
+        before[axis], after[axis] = slice(None, -1), slice(1, None)
+        before, after = tuple(before), tuple(after)
+        outside_next = np.ones(inside.shape, dtype=bool)     # past the grid's border: outside
+        outside_next[before] = ~inside[after]
+        outside_prev = np.ones(inside.shape, dtype=bool)
+        outside_prev[after] = ~inside[before]
+        shell |= inside & (outside_next | outside_prev)
     return shell
+
+
+def region_seeds(region):
+    """The seed of every 4- (3D: 6-) connected region of ``region`` (a boolean
+    grid), the node a flood fill over the nodes in C order would start it from:
+    each region's first node in C order, the seeds in that order.
+
+    The same answer as filling from every node not filled yet, without visiting
+    nodes one by one in Python (a 128³ sphere is two million): the region is cut
+    into runs along the last axis, runs on neighbouring lines that share a
+    column are joined (union-find over the runs, a few per line), and a region's
+    seed is the start of its first run."""
+    counts = region.shape
+    width = counts[-1]
+    lines = region.reshape(-1, width).astype(np.int8)
+    edges = np.zeros((len(lines), width + 1), dtype=np.int8)      # +1 where a run starts, -1 past its end
+    edges[:, :-1] = lines
+    edges[:, 1:] -= lines
+    row, start = np.nonzero(edges == 1)                  # runs [start, stop) on line ``row``, row-major order
+    stop = np.nonzero(edges == -1)[1]
+    if len(row) == 0:
+        return []
+    parent = np.arange(len(row))
+    key_start, key_stop = row * (width + 1) + start, row * (width + 1) + stop
+    line_index = np.array(np.unravel_index(row, counts[:-1])).T if len(counts) > 1 else None
+    for axis in range(len(counts) - 1):                  # neighbouring lines: one step along another axis
+        stride = int(np.prod(counts[axis + 1:-1], dtype=np.int64))
+        ok = line_index[:, axis] + 1 < counts[axis]
+        target = (row + stride) * (width + 1)
+        first = np.searchsorted(key_stop, target + start, side="right")   # runs there ending past our start
+        last = np.searchsorted(key_start, target + stop, side="left")     # ... and starting before our stop
+        n = np.where(ok, np.maximum(last - first, 0), 0)
+        a = np.repeat(np.arange(len(row)), n)
+        b = np.repeat(first, n) + (np.arange(n.sum()) - np.repeat(np.cumsum(n) - n, n))
+        for i, j in zip(a.tolist(), b.tolist()):
+            ri, rj = _root(parent, i), _root(parent, j)
+            if ri != rj:
+                parent[max(ri, rj)] = min(ri, rj)        # the earlier run is the root: the region's first
+    roots = sorted({_root(parent, i) for i in range(len(row))})
+    return [tuple(int(x) for x in np.unravel_index(int(row[r]) * width + int(start[r]), counts)) for r in roots]
+
+
+def _root(parent, i):
+    while parent[i] != i:
+        parent[i] = parent[parent[i]]
+        i = parent[i]
+    return i
 
 
 def _exact_grid(obj, module, counts, origin, spacing):
@@ -281,13 +347,7 @@ def _exact_grid(obj, module, counts, origin, spacing):
         shape.grid_spacing = spacing
         inside ^= inside_mask(module, shape, counts, origin, spacing)
     shell = scanline_shell(inside)
-    filled = np.zeros(counts, dtype=bool)
-    seeds = []
-    for idx in zip(*np.nonzero(inside & ~shell)):
-        if not filled[idx]:                       # a region no fill has reached: a seed
-            idx = tuple(int(i) for i in idx)
-            seeds.append(idx)
-            flood_fill(shell | ~inside, idx, filled)
+    seeds = region_seeds(inside & ~shell)
     cell = np.where(inside, INTERIOR, UNDEFINED).astype(np.int8)
     cell[shell] = PERIPHERAL
     return Grid(origin=origin, spacing=spacing, cell=cell, shell_of_shape=[shell], seeds=[seeds])
