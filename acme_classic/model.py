@@ -160,47 +160,63 @@ def build_world(scene, methods):
     return world
 
 
+def _boxes_near(lo, hi, reach):
+    """The pairs (i, j), i < j, whose boxes ``lo``/``hi`` (n, dim) come within
+    ``reach`` of each other on every axis, in the order (j, then i): the only
+    pairs the checks below need to look at (1,000 objects are half a million
+    pairs, and a pair far apart is settled by its boxes alone)."""
+    n = len(lo)
+    out = []
+    for j in range(1, n):
+        near = np.all((lo[:j] <= hi[j] + reach) & (lo[j] <= hi[:j] + reach), axis=1)
+        out.extend((int(i), j) for i in np.nonzero(near)[0])
+    return out
+
+
 def _check_start_contacts(world):
     """Objects whose peripheral particles start closer than d_t would start
     with compressed bumper springs, energy from nowhere: an overlap too."""
     objs = list(world.objects)
     per = [o.grid.nodes(o.grid.cell == PERIPHERAL)[1] for o in objs]
-    for j, b in enumerate(objs):
-        for i, a in enumerate(objs[:j]):
-            pa, pb = per[i], per[j]
-            lo = np.maximum(pa.min(axis=0), pb.min(axis=0)) - world.d_t
-            hi = np.minimum(pa.max(axis=0), pb.max(axis=0)) + world.d_t
-            pa = pa[np.all((pa >= lo) & (pa <= hi), axis=1)]
-            pb = pb[np.all((pb >= lo) & (pb <= hi), axis=1)]
-            best = math.inf
-            for start in range(0, len(pa), 256):
-                diff = pa[start:start + 256, None, :] - pb[None, :, :]
-                if diff.size:
-                    best = min(best, float(np.sqrt((diff * diff).sum(axis=2)).min()))
-            if best < world.d_t:
-                later = a if a.spec.line > b.spec.line else b
-                raise SceneError(world.path, later.spec.line,
-                                 f"objects '{a.name}' and '{b.name}' overlap at the start: particles "
-                                 f"{best:.4g} apart, closer than the collision tolerance d_t = {world.d_t:.4g} "
-                                 f"(the largest particle spacing); move them apart")
+    lo = np.array([p.min(axis=0) for p in per])
+    hi = np.array([p.max(axis=0) for p in per])
+    for i, j in _boxes_near(lo, hi, world.d_t):
+        a, b = objs[i], objs[j]
+        pa, pb = per[i], per[j]
+        box_lo = np.maximum(lo[i], lo[j]) - world.d_t
+        box_hi = np.minimum(hi[i], hi[j]) + world.d_t
+        pa = pa[np.all((pa >= box_lo) & (pa <= box_hi), axis=1)]
+        pb = pb[np.all((pb >= box_lo) & (pb <= box_hi), axis=1)]
+        best = math.inf
+        for start in range(0, len(pa), 256):
+            diff = pa[start:start + 256, None, :] - pb[None, :, :]
+            if diff.size:
+                best = min(best, float(np.sqrt((diff * diff).sum(axis=2)).min()))
+        if best < world.d_t:
+            later = a if a.spec.line > b.spec.line else b
+            raise SceneError(world.path, later.spec.line,
+                             f"objects '{a.name}' and '{b.name}' overlap at the start: particles "
+                             f"{best:.4g} apart, closer than the collision tolerance d_t = {world.d_t:.4g} "
+                             f"(the largest particle spacing); move them apart")
 
 
 def _check_overlaps(world):
     """Objects that overlap at the start: a particle of one inside another's grid."""
     objs = list(world.objects)
-    for j, b in enumerate(objs):
-        grid_b = b.grid
+    pos = [o.grid.nodes(o.grid.cell != UNDEFINED)[1] for o in objs]
+    lo = np.array([p.min(axis=0) for p in pos])
+    hi = np.array([p.max(axis=0) for p in pos])
+    for i, j in _boxes_near(lo, hi, max(o.spacing for o in objs)):     # a node rounds to one within l/2
+        a, grid_b = objs[i], objs[j].grid
+        b = objs[j]
         counts = np.array(grid_b.cell.shape)
-        for a in objs[:j]:
-            grid_a = a.grid
-            pos = grid_a.nodes(grid_a.cell != UNDEFINED)[1]
-            idx = np.rint((pos - np.array(grid_b.origin)) / grid_b.spacing).astype(np.int64)
-            inside = np.all((idx >= 0) & (idx < counts), axis=1)
-            hit = np.zeros(len(pos), dtype=bool)
-            hit[inside] = grid_b.cell[tuple(idx[inside].T)] != UNDEFINED
-            if hit.any():
-                first = pos[int(hit.argmax())]
-                where = ", ".join(f"{x:g}" for x in first)
-                raise SceneError(world.path, b.spec.line,
-                                 f"objects '{a.name}' and '{b.name}' overlap at the start "
-                                 f"(a particle of '{a.name}' at ({where}) lies inside '{b.name}')")
+        idx = np.rint((pos[i] - np.array(grid_b.origin)) / grid_b.spacing).astype(np.int64)
+        inside = np.all((idx >= 0) & (idx < counts), axis=1)
+        hit = np.zeros(len(pos[i]), dtype=bool)
+        hit[inside] = grid_b.cell[tuple(idx[inside].T)] != UNDEFINED
+        if hit.any():
+            first = pos[i][int(hit.argmax())]
+            where = ", ".join(f"{x:g}" for x in first)
+            raise SceneError(world.path, b.spec.line,
+                             f"objects '{a.name}' and '{b.name}' overlap at the start "
+                             f"(a particle of '{a.name}' at ({where}) lies inside '{b.name}')")

@@ -33,7 +33,7 @@ import numpy as np
 from . import timestep
 from .classes import UNDEFINED
 from .model import _fmt_bytes, _memory_bytes
-from .objects import lattice_k_sums
+from .objects import count_springs
 
 BASE_BYTES = {"python": 36e6, "numpy": 36e6, "compiled": 160e6}   # VmHWM of small runs
 # A brittle object's particles, on the numpy engine: the fracture redefinition works on the
@@ -99,10 +99,6 @@ def _wall(seconds):
     return f"{seconds / HOUR:.3g} h"
 
 
-def lattice_springs(occupied, dirs):
-    """Springs between occupied neighbours, what ``define_particles`` creates:
-    half the neighbour count ``objects.lattice_k_sums`` gives with every k = 1."""
-    return int(round(lattice_k_sums(occupied, dirs, {1: 1.0, 2: 1.0, 3: 1.0}).sum())) // 2
 
 
 def _pow2_fraction(period, t):
@@ -114,10 +110,14 @@ def _pow2_fraction(period, t):
 
 def _time_to_close(sep, closing, accel):
     """When a gap ``sep`` closes at speed ``closing`` and acceleration ``accel``
-    (both toward each other): sep = closing·t + ½·accel·t², or inf if never."""
-    if accel > 0:
-        return (-closing + math.sqrt(max(closing * closing + 2 * accel * sep, 0.0))) / accel
-    return sep / closing if closing > 0 else math.inf
+    (both toward each other): sep = closing·t + ½·accel·t², or inf if never.
+    Numbers or arrays alike."""
+    sep, closing, accel = np.broadcast_arrays(*(np.asarray(x, dtype=float) for x in (sep, closing, accel)))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rooted = (-closing + np.sqrt(np.maximum(closing * closing + 2 * accel * sep, 0.0))) / accel
+        coasting = np.where(closing > 0, sep / closing, math.inf)
+    out = np.where(accel > 0, rooted, coasting)
+    return float(out) if out.ndim == 0 else out
 
 
 def _first_contact(world):
@@ -125,37 +125,38 @@ def _first_contact(world):
     (their boxes' separation less d_t), at the start velocities and gravity."""
     objs = list(world.objects)
     g = np.array(world.gravity, dtype=float)
+    boxes = [o.grid.nodes(o.grid.cell != UNDEFINED)[1] for o in objs]
+    lo = np.array([b.min(0) for b in boxes])
+    hi = np.array([b.max(0) for b in boxes])
+    v = np.array([o.spec.velocity for o in objs], dtype=float)
+    fixed = np.array([o.fixed for o in objs])
+    if any(any(o.spec.spin) for o, f in zip(objs, fixed) if not f):
+        return 0.0                           # a spinning object's springs act from the start
     best = math.inf
-    boxes = []
-    for o in objs:
-        pos = o.grid.nodes(o.grid.cell != UNDEFINED)[1]
-        boxes.append((pos.min(0), pos.max(0), np.array(o.spec.velocity, dtype=float), o.fixed))
-    for o, (lo, hi, v, fixed) in zip(objs, boxes):
-        if fixed:
-            continue
-        if any(o.spec.spin):
-            return 0.0                       # a spinning object's springs act from the start
-        if world.scene.boundary != "open":   # the walls: the box's gap to the extents along v and g
-            for axis in range(len(lo)):
-                for gap, sign in ((lo[axis] - world.lo[axis], -1.0), (world.hi[axis] - hi[axis], 1.0)):
-                    sep = gap - world.d_t
-                    if sep <= 0:
-                        return 0.0
-                    best = min(best, _time_to_close(sep, sign * v[axis], sign * g[axis]))
-    for i in range(len(objs)):
-        for j in range(i + 1, len(objs)):
-            (lo_a, hi_a, va, fa), (lo_b, hi_b, vb, fb) = boxes[i], boxes[j]
-            if fa and fb:
-                continue
-            gap = np.maximum(lo_b - hi_a, lo_a - hi_b)
-            axis = int(np.argmax(gap))
-            sep = float(gap[axis]) - world.d_t
-            if sep <= 0:
+    if world.scene.boundary != "open":       # the walls: the box's gap to the extents along v and g
+        free = ~fixed
+        for gap, sign in ((lo[free] - np.array(world.lo), -1.0), (np.array(world.hi) - hi[free], 1.0)):
+            sep = gap - world.d_t
+            if (sep <= 0).any():
                 return 0.0
-            side = 1.0 if lo_b[axis] - hi_a[axis] >= lo_a[axis] - hi_b[axis] else -1.0
-            closing = side * float(va[axis] - vb[axis])
-            accel = side * float((0 if fa else g[axis]) - (0 if fb else g[axis]))
-            best = min(best, _time_to_close(sep, closing, accel))
+            best = min(best, float(np.min(_time_to_close(sep, sign * v[free], sign * g), initial=math.inf)))
+    n = len(objs)
+    for i in range(n - 1):                   # every pair (i, j > i), a row at a time
+        j = np.arange(i + 1, n)
+        j = j[~(fixed[i] & fixed[j])]        # two fixed objects never meet
+        if len(j) == 0:
+            continue
+        gap = np.maximum(lo[j] - hi[i], lo[i] - hi[j])
+        axis = np.argmax(gap, axis=1)
+        rows = np.arange(len(j))
+        sep = gap[rows, axis] - world.d_t
+        if (sep <= 0).any():
+            return 0.0
+        side = np.where(lo[j, axis] - hi[i, axis] >= lo[i, axis] - hi[j, axis], 1.0, -1.0)
+        closing = side * (v[i, axis] - v[j, axis])
+        g_i = 0.0 if fixed[i] else g[axis]
+        accel = side * (g_i - np.where(fixed[j], 0.0, g[axis]))
+        best = min(best, float(_time_to_close(sep, closing, accel).min()))
     return best
 
 
@@ -199,9 +200,8 @@ def estimate(sim):
     chosen = {c.name: c for c in getattr(sim, "resolution", [])}
     objs = []
     for o in world.objects:
-        occupied = o.grid.cell != UNDEFINED
         c = chosen.get(o.name)
-        objs.append(ObjectPlan(o.name, o.spec.cells, o.spacing, o.n_particles, lattice_springs(occupied, o.directions),
+        objs.append(ObjectPlan(o.name, o.spec.cells, o.spacing, o.n_particles, count_springs(o.grid, o.directions),
                                f"cells auto: {c.rule}" if c and c.auto else ""))
     path = sim.kernels if sim.engine_name == "numpy" else "python"
     bpp = sim.engine_class.BYTES_PER_PARTICLE

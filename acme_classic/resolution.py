@@ -115,22 +115,29 @@ def data_fractions(data=None):
     return (data or load_data())["fractions"]
 
 
-def impact_speed(scene, spec, cutter="exact"):
-    """The largest relative speed ``spec`` can meet another object (or a wall) with:
-    start speeds, plus the fall across the extents under gravity."""
+def start_speed(scene, spec, cutter="exact"):
+    """How fast ``spec`` can be moving when it meets something: its start speed,
+    plus the fall across the extents under gravity (0 for a fixed object)."""
+    if spec.fixed:
+        return 0.0
     g = math.sqrt(sum(x * x for x in scene.gravity)) if scene.gravity else 0.0
+    v = math.sqrt(sum(x * x for x in spec.velocity))
+    if g:
+        axis = max(range(scene.dim), key=lambda a: abs(scene.gravity[a]))
+        lo, hi = creation.object_bounds(spec, cutter)
+        drop = lo[axis] - scene.lo[axis] if scene.gravity[axis] < 0 else scene.hi[axis] - hi[axis]
+        v = math.sqrt(v * v + 2.0 * g * max(drop, 0.0))      # the fall to the extents' floor
+    return v
 
-    def speed(s):
-        v = math.sqrt(sum(x * x for x in s.velocity))
-        if g and not s.fixed:
-            axis = max(range(scene.dim), key=lambda a: abs(scene.gravity[a]))
-            lo, hi = creation.object_bounds(s, cutter)
-            drop = lo[axis] - scene.lo[axis] if scene.gravity[axis] < 0 else scene.hi[axis] - hi[axis]
-            v = math.sqrt(v * v + 2.0 * g * max(drop, 0.0))      # the fall to the extents' floor
-        return 0.0 if s.fixed else v
 
-    own = speed(spec)
-    others = [speed(o) for o in scene.objects if o is not spec and not (o.fixed and spec.fixed)]
+def impact_speed(scene, spec, cutter="exact", speeds=None):
+    """The largest relative speed ``spec`` can meet another object (or a wall) with:
+    start speeds, plus the fall across the extents under gravity.  ``speeds``: every
+    object's ``start_speed``, when the caller has them (one pass, not one per object)."""
+    if speeds is None:
+        speeds = [start_speed(scene, o, cutter) for o in scene.objects]
+    own = next(v for o, v in zip(scene.objects, speeds) if o is spec)
+    others = [v for o, v in zip(scene.objects, speeds) if o is not spec and not (o.fixed and spec.fixed)]
     best = max((own + v for v in others), default=0.0)
     if scene.boundary != "open":
         best = max(best, 2.0 * own)
@@ -198,13 +205,14 @@ def resolve(scene, cutter="exact", data=None):
     top = max(data_fractions(data))
     choices = []
     ladder = LADDER[scene.dim]
+    speeds = [start_speed(scene, o, cutter) for o in scene.objects]
     for spec in scene.objects:
         extent = max(h - l for l, h in zip(*creation.object_bounds(spec, cutter)))
         if not spec.auto:
             choices.append(Choice(spec.name, spec.cells, extent / spec.cells, False))
             continue
         reference = exact_measure(spec, scene.dim, cutter)
-        speed = impact_speed(scene, spec, cutter)
+        speed = impact_speed(scene, spec, cutter, speeds)
         chosen, rules, fraction, coarser = None, {}, 0.0, None      # coarser: (cells, its failing rules' texts)
         for cells in ladder:
             if nodes_at(spec, cells, cutter) > MAX_NODES:
