@@ -33,20 +33,39 @@ from . import polygon as _polygon
 
 
 def basis_matrix(knots, p, u):
-    """N_i,p(u) for every sample u (rows) and basis function i (columns)."""
+    """N_i,p(u) for every sample u (rows) and basis function i (columns).
+
+    A sample in the knot span [u_s, u_s+1) has only p + 1 basis functions that
+    are not 0, N_s−p..N_s, so the recursion runs on that band (Cox–de Boor's
+    triangle, O(p²) a sample instead of O(p·n): a degree-1000 curve of 2,000
+    control points is seconds, not minutes).  Each value is the full
+    recursion's, term for term: a neighbour outside the band is its 0."""
     knots = np.asarray(knots, dtype=np.float64)
     u = np.asarray(u, dtype=np.float64)
     m = len(knots) - 1
     hi = knots[m - p]                            # end of the domain
     uu = np.where(u >= hi, np.nextafter(hi, -np.inf), u)
-    N = ((knots[None, :-1] <= uu[:, None]) & (uu[:, None] < knots[None, 1:])).astype(np.float64)
-    for k in range(1, p + 1):
-        left_den = knots[k:-1] - knots[:-k - 1]
-        right_den = knots[k + 1:] - knots[1:-k]
+    span = np.searchsorted(knots, uu, side="right") - 1      # u_s <= u < u_s+1
+    inside = (span >= 0) & (span < m) & (uu >= knots[0])
+    span = np.clip(span, p, m - p - 1)
+    # window[:, q] = u_(s-p+q), q = 0..2p+1: the knots the band's recursion reads, as slices
+    window = knots[np.clip(span[:, None] - p + np.arange(2 * p + 2)[None, :], 0, m)]
+    col = uu[:, None]
+    band = np.zeros((len(uu), p + 1))
+    band[:, 0] = inside                          # N_s,0 = 1 (0 outside the knots)
+    for k in range(1, p + 1):                    # band[:, j] = N_(s-k+j),k, j = 0..k
+        lo_i, lo_ik = window[:, p - k:p + 1], window[:, p:p + k + 1]             # u_i, u_(i+k)
+        hi_i, hi_ik = window[:, p - k + 1:p + 2], window[:, p + 1:p + k + 2]     # u_(i+1), u_(i+k+1)
+        left_den, right_den = lo_ik - lo_i, hi_ik - hi_i
         with np.errstate(divide="ignore", invalid="ignore"):
-            left = np.where(left_den > 0, (uu[:, None] - knots[None, :-k - 1]) / left_den, 0.0)
-            right = np.where(right_den > 0, (knots[None, k + 1:] - uu[:, None]) / right_den, 0.0)
-        N = left * N[:, :-1] + right * N[:, 1:]
+            left = np.where(left_den > 0, (col - lo_i) / left_den, 0.0)
+            right = np.where(right_den > 0, (hi_ik - col) / right_den, 0.0)
+        prev = band[:, :k].copy()
+        band[:, :k] = right[:, :k] * prev                 # N_(i+1),k-1 of the last is outside: 0
+        band[:, k] = 0.0
+        band[:, 1:k + 1] += left[:, 1:] * prev            # N_i,k-1 of the first is outside: 0
+    N = np.zeros((len(uu), m - p))
+    N[np.arange(len(uu))[:, None], span[:, None] - p + np.arange(p + 1)[None, :]] = band
     return N
 
 
@@ -169,7 +188,16 @@ BOUNDS_SAMPLES = 400     # samples per hull extent for the shape's own extents
 def bounds_exact(shape):
     """The shape's own extents (``cutter exact``): the extremes of points on
     it no more than 1/BOUNDS_SAMPLES of the hull's largest extent apart (at a
-    smooth extreme the error is about κ·h²/8, under 1e-5 of the extent)."""
+    smooth extreme the error is about κ·h²/8, under 1e-5 of the extent).
+    Sampled once per shape (every grid of the object and every rung of
+    ``cells auto`` asks)."""
+    cached = getattr(shape, "_bounds_exact", None)
+    if cached is None:
+        cached = shape._bounds_exact = _bounds_exact(shape)
+    return cached
+
+
+def _bounds_exact(shape):
     lo, hi = bounds(shape)
     step = max(h - l for l, h in zip(lo, hi)) / BOUNDS_SAMPLES
     pts = sample_curve(shape, 2 * step) if shape.kind == "curve" else \
@@ -225,6 +253,12 @@ def _sampled_crossings(shape, axis, fixed, nudge):
 
 # -- validation (called by scene.py, with FILE:LINE errors) ------------------------
 
+# A point of a degree-p spline costs ~p² (``basis_matrix``): at 25 a shape is sampled in
+# well under a second at any grid; a higher degree only averages more control points into
+# each point, a smoother curve the same control points nearly give at 25.
+MAX_DEGREE = 25
+COST = "a point on a spline costs degree² to evaluate, and a higher degree only smooths it further"
+
 def _knots(rd, key, entry, count, p):
     args, line = entry
     knots = [rd.number(t, line, key) for t in args]
@@ -253,8 +287,8 @@ def prepare_curve(rd, obj, shape):
     if len(args) != 1:
         rd.fail(line, "degree needs one whole number for a curve")
     p = rd.integer(args[0], line, "degree")
-    if p < 1:
-        rd.fail(line, f"degree must be at least 1, got {p}")
+    if not 1 <= p <= MAX_DEGREE:
+        rd.fail(line, f"degree must be 1 to {MAX_DEGREE}, got {p} ({COST})")
     ctrl = shape.data.get("control", [])
     pts, ws = [], []
     for args, cline in ctrl:
@@ -289,8 +323,8 @@ def prepare_surface(rd, obj, shape):
         rd.fail(sline, "size needs two whole numbers: nu nv")
     p, q = (rd.integer(t, dline, "degree") for t in dargs)
     nu, nv = (rd.integer(t, sline, "size") for t in sargs)
-    if p < 1 or q < 1:
-        rd.fail(dline, "degrees must be at least 1")
+    if not (1 <= p <= MAX_DEGREE and 1 <= q <= MAX_DEGREE):
+        rd.fail(dline, f"degrees must be 1 to {MAX_DEGREE}, got {p} {q} ({COST})")
     ctrl = shape.data.get("control", [])
     if len(ctrl) != nu * nv:
         rd.fail(ctrl[-1][1] if ctrl else sline, f"size {nu} {nv} needs {nu * nv} control points, got {len(ctrl)}")
