@@ -249,12 +249,12 @@ def inside_mask(module, shape, counts, origin, spacing):
     probes = np.concatenate([xs - tol, xs + tol])          # each node looked at just left and just right
     offsets = list(itertools.product(*((-tol * f, tol * f) for f in (1.0, math.sqrt(2.0))[:dim - 1])))
     crossings = ray_crossings(module)
-    lines = list(_lines(counts, 0))
-    rays = []
-    for line in lines:
+    fixed = []
+    for line in _lines(counts, 0):
         base = [origin[a] + j * spacing for a, j in zip(range(1, dim), line)]
-        for off in offsets:
-            rays.append(crossings(shape, 0, [b + o for b, o in zip(base, off)]))
+        fixed += [[b + o for b, o in zip(base, off)] for off in offsets]
+    many = getattr(module, "ray_crossings_many", None)          # a shape that meets many lines at once
+    rays = many(shape, 0, np.array(fixed)) if many else [crossings(shape, 0, f) for f in fixed]
     width = max((len(r) for r in rays), default=0)
     inside = np.zeros(counts, dtype=bool)
     if width == 0:

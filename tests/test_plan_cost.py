@@ -153,3 +153,36 @@ def test_region_seeds_are_the_flood_fills_and_a_96_cell_sphere_is_cut_in_seconds
         grid = make_grid(parse(sphere).objects[0])
     assert len(grid.seeds[0]) == 1
     assert (grid.cell != UNDEFINED).sum() * grid.spacing ** 3 == pytest.approx(4 / 3 * math.pi * 1000, rel=0.01)
+
+
+def test_a_mesh_meets_many_rays_at_once_as_it_meets_one():
+    """cutter exact asks a mesh (and a sampled surface) for every row's rays in one
+    call (a 3D mesh at cells auto: 68,000 calls of its own, 20 s); the answers
+    are the one-line answers, value for value."""
+    from acme_classic.shapes import mesh
+    from cutter_shapes import nurbs_sphere
+    from test_shapes import CUBE_FACES, CUBE_VERTS, mesh_text
+    rng = np.random.default_rng(6)
+    cube = parse(mesh_text(CUBE_VERTS, "face", CUBE_FACES)).objects[0].shapes[0]
+    ball = parse("extents 0 0 0 100 100 100\nobject s\n type surface\n mass 1\n youngs 300\n restitution 0.8\n"
+                 " cells 10\n" + nurbs_sphere(10) + "end\n").objects[0].shapes[0]
+    ball.grid_spacing = 1.0
+    for shape, one, many, (lo, hi) in ((cube, mesh.crossings, mesh.crossings_many, (5, 25)),
+                                       (ball, nurbs.ray_crossings, nurbs.ray_crossings_many, (38, 62))):
+        for axis in range(3):
+            lines = np.concatenate([rng.uniform(lo, hi, (60, 2)), rng.integers(lo, hi, (20, 2)).astype(float)])
+            assert many(shape, axis, lines) == [one(shape, axis, list(line)) for line in lines]
+
+
+def test_a_mesh_scene_at_cells_auto_is_planned_in_seconds():
+    """input/mesh_die.dat with cells auto: 36 s before the first word (and as long
+    in the editor, before its first check)."""
+    import os
+    with open(os.path.join(os.path.dirname(__file__), "..", "input", "mesh_die.dat"), encoding="utf-8") as handle:
+        text = handle.read()
+    auto = "\n".join("  cells auto" if line.strip().startswith("cells ") else line for line in text.splitlines())
+    with deadline(10, "mesh_die.dat at cells auto"):
+        sim = Simulation(parse(auto + "\n"), plan_only=True)
+    assert [c.rule for c in sim.resolution] == ["geometry", "thickness"]
+    slab, die = sim.world.objects
+    assert math.ceil(3 / slab.spacing - 1e-9) >= 4          # 4 rows across the slab's 3

@@ -17,7 +17,10 @@ the cookie-cutter of ``creation`` needs:
 
 ``extra_shell(shape)`` (optional) lists boundary points that scan-lines can
 miss, such as polygon vertices; ``parity_crossings`` (optional) is the
-version of ``crossings`` the seed's ray-parity test uses.
+version of ``crossings`` the seed's ray-parity test uses;
+``ray_crossings_many(shape, axis, lines)`` (optional) answers ``cutter
+exact``'s rays for many lines at once (an (R, dim − 1) array), the same
+values as one line at a time.
 """
 
 from . import mesh as _mesh

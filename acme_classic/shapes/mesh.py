@@ -218,6 +218,29 @@ def triangle_crossings(triangles, axis, fixed, nudge=False):
     return sorted(t.tolist())
 
 
+def triangle_crossings_many(triangles, axis, fb, fc):
+    """``triangle_crossings`` of many lines at once (their coordinates ``fb``,
+    ``fc``, arrays of R): R sorted lists, each value the one line's arithmetic."""
+    b, c = [a for a in range(3) if a != axis]
+    p0, p1, p2 = triangles[:, 0], triangles[:, 1], triangles[:, 2]
+    normal = np.cross(p1 - p0, p2 - p0)
+    facing = np.abs(normal[:, axis]) > 1e-300
+    out = []
+    step = max(1, (1 << 20) // max(len(triangles), 1))
+    for first in range(0, len(fb), step):
+        lb, lc = fb[first:first + step, None], fc[first:first + step, None]
+
+        def edge(pa, pb):
+            return (pb[:, b] - pa[:, b]) * (lc - pa[:, c]) - (pb[:, c] - pa[:, c]) * (lb - pa[:, b])
+
+        e0, e1, e2 = edge(p0, p1), edge(p1, p2), edge(p2, p0)
+        inside = (((e0 >= 0) & (e1 >= 0) & (e2 >= 0)) | ((e0 <= 0) & (e1 <= 0) & (e2 <= 0))) & facing
+        with np.errstate(divide="ignore", invalid="ignore"):
+            t = p0[:, axis] - (normal[:, b] * (lb - p0[:, b]) + normal[:, c] * (lc - p0[:, c])) / normal[:, axis]
+        out.extend(sorted(row[hit].tolist()) for row, hit in zip(t, inside))
+    return out
+
+
 class TriangleIndex:
     """Triangles hashed by their extent across each axis, so that a line along
     the axis is tested against the few triangles near it, not all of them
@@ -264,6 +287,29 @@ class TriangleIndex:
         return triangle_crossings(tris[np.sort(near)], axis, fixed) if len(near) else []
 
 
+    def crossings_many(self, axis, lines, nudge=False):
+        """``crossings`` of many lines (an (R, 2) array of their coordinates on
+        the other axes): the lines that fall in one hash cell are met together."""
+        tris = self.triangles
+        lines = np.asarray(lines, dtype=np.float64).reshape(-1, 2)
+        if len(tris) == 0:
+            return [[] for _ in lines]
+        fb, fc = lines[:, 0], lines[:, 1]
+        if nudge:
+            fb, fc = _nudged(tris, axis, (fb, fc))
+        corner, size, width, keys, which = self._table(axis)
+        cell = np.floor((fb - corner[0]) / size).astype(np.int64) * width + np.floor(
+            (fc - corner[1]) / size).astype(np.int64)
+        out = [[] for _ in lines]
+        for key in np.unique(cell):
+            near = which[np.searchsorted(keys, key, "left"):np.searchsorted(keys, key, "right")]
+            if len(near):
+                rows = np.nonzero(cell == key)[0]
+                for r, got in zip(rows, triangle_crossings_many(tris[np.sort(near)], axis, fb[rows], fc[rows])):
+                    out[r] = got
+        return out
+
+
 def _index(shape):
     if getattr(shape, "triangle_index", None) is None:
         shape.triangle_index = TriangleIndex(shape.triangles)
@@ -272,6 +318,13 @@ def _index(shape):
 
 def crossings(shape, axis, fixed):
     return _index(shape).crossings(axis, fixed)
+
+
+def crossings_many(shape, axis, lines):
+    return _index(shape).crossings_many(axis, lines)
+
+
+ray_crossings_many = crossings_many      # cutter exact's rays: the crossings themselves, many lines at once
 
 
 def parity_crossings(shape, axis, fixed):

@@ -244,6 +244,14 @@ def ray_crossings(shape, axis, fixed):
     return _sampled_crossings(shape, axis, fixed, nudge=False)
 
 
+def ray_crossings_many(shape, axis, lines):
+    """``ray_crossings`` of many lines (rows of their coordinates on the other axes)."""
+    s = _sampled(shape)
+    if shape.kind == "curve":
+        return [_polygon.crossings(s.polygon, axis, list(line)) for line in lines]
+    return s.triangle_index.crossings_many(axis, lines)
+
+
 def _sampled_crossings(shape, axis, fixed, nudge):
     s = _sampled(shape)
     if shape.kind == "curve":
