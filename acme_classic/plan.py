@@ -19,13 +19,17 @@ own.  Then:
   project's machine (2 cores), besides the start, the build (``BUILD`` a
   particle) and the frames with their checkpoints (``PER_FRAME`` a particle).  Dents,
   fracture and friction cost more than the model knows (``tools/plan_check.py``
-  shows by how much on the shipped scenes).
+  shows by how much on the shipped scenes).  The costs are an idle machine's:
+  when the load average says the cores the run needs are taken (``busy``),
+  the wall time says so (measured under load: 2.5-5x the estimate, 12x on
+  the compiled path, whose threads wait for each other).
 
 ``estimate(sim_args)`` returns a ``Plan``; ``Plan.lines()`` what ``--plan``
 prints; ``Plan.short()`` the first progress line's summary.
 """
 
 import math
+import os
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -47,6 +51,7 @@ FIRST_INTERVAL = {"python": 0.3, "numpy": 0.3, "compiled": 1.0}    # starting; l
 BUILD = 1.1e-5          # seconds per particle to build the world and the engine's arrays
 PER_FRAME = 2.3e-6      # seconds per particle per frame: the frame file and the checkpoint (60-cell pair)
 HOUR = 3600.0
+BUSY_MARGIN = 0.5       # load average over the cores left free for the run that makes the machine busy
 
 
 @dataclass
@@ -72,11 +77,12 @@ class Plan:
     path: str
     timeline: str
     warnings: list = field(default_factory=list)
+    busy: str = ""                   # ``busy``: the load the wall time does not allow for, or ""
 
     def short(self):
         return (f"plan: {self.particles:,} particles, {self.springs:,} springs, "
-                f"{'' if self.exact_intervals else '~'}{self.intervals:,} intervals, ~{_wall(self.wall)}, "
-                f"~{_fmt_bytes(self.memory)}")
+                f"{'' if self.exact_intervals else '~'}{self.intervals:,} intervals, ~{_wall(self.wall)}"
+                f"{' (' + self.busy + ')' if self.busy else ''}, ~{_fmt_bytes(self.memory)}")
 
     def lines(self):
         out = [f"{'object':<16} {'cells':>6} {'spacing':>10} {'particles':>11} {'springs':>11}"]
@@ -86,9 +92,24 @@ class Plan:
         out.append(f"{'total':<16} {'':>6} {'':>10} {self.particles:>11,} {self.springs:>11,}")
         out.append(f"memory    ~{_fmt_bytes(self.memory)} (this machine: {_fmt_bytes(self.memory_limit)})")
         out.append(f"intervals {'' if self.exact_intervals else '~'}{self.intervals:,}  ({self.timeline})")
-        out.append(f"wall time ~{_wall(self.wall)} on the {self.path} path")
+        out.append(f"wall time ~{_wall(self.wall)} on the {self.path} path" + (f"; {self.busy}" if self.busy else ""))
         out += [f"warning: {w}" for w in self.warnings]
         return out
+
+
+def busy(threads):
+    """'the machine is busy (load L on C cores): expect longer' when the 1-minute
+    load average leaves fewer than ``threads`` of this process's C cores free
+    (with BUSY_MARGIN to spare), else '' (and '' where the system has no load average)."""
+    from .engines.vector import compiled
+    try:
+        load = os.getloadavg()[0]
+    except (AttributeError, OSError):
+        return ""
+    cores = compiled.cores()
+    if load < cores - min(threads, cores) + BUSY_MARGIN:
+        return ""
+    return f"the machine is busy (load {load:.1f} on {cores} core{'s' if cores != 1 else ''}): expect longer"
 
 
 def _wall(seconds):
@@ -189,8 +210,10 @@ def _intervals(sim):
     else:
         free = t_c / t_free
     n = free + (total - t_c) / t_contact
-    why = (f"{t_c:.3g} s to the first contact at t = {t_free:.3g}, then {total - t_c:.3g} s at the "
-           f"stable cap's t = {t_contact:.3g}" if t_c < total else f"no contact foreseen; t = {t_free:.3g}")
+    capped = sim.methods.get("timestep") == "stable" and cap <= min(rule, period)
+    why = (f"{t_c:.3g} s to the first contact in intervals of {t_free:.3g}, then {total - t_c:.3g} s in intervals "
+           f"of {t_contact:.3g}{' (the stable cap)' if capped else ''}" if t_c < total
+           else f"no contact foreseen; intervals of {t_free:.3g}")
     return int(round(n)), False, why
 
 
@@ -222,6 +245,8 @@ def estimate(sim):
     for c in chosen.values():
         if c.warning:
             warnings.append(f"'{c.name}': {c.warning}")
+    from .engines.vector import compiled
+    threads = (getattr(sim, "threads", None) or compiled.cores()) if path == "compiled" else 1
     return Plan(objs, particles, sum(o.springs for o in objs), memory, limit, intervals, exact, wall, path, why,
-                warnings)
+                warnings, busy(threads))
 

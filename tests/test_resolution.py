@@ -193,3 +193,29 @@ def test_consistency_ends_when_a_ladder_runs_out_and_says_which_two_conflict(tmp
     assert beam.spacing > resolution.SPACING_RATIO * ball.spacing           # what could not be met ...
     assert "'ball'" in beam.warning and str(beam.cells) in beam.warning     # ... is said, naming the other
     assert "warning: 'beam':" in done.stdout and "'ball'" in done.stdout
+
+
+def test_the_plan_says_when_the_machine_is_busy(monkeypatch):
+    """The costs are an idle machine's: under load the run took 2.5-5x the
+    estimate (12x on the compiled path), so a busy load average is said beside it."""
+    from acme_classic.engines.vector import compiled
+    sim = Simulation(parse_scene(os.path.join(ROOT, "input", "figure7_circles.dat")), plan_only=True)
+    monkeypatch.setattr(compiled, "cores", lambda: 2)
+    monkeypatch.setattr(os, "getloadavg", lambda: (4.1, 3.0, 2.0))
+    busy = plan.estimate(sim)
+    wall = next(line for line in busy.lines() if line.startswith("wall time"))
+    assert wall.endswith("; the machine is busy (load 4.1 on 2 cores): expect longer"), wall
+    assert "machine is busy (load 4.1 on 2 cores)" in busy.short()
+    monkeypatch.setattr(os, "getloadavg", lambda: (0.2, 0.3, 0.2))
+    idle = plan.estimate(sim)
+    assert not any("busy" in line for line in idle.lines()) and "busy" not in idle.short()
+    assert idle.wall == busy.wall                  # the estimate itself is the idle machine's
+
+
+def test_the_plan_calls_an_interval_s_length_an_interval():
+    """'at t = 0.0125' read as a moment of the run; it is the length of each interval."""
+    sim = Simulation(parse_scene(os.path.join(ROOT, "input", "figure7_circles.dat")), plan_only=True)
+    timeline = plan.estimate(sim).timeline
+    assert re.fullmatch(r"[\d.e+-]+ s to the first contact in intervals of [\d.e+-]+, then [\d.e+-]+ s in intervals "
+                        r"of [\d.e+-]+ \(the stable cap\)", timeline), timeline
+    assert "t =" not in timeline
