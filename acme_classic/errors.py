@@ -48,6 +48,14 @@ class UnstableError(Exception):
         super().__init__(f"unstable at step {step} (t = {time:.6g}): {message}")
 
 
+# Every number of a scene is 0 or between SMALLEST and LARGEST in magnitude.  Products of
+# ten such numbers stay inside float64 (1e±308), and the model's quantities are products of
+# a few: k = Y·l, ω² = 2·Σk·n/M, ½·m·v², ½·k·x², m·g·h, k/e² (a 1e308 youngs, a 1e-320
+# mass, a 1e-200 restitution, a 1e200 velocity overflowed or divided by zero in them).
+SMALLEST, LARGEST = 1e-30, 1e30
+RANGE = "0 or 1e-30 to 1e30 in magnitude"
+
+
 class Reader:
     """Reads numbers and words of a scene file's lines; every failure is a
     ``SceneError`` at ``path:line`` (the scene parser and the shape modules
@@ -59,13 +67,18 @@ class Reader:
     def fail(self, line, message):
         raise SceneError(self.path, line, message)
 
-    def number(self, token, line, what):
+    def number(self, token, line, what, must=None):
+        """``token`` as a float: finite, and 0 or within SMALLEST..LARGEST in
+        magnitude (``must``, the keyword's own range, is said beside it)."""
         try:
             value = float(token)
         except ValueError:
             self.fail(line, f"{what}: '{token}' is not a number")
         if not math.isfinite(value):
             self.fail(line, f"{what}: '{token}' is not a finite number")
+        if value != 0.0 and not SMALLEST <= abs(value) <= LARGEST:
+            self.fail(line, f"{what}: {token} is out of the range that works: "
+                            + (f"{what} {must}, and " if must else "") + f"a number must be {RANGE}")
         return value
 
     def integer(self, token, line, what):

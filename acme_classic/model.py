@@ -99,6 +99,11 @@ class World:
         """The box corner furthest along g: gravitational energy is 0 there."""
         return tuple(l if g < 0 else h for g, l, h in zip(self.gravity, self.lo, self.hi))
 
+    def voxel_reach(self):
+        """How far apart two particles are compared in the voxel lists: the smoothed
+        contact's support (``contact all``), or d_t and the next interval's motion."""
+        return contact.SUPPORT * self.d_t if self.contact_all else (1.0 + self.fraction) * self.d_t
+
     @property
     def has_nodes(self):
         return self.objects.head is not None and self.objects.head.head is not None
@@ -108,13 +113,37 @@ class World:
         and file the peripheral ones in the voxel lists (ch. 3)."""
         if self.voxels is None:
             every = self.contact_all
-            reach = contact.SUPPORT * self.d_t if every else (1.0 + self.fraction) * self.d_t
-            self.voxels = VoxelGrid(self.lo, self.hi, self.scene.voxels, self.d_t, reach, all_particles=every)
+            self.voxels = VoxelGrid(self.lo, self.hi, self.scene.voxels, self.d_t, self.voxel_reach(),
+                                    all_particles=every)
         for obj in self.objects:
             if obj.head is None:
                 define_particles(obj)
             for p in self.voxels.members(obj):
                 self.voxels.insert(p)
+
+
+MAX_NEIGHBOURHOOD = 13 ** 3       # voxels a voxel is compared with (13³: six voxels each way in 3D)
+
+
+def _neighbourhood(size, clip, dim):
+    """How many voxels of ``size`` a voxel's particles are compared across (``VoxelGrid.reach``)."""
+    return (2 * max(1, math.ceil(clip / size - 1e-12)) + 1) ** dim
+
+
+def _voxels_refused(scene, clip):
+    """The message refusing ``voxels n`` when its voxels are so much smaller than the
+    contact reach ``clip`` that each would be compared with more than
+    MAX_NEIGHBOURHOOD others (voxels 10⁶: the lists of offsets alone never end), or None."""
+    dim, n = scene.dim, scene.voxels
+    width = min(h - l for l, h in zip(scene.lo, scene.hi))
+    if _neighbourhood(width / n, clip, dim) <= MAX_NEIGHBOURHOOD:
+        return None
+    most = max(1, int(width * ((round(MAX_NEIGHBOURHOOD ** (1 / dim)) - 1) // 2) / clip))
+    while most > 1 and _neighbourhood(width / most, clip, dim) > MAX_NEIGHBOURHOOD:
+        most -= 1
+    return (f"voxels {n}: a voxel {width / n:.3g} wide is {clip / (width / n):.3g}x smaller than the contact "
+            f"reach {clip:.3g}, so each would be compared with {_neighbourhood(width / n, clip, dim):,} others; "
+            f"give voxels {most} or fewer")
 
 
 def check_memory(scene, bytes_per_particle, engine_name):
@@ -150,12 +179,19 @@ def build_world(scene, methods):
             grid = creation.make_grid(spec, world.methods["cutter"])
         except creation.ShellLeak as exc:
             raise SceneError(path, spec.line, f"object '{spec.name}': {exc}") from None
+        if not (grid.cell != UNDEFINED).any():
+            raise SceneError(path, spec.line, f"object '{spec.name}' has no particles: at cells {spec.cells} "
+                                              f"(l = {grid.spacing:.4g}) no grid node lies inside it; give it more "
+                                              f"cells" + ("" if spec.auto else " or cells auto"))
         obj = define_object(spec, grid, world.next_oid, first_pid, world.diagonal)
         world.next_oid += 1
         first_pid += obj.n_particles
         world.objects.append(obj)
     _check_overlaps(world)
     world.d_t = max(obj.spacing for obj in world.objects)
+    refused = _voxels_refused(scene, max(world.voxel_reach(), world.d_t))
+    if refused:
+        raise SceneError(path, scene.lines.get("voxels"), refused)
     _check_start_contacts(world)
     return world
 

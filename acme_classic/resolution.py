@@ -184,14 +184,14 @@ def _rules(scene, spec, cells, cutter, accuracy, reference, speed, data):
     n, edge, l = lattice(spec, cells, cutter)
     out = {}
     measure = n * l ** dim
-    err = abs(measure / reference[0] - 1.0)
+    err = abs(measure / reference[0] - 1.0) if reference[0] > 0 else math.inf
     out["geometry"] = (err, err <= accuracy, f"geometry: {'area' if dim == 2 else 'volume'} within {err:.1%} of "
                                             f"the {reference[1]} {'area' if dim == 2 else 'volume'}")
     frac = edge / max(n, 1)
     out["thickness"] = (frac, frac <= EDGE_FRACTION, f"thickness: {frac:.0%} of {n} particles peripheral "
                                                    f"(at most 2/3: 4 rows across)")
     fraction = 0.0
-    if speed > 0:
+    if speed > 0 and n > 0:                          # no particles at all: the geometry rule fails
         fraction = speed / wave_speed(spec, n, l)
         err, how = impact_error(dim, cells, fraction, data)
         out["impacts"] = (err, err <= accuracy, f"impacts: {MEASURES[dim]} within {err:.1%} at {fraction:.1%} of c "

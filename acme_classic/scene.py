@@ -353,7 +353,7 @@ def _object_attribute(rd, scene, obj, key, args, line):
         name, ok, must = NUMBER_ATTRIBUTES[key]
         if len(args) != 1:
             rd.fail(line, f"{key} needs one number")
-        value = rd.number(args[0], line, key)
+        value = rd.number(args[0], line, key, must)
         if not ok(value):
             rd.fail(line, f"{key} {must}, got {args[0]}")
         setattr(obj, name, value)
@@ -402,6 +402,32 @@ def _validate(rd, scene):
                 if key not in allowed:
                     rd.fail(entries[0][1], f"'{key}' is not shape data for a {tname} (type {obj.type}); a {tname} takes {', '.join(sorted(allowed))}")
             MODULES[obj.type].prepare(rd, obj, shape, dim)
+        _check_size(rd, obj)
+
+
+# An object's lattice needs digits to itself: at least RELATIVE_SIZE of its coordinates
+# across leaves 1e-7/512 ≈ 2e-10 of them to a spacing of the finest cells auto rung, a
+# millionth of it still above float64's 2.2e-16 (an object 1e-16 across at x = 10 is 0
+# across in floating point, and its grid had no nodes).
+RELATIVE_SIZE = 1e-7
+
+
+def _check_size(rd, obj):
+    """Refuse an object too small for where it stands (or whose exact outline,
+    a spline's, is not finite), at the line of its block."""
+    from .creation import object_bounds
+    for cutter in ("exact", "thesis"):
+        lo, hi = object_bounds(obj, cutter)
+        extent = max(h - l for l, h in zip(lo, hi))
+        scale = max(max(abs(x) for x in lo), max(abs(x) for x in hi))
+        if not (math.isfinite(extent) and math.isfinite(scale)):
+            rd.fail(obj.line, f"object '{obj.name}': its outline is not finite (a spline's weights or control "
+                              f"points too far apart in size)")
+        if not extent > 0 or extent < RELATIVE_SIZE * scale:
+            rd.fail(obj.line, f"object '{obj.name}' is {extent:.3g} across at coordinates up to {scale:.3g}: too "
+                              f"small for where it stands (an object must be at least {RELATIVE_SIZE:g} of its "
+                              f"coordinates across, here {RELATIVE_SIZE * scale:.3g}); make it bigger or move it "
+                              f"nearer the origin")
 
 
 def _vector(rd, obj, key, count, dim):

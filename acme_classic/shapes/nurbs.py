@@ -92,24 +92,64 @@ def _sample_count(length, spacing):
 
 # -- curves ------------------------------------------------------------------------
 
+CURVE_SAMPLES = 1 << 16     # uniform samples of a curve at most; past them only the gaps still too wide split
+CURVE_POINTS = 1 << 20      # points of a sampled curve at most
+SURFACE_SAMPLES = 1 << 22   # nu·nv of a sampled surface at most
+BASIS_ENTRIES = 1 << 22     # a basis matrix is made for this many (samples × functions) at a time
+
+
+def curve_at(shape, u):
+    """C(u) for the parameters ``u``: Σ N·w·P / Σ N·w, in slices of samples
+    small enough for their basis matrix (one slice for any curve of a
+    reasonable size)."""
+    w = np.asarray(shape.weights)
+    wP = w[:, None] * np.asarray(shape.points)
+    rows = max(1, BASIS_ENTRIES // len(w))
+    parts = []
+    for first in range(0, len(u), rows):
+        N = basis_matrix(shape.knots, shape.degree, u[first:first + rows])
+        den = N @ w
+        parts.append((N @ wP) / den[:, None])
+    return np.concatenate(parts) if len(parts) != 1 else parts[0]
+
+
 def curve_points(shape, samples):
     u0, u1 = domain(shape.knots, shape.degree)
-    u = np.linspace(u0, u1, samples)
-    N = basis_matrix(shape.knots, shape.degree, u)
-    w = np.asarray(shape.weights)
-    P = np.asarray(shape.points)
-    den = N @ w
-    return (N @ (w[:, None] * P)) / den[:, None]
+    return curve_at(shape, np.linspace(u0, u1, samples))
 
 
 def sample_curve(shape, spacing):
-    n = _sample_count(_polyline_length(shape.points), spacing)
+    """Points on the curve under spacing/2 apart: uniform in u, doubled until
+    they are; a curve whose parameter runs very unevenly (weights far apart in
+    size: the curve rushes past a heavy control point) gets, past
+    CURVE_SAMPLES, its too-wide gaps split alone."""
+    n = min(_sample_count(_polyline_length(shape.points), spacing), CURVE_SAMPLES)
     for _ in range(20):
         pts = curve_points(shape, n)
         gaps = np.sqrt(((pts[1:] - pts[:-1]) ** 2).sum(axis=1))
         if gaps.max() < 0.5 * spacing:
             return pts
+        if 2 * n > CURVE_SAMPLES:
+            return _split_gaps(shape, spacing, np.linspace(*domain(shape.knots, shape.degree), n), pts)
         n *= 2
+    return pts
+
+
+def _split_gaps(shape, spacing, u, pts):
+    """Halve, in u, every gap of spacing/2 or more, until none is left, u can be
+    halved no more, or the curve has CURVE_POINTS points."""
+    for _ in range(200):
+        gaps = np.sqrt(((pts[1:] - pts[:-1]) ** 2).sum(axis=1))
+        wide = np.flatnonzero(gaps >= 0.5 * spacing)
+        if len(wide) == 0 or len(u) + len(wide) > CURVE_POINTS:
+            break
+        mid = 0.5 * (u[wide] + u[wide + 1])
+        ok = (mid > u[wide]) & (mid < u[wide + 1])
+        if not ok.any():
+            break
+        wide, mid = wide[ok], mid[ok]
+        u = np.insert(u, wide + 1, mid)
+        pts = np.insert(pts, wide + 1, curve_at(shape, mid), axis=0)
     return pts
 
 
@@ -130,17 +170,18 @@ def sample_surface(shape, spacing):
     P = np.asarray(shape.points)
     lu = max(_polyline_length(P[:, j]) for j in range(P.shape[1]))
     lv = max(_polyline_length(P[i, :]) for i in range(P.shape[0]))
-    nu, nv = _sample_count(lu, spacing), _sample_count(lv, spacing)
+    side = int(math.isqrt(SURFACE_SAMPLES))
+    nu, nv = min(_sample_count(lu, spacing), side), min(_sample_count(lv, spacing), side)
     for _ in range(12):
         S = surface_points(shape, nu, nv)
         du = np.sqrt(((S[1:] - S[:-1]) ** 2).sum(axis=2)).max()
         dv = np.sqrt(((S[:, 1:] - S[:, :-1]) ** 2).sum(axis=2)).max()
         if du < 0.5 * spacing and dv < 0.5 * spacing:
             return S
-        if du >= 0.5 * spacing:
-            nu *= 2
-        if dv >= 0.5 * spacing:
-            nv *= 2
+        grow_u, grow_v = du >= 0.5 * spacing, dv >= 0.5 * spacing
+        if (nu * (2 if grow_u else 1)) * (nv * (2 if grow_v else 1)) > SURFACE_SAMPLES:
+            return S              # as fine as it goes: the sampled surface is a little coarser there
+        nu, nv = nu * (2 if grow_u else 1), nv * (2 if grow_v else 1)
     return S
 
 
