@@ -26,7 +26,8 @@ its N.  The rules, in the order they are tried:
 4. **consistency**: objects that can touch get spacings within
    ``SPACING_RATIO`` of each other (d_t is the largest spacing, so one coarse
    object makes every contact coarse): a ``cells auto`` object is refined
-   until it is; a ``cells N`` object that breaks it is warned of.
+   until it is, as far as its ladder goes (past that, a warning names both);
+   a ``cells N`` object that breaks it is warned of.
 
 ``resolve(scene, cutter)`` sets each auto object's ``spec.cells`` and returns
 one ``Choice`` per object: what was chosen and the rule that set it.
