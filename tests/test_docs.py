@@ -87,3 +87,15 @@ def test_license_and_citation():
     assert "MIT License" in _text(os.path.join(ROOT, "LICENSE"))
     cff = _text(os.path.join(ROOT, "CITATION.cff"))
     assert "cff-version" in cff and "Younkin" in cff and "Modeling the Deformation of Colliding Objects" in cff
+
+
+def test_the_reference_says_how_far_the_compiled_frames_are_from_the_numpy_ones():
+    """The compiled kernels add in another order: their frames differ from the numpy
+    path's in the 10th digit (tests/test_engines.py holds both to 1e-9 of the linked
+    engine) and are the same to the bit with any thread count (tests/test_determinism.py)."""
+    page = _text(FORMATS)
+    kernels = page[page.index("* `--kernels compiled|numpy`"):]
+    kernels = " ".join(kernels[:kernels.index("\n* ")].split())
+    assert "same frames either way" not in kernels.lower()
+    assert re.search(r"within 1e-9 of the numpy path's", kernels), kernels
+    assert re.search(r"the same to the bit with any `--threads N`", kernels), kernels
