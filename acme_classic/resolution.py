@@ -169,7 +169,7 @@ def exact_measure(spec, dim, cutter):
         return module.area_or_volume(spec.shapes[0], dim), "exact"
     fine = max((n for n in LADDER[dim] if nodes_at(spec, n, cutter) <= REFERENCE_NODES), default=LADDER[dim][0])
     n, _, l = lattice(spec, fine, cutter)
-    return n * l ** dim, f"the {fine}-cell grid's"
+    return n * l ** dim, f"{fine}-cell grid's"
 
 
 def wave_speed(spec, particles, spacing):

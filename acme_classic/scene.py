@@ -186,6 +186,9 @@ def parse_scene_text(text, path="<scene>"):
         if not tokens:
             continue
         key, args = tokens[0].lower(), tokens[1:]
+        if key == "acme-frame":
+            rd.fail(lineno, "this is a frame file (what acme-sim writes, 'ACME-FRAME 1'), not a scene file: give "
+                            "acme-sim the scene that made it, and acme-animate or acme-export the folder of frames")
 
         if key == "object":
             if current is not None:

@@ -219,3 +219,30 @@ def test_the_plan_calls_an_interval_s_length_an_interval():
     assert re.fullmatch(r"[\d.e+-]+ s to the first contact in intervals of [\d.e+-]+, then [\d.e+-]+ s in intervals "
                         r"of [\d.e+-]+ \(the stable cap\)", timeline), timeline
     assert "t =" not in timeline
+
+
+def test_a_measured_reference_reads_once_the():
+    """A shape without an exact area is measured on its finest affordable grid:
+    'within 0.1% of the 512-cell grid's area', once 'the the 512-cell grid's'."""
+    text = """extents 0 0 40 40
+object ring
+  type polygon
+  mass 1
+  youngs 300
+  restitution 0.8
+  cells auto
+  vertex 5 5
+  vertex 35 5
+  vertex 35 35
+  vertex 5 35
+  shape
+  vertex 15 15
+  vertex 25 15
+  vertex 25 25
+  vertex 15 25
+end
+"""
+    (choice,) = resolution.resolve(parse_scene_text(text, "ring.dat"))
+    said = "\n".join(choice.lines())
+    assert re.search(r"geometry: area within [\d.]+% of the \d+-cell grid's area", said), said
+    assert not re.search(r"\bthe the\b", said), said

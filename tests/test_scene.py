@@ -197,3 +197,15 @@ def test_crlf_lines_and_tabs_parse_and_count_as_an_editor_counts():
     with pytest.raises(SceneError) as caught:
         parse_scene_text(with_line(GOOD, 20, "  mass -1").replace("\n", "\r\n"), "scene.dat")
     assert caught.value.line == 20
+
+
+def test_a_frame_file_given_as_a_scene_is_called_a_frame_file(tmp_path, capsys):
+    """It was 'unknown keyword 'ACME-FRAME'; did you mean 'frames'?'."""
+    scene = tmp_path / "scene.dat"
+    scene.write_text(GOOD)
+    assert sim_main([str(scene), "-o", str(tmp_path / "run"), "--quiet", "--frames", "1"]) == 0
+    capsys.readouterr()
+    (frame,) = (tmp_path / "run").glob("frame*.txt")
+    assert sim_main([str(frame), "--plan"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith(f"{frame}:1: this is a frame file") and "did you mean" not in err, err
