@@ -325,8 +325,9 @@ def _check_continues(prev, frame):
         raise FrameError(frame.path, 3, f"step {frame.step} is not after step {prev.step} in {before}: the folder "
                          f"holds frames of two runs")
     if (frame.lo, frame.hi) != (prev.lo, prev.hi):
-        what = f"a {frame.dim}D frame among {prev.dim}D ones" if frame.dim != prev.dim else "other extents"
-        raise FrameError(frame.path, 5, f"{what} than {before}: the folder holds frames of two runs")
+        what = (f"a {frame.dim}D frame after {before}, a {prev.dim}D one" if frame.dim != prev.dim
+                else f"other extents than {before}")
+        raise FrameError(frame.path, 5, f"{what}: the folder holds frames of two runs")
     if frame.full != prev.full:
         raise FrameError(frame.path, 1, f"{'with' if frame.full else 'without'} --frame-data full columns, unlike "
                          f"{before}: make every frame of the folder in one run")

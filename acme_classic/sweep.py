@@ -229,6 +229,11 @@ def dask_setup(worker):
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
 
+def _count(n, word):
+    """'1 run', '2 runs'."""
+    return f"{n} {word}{'' if n == 1 else 's'}"
+
+
 def say(text, quiet=False):
     """One line of the sweep's progress on stderr (none with ``quiet``)."""
     if not quiet:
@@ -303,12 +308,13 @@ def sweep(runs, out, client=None, workers=None, scheduler=None, quiet=False):
     todo, kept = len(folder.todo), f" ({folder.kept} kept from before)" if folder.kept else ""
     if todo and not client:
         where = (f"connecting to the Dask scheduler at {scheduler}" if scheduler else
-                 f"starting a local Dask cluster of {workers or os.cpu_count() or 1} workers")
-        say(f"{todo} of {len(runs)} runs to make{kept}; {where}", quiet)
+                 f"starting a local Dask cluster of {_count(workers or os.cpu_count() or 1, 'worker')}")
+        say(f"{todo} of {_count(len(runs), 'run')} to make{kept}; {where}", quiet)
     with contextlib.nullcontext(client) if client or not folder.todo else connect(workers, scheduler) as client:
         if folder.todo:
             folder.workers = len(client.scheduler_info().get("workers", {}))
-            say(f"{todo} runs under way on {folder.workers} workers; dashboard {dashboard(client, not scheduler)}",
+            say(f"{_count(todo, 'run')} under way on {_count(folder.workers, 'worker')}; dashboard "
+                f"{dashboard(client, not scheduler)}",
                 quiet)
             run_sweep(folder, client, quiet=quiet)
     return folder
@@ -380,8 +386,9 @@ def main(argv=None):
     statuses = [folder.rows[k]["status"] for k in sorted(folder.rows)]
     lost = statuses.count("lost") + statuses.count("error")
     try:
-        where = f" on {folder.workers} workers" if folder.workers else ""
-        print(f"{len(runs)} runs: {statuses.count('0')} ok, {len(statuses) - statuses.count('0') - lost} failed, "
+        where = f" on {_count(folder.workers, 'worker')}" if folder.workers else ""
+        print(f"{_count(len(runs), 'run')}: {statuses.count('0')} ok, "
+              f"{len(statuses) - statuses.count('0') - lost} failed, "
               f"{lost} lost, {folder.kept} kept from before; {time.monotonic() - start:.1f} s{where} -> "
               f"{os.path.join(args.output, SWEEP_CSV)}")
     except BrokenPipeError:

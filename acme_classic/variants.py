@@ -49,7 +49,7 @@ def parse_axis(text, scene):
     key = key.strip()
     values = [v.strip() for v in rest.split(",")]
     if not eq or not key or not all(values) or len(set(values)) != len(values):
-        raise SweepError(f"--vary {text!r}: expected KEY=V1,V2,... with no value empty or twice")
+        raise SweepError(f"--vary {text!r}: expected KEY=V1,V2,...: no value may be empty or given twice")
     if "." in key:
         obj, _, attr = key.rpartition(".")
         attr = {"colour": "color"}.get(attr.lower(), attr.lower())

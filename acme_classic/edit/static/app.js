@@ -604,7 +604,8 @@
   function renderLegend() {
     if (!state.scene) { $("legend").textContent = ""; return; }
     const sc = scales();
-    let text = `Arrows: 1 unit/s of velocity = ${+sc.arrow.toFixed(6)} scene units. Drags snap to ${sc.step}.`;
+    const arrow = +sc.arrow.toFixed(6);
+    let text = `Arrows: 1 unit/s of velocity = ${arrow} scene unit${arrow === 1 ? "" : "s"}. Drags snap to ${sc.step}.`;
     if (state.latticeOn) {
       const parts = objects().map((o) => {
         const L = state.lattices.get(latticeKey(o));
