@@ -27,8 +27,11 @@ def _text(path):
         return handle.read()
 
 
-def _flags(make):
-    return {o for a in make()._actions for o in a.option_strings if o.startswith("--") and o != "--help"}
+def _flags(make, long_only=True):
+    """Every option string the parser accepts (each spelling of each option: ``--colour-by``
+    and ``--color-by``; with ``long_only`` false, ``-o`` too), but ``-h``/``--help``."""
+    return {o for a in make()._actions for o in a.option_strings
+            if o not in ("-h", "--help") and (o.startswith("--") or not long_only)}
 
 
 @pytest.mark.parametrize("command", sorted(PARSERS))
@@ -36,7 +39,8 @@ def test_every_flag_of_every_command_is_on_the_reference_page(command):
     page = _text(FORMATS)
     section = page[page.index(f"### {command}\n"):]
     section = section[:section.find("\n### ", 1)] if "\n### " in section[1:] else section
-    missing = sorted(f for f in _flags(PARSERS[command]) - {"--color-by"} if not re.search(re.escape(f) + r"\b", section))
+    missing = sorted(f for f in _flags(PARSERS[command], long_only=False)
+                     if not re.search(r"(?<![\w-])" + re.escape(f) + r"(?![\w-])", section))
     assert not missing, f"docs/FORMATS.md's {command} section does not name {missing}"
 
 
