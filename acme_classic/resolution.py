@@ -200,14 +200,18 @@ def _rules(scene, spec, cells, cutter, accuracy, reference, speed, data):
     return out, fraction
 
 
-def resolve(scene, cutter="exact", data=None):
-    """Set every ``cells auto`` object's cells; a ``Choice`` per object."""
+def resolve(scene, cutter="exact", data=None, progress=None):
+    """Set every ``cells auto`` object's cells; a ``Choice`` per object.
+    ``progress(done, total, name)``, if given, after each object (a scene of
+    a thousand auto objects tries some eight thousand grids: seconds)."""
     accuracy = scene.accuracy if scene.accuracy is not None else DEFAULT_ACCURACY
     top = max(data_fractions(data))
     choices = []
     ladder = LADDER[scene.dim]
     speeds = [start_speed(scene, o, cutter) for o in scene.objects]
-    for spec in scene.objects:
+    for done, spec in enumerate(scene.objects):
+        if progress and done:
+            progress(done, len(scene.objects), scene.objects[done - 1].name)
         extent = max(h - l for l, h in zip(*creation.object_bounds(spec, cutter)))
         if not spec.auto:
             choices.append(Choice(spec.name, spec.cells, extent / spec.cells, False))
@@ -243,6 +247,8 @@ def resolve(scene, cutter="exact", data=None):
                 f"study measured: the error above is the {top:.0%} row's")) if w)
         choices.append(choice)
         spec.cells = chosen
+    if progress:
+        progress(len(scene.objects), len(scene.objects), scene.objects[-1].name)
     _consistency(scene, choices, cutter)
     return choices
 

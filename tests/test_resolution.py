@@ -246,3 +246,11 @@ end
     said = "\n".join(choice.lines())
     assert re.search(r"geometry: area within [\d.]+% of the \d+-cell grid's area", said), said
     assert not re.search(r"\bthe the\b", said), said
+
+
+def test_resolve_says_how_far_it_is():
+    """A thousand auto objects take seconds: ``progress`` hears of each one done."""
+    heard = []
+    scene = parse_scene_text(BEAM_AND_BALL.replace("radius 1\n", "radius 5\n"), "beam.dat")
+    resolution.resolve(scene, progress=lambda done, total, name: heard.append((done, total, name)))
+    assert heard == [(1, 2, "beam"), (2, 2, "ball")]
