@@ -29,6 +29,7 @@ from .classes import PERIPHERAL, UNDEFINED
 from .errors import SceneError
 from .methods import Choices, complete
 from .objects import ObjectList, define_object, define_particles
+from .scene import size_problem
 from .voxels import VoxelGrid
 
 
@@ -166,6 +167,9 @@ def build_world(scene, methods):
     world = World(scene, methods)
     path = scene.path
     for spec in scene.objects:
+        problem = size_problem(spec, world.methods["cutter"])
+        if problem:
+            raise SceneError(path, spec.line, problem)
         lo, hi = creation.object_bounds(spec, world.methods["cutter"])
         for axis in range(scene.dim):
             if lo[axis] < scene.lo[axis] or hi[axis] > scene.hi[axis]:

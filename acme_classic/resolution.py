@@ -43,7 +43,9 @@ import numpy as np
 
 from . import creation
 from .classes import PERIPHERAL, UNDEFINED
+from .errors import SceneError
 from .objects import lattice_wave_speed
+from .scene import size_problem
 from .shapes import MODULES
 
 DEFAULT_ACCURACY = 0.05
@@ -212,6 +214,9 @@ def resolve(scene, cutter="exact", data=None, progress=None):
     for done, spec in enumerate(scene.objects):
         if progress and done:
             progress(done, len(scene.objects), scene.objects[done - 1].name)
+        problem = size_problem(spec, cutter)
+        if problem:
+            raise SceneError(scene.path, spec.line, problem)
         extent = max(h - l for l, h in zip(*creation.object_bounds(spec, cutter)))
         if not spec.auto:
             choices.append(Choice(spec.name, spec.cells, extent / spec.cells, False))

@@ -415,22 +415,29 @@ def _validate(rd, scene):
 RELATIVE_SIZE = 1e-7
 
 
-def _check_size(rd, obj):
-    """Refuse an object too small for where it stands (or whose exact outline,
-    a spline's, is not finite), at the line of its block."""
+def size_problem(obj, cutter):
+    """Why ``obj`` cannot be cut into cells where it stands under ``cutter`` (too
+    small for its coordinates, or an outline that is not finite), or None."""
     from .creation import object_bounds
-    for cutter in ("exact", "thesis"):
-        lo, hi = object_bounds(obj, cutter)
-        extent = max(h - l for l, h in zip(lo, hi))
-        scale = max(max(abs(x) for x in lo), max(abs(x) for x in hi))
-        if not (math.isfinite(extent) and math.isfinite(scale)):
-            rd.fail(obj.line, f"object '{obj.name}': its outline is not finite (a spline's weights or control "
-                              f"points too far apart in size)")
-        if not extent > 0 or extent < RELATIVE_SIZE * scale:
-            rd.fail(obj.line, f"object '{obj.name}' is {extent:.3g} across at coordinates up to {scale:.3g}: too "
-                              f"small for where it stands (an object must be at least {RELATIVE_SIZE:g} of its "
-                              f"coordinates across, here {RELATIVE_SIZE * scale:.3g}); make it bigger or move it "
-                              f"nearer the origin")
+    lo, hi = object_bounds(obj, cutter)
+    extent = max(h - l for l, h in zip(lo, hi))
+    scale = max(max(abs(x) for x in lo), max(abs(x) for x in hi))
+    if not (math.isfinite(extent) and math.isfinite(scale)):
+        return f"object '{obj.name}': its outline is not finite"
+    if not extent > 0 or extent < RELATIVE_SIZE * scale:
+        return (f"object '{obj.name}' is {extent:.3g} across at coordinates up to {scale:.3g}: too small for "
+                f"where it stands (an object must be at least {RELATIVE_SIZE:g} of its coordinates across, here "
+                f"{RELATIVE_SIZE * scale:.3g}); make it bigger or move it nearer the origin")
+    return None
+
+
+def _check_size(rd, obj):
+    """At parse time, the shapes' data as given (a spline's control hull): cheap.  A
+    spline's own outline, which takes sampling, is checked where its grid is made
+    (``model.build_world``, ``resolution.resolve``)."""
+    problem = size_problem(obj, "thesis")
+    if problem:
+        rd.fail(obj.line, problem)
 
 
 def _vector(rd, obj, key, count, dim):
