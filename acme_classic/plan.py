@@ -36,6 +36,7 @@ import numpy as np
 
 from . import timestep
 from .classes import UNDEFINED
+from .engines.vector import compiled
 from .model import _fmt_bytes, _memory_bytes
 from .objects import count_springs
 
@@ -101,7 +102,6 @@ def busy(threads):
     """'the machine is busy (load L on C cores): expect longer' when the 1-minute
     load average leaves fewer than ``threads`` of this process's C cores free
     (with BUSY_MARGIN to spare), else '' (and '' where the system has no load average)."""
-    from .engines.vector import compiled
     try:
         load = os.getloadavg()[0]
     except (AttributeError, OSError):
@@ -118,8 +118,6 @@ def _wall(seconds):
     if seconds < HOUR:
         return f"{seconds / 60:.2g} min"
     return f"{seconds / HOUR:.3g} h"
-
-
 
 
 def _pow2_fraction(period, t):
@@ -245,7 +243,6 @@ def estimate(sim):
     for c in chosen.values():
         if c.warning:
             warnings.append(f"'{c.name}': {c.warning}")
-    from .engines.vector import compiled
     threads = (getattr(sim, "threads", None) or compiled.cores()) if path == "compiled" else 1
     return Plan(objs, particles, sum(o.springs for o in objs), memory, limit, intervals, exact, wall, path, why,
                 warnings, busy(threads))

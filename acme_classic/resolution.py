@@ -258,10 +258,6 @@ def resolve(scene, cutter="exact", data=None, progress=None):
     return choices
 
 
-def can_touch(a, b):
-    return not (a.fixed and b.fixed)
-
-
 def _consistency(scene, choices, cutter):
     """Refine auto objects until spacings of objects that can touch are within SPACING_RATIO.
 

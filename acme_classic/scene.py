@@ -36,6 +36,7 @@ import re
 import unicodedata
 from dataclasses import dataclass, field
 
+from .creation import object_bounds
 from .errors import Reader, SceneError, suggest
 from .methods import METHODS, choose
 from .shapes import MODULES
@@ -260,7 +261,7 @@ _CONTROL_NAMES = {"\x0b": "LINE TABULATION", "\x0c": "FORM FEED", "\r": "CARRIAG
 
 
 def split_lines(text):
-    """The lines an editor shows: split at \n only, a \r\n's \r dropped, no empty
+    r"""The lines an editor shows: split at \n only, a \r\n's \r dropped, no empty
     line after a final newline."""
     lines = text.split("\n")
     if lines and lines[-1] == "":
@@ -418,7 +419,6 @@ RELATIVE_SIZE = 1e-7
 def size_problem(obj, cutter):
     """Why ``obj`` cannot be cut into cells where it stands under ``cutter`` (too
     small for its coordinates, or an outline that is not finite), or None."""
-    from .creation import object_bounds
     lo, hi = object_bounds(obj, cutter)
     extent = max(h - l for l, h in zip(lo, hi))
     scale = max(max(abs(x) for x in lo), max(abs(x) for x in hi))
