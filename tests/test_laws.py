@@ -64,9 +64,7 @@ def test_compiled_laws_equal_the_scalar_ones(e):
     aff = np.zeros(n + 1, bool)
     row_dm = dm.copy()
     F = np.zeros((5, n))
-    acc = np.zeros((3, n))
-    springs._row(alive, aff[:n], aff[1:], x0[0], x0[1], x0[2], x1[0], x1[1], x1[2], row_dm, acc[0], acc[1], acc[2], F,
-                 kc, ke, r0, True, n, True)
+    springs._row(alive, aff[:n], aff[1:], x0[0], x0[1], x0[2], x1[0], x1[1], x1[2], row_dm, F, kc, ke, r0, True, n)
     for i in range(n):
         dx, dy, dz = (float(x1[c, i] - x0[c, i]) for c in range(3))
         dist = math.sqrt(dx * dx + dy * dy + dz * dz)
@@ -74,7 +72,6 @@ def test_compiled_laws_equal_the_scalar_ones(e):
         if alive[i]:
             assert (F[3, i], row_dm[i], F[4, i]) == (t * t, new, dist), i
             assert F[0, i] == t / dist * dx
-            assert tuple(acc[:, i]) == tuple(F[:3, i])          # the first end's share, added as it is found
         else:                                      # not worked: no force, δ_m kept
             assert (F[0, i], F[3, i], row_dm[i], F[4, i]) == (0.0, 0.0, dm[i], r0)
     for fraction in (0.1, 0.05):

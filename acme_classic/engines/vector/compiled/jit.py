@@ -18,7 +18,9 @@ from .... import laws
 jit = njit(cache=True, error_model="numpy")
 inline = njit(cache=True, error_model="numpy", inline="always")
 parallel = njit(cache=True, error_model="numpy", parallel=True)
-summed = njit(cache=True, error_model="numpy", fastmath={"reassoc", "nsz"}, inline="always")   # sums in any order
+# Reductions, vectorised: a call of their own (an inlined function takes its caller's strict flags).
+summed = njit(cache=True, error_model="numpy", fastmath={"reassoc", "nsz"})     # sums in any order
+extremes = njit(cache=True, error_model="numpy", fastmath={"nnan", "nsz"})      # min / max (no NaN among them)
 
 hysteretic_step = inline(laws.hysteretic_step)
 tension_thesis = inline(laws.tension_thesis)
@@ -30,10 +32,15 @@ TINY_DIST = 1e-200        # stands in for d = 0 in T/d (then d's components are 
 
 
 def set_threads(n):
-    """Use ``n`` threads (at most the cores numba started with), the
-    iterations of a parallel loop dealt one at a time to whichever thread
-    is free; returns the number used."""
+    """Use ``n`` threads (at most the cores numba started with); returns the number used."""
     n = max(1, min(int(n), numba.config.NUMBA_NUM_THREADS))
     numba.set_num_threads(n)
-    numba.set_parallel_chunksize(1)
     return n
+
+
+def one_at_a_time():
+    """A context in which a parallel loop's iterations are dealt one at a
+    time to whichever thread is free (for loops of a few hundred heavy
+    iterations, such as the spring pass's slabs; never around a kernel whose
+    array expressions numba parallelises element by element)."""
+    return numba.parallel_chunksize(1)

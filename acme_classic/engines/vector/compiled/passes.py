@@ -9,7 +9,7 @@ import numpy as np
 
 from .... import laws
 from . import field, motion, springs
-from .jit import set_threads
+from .jit import one_at_a_time, set_threads
 
 
 class Plan:
@@ -112,9 +112,10 @@ class CompiledPass:
             checked = check.active and (lat.fracture > 0 or lat.dent > 0)
             sl.flags[lat.index] = (bool(eng.all_affected[lat.index]), eng.dm is not None, eng.rest is not None, checked)
             sl.rng[lat.index] = rng
-        springs.springs(eng.q, eng.a, eng.alive, dm, rest, aff, self.events, sl.c_lo, sl.c_hi, sl.ptr, sl.lat_of,
-                        sl.phase_ptr, sl.shifts, sl.kc, sl.ke, sl.rest0, sl.axial, sl.flags, sl.thresholds, sl.rng,
-                        sl.out_e, sl.out_ext, sl.out_dented, springs.WIDTH)
+        with one_at_a_time():
+            springs.springs(eng.q, eng.a, eng.alive, dm, rest, aff, self.events, sl.c_lo, sl.c_hi, sl.ptr, sl.lat_of,
+                            sl.phase_ptr, sl.shifts, sl.kc, sl.ke, sl.rest0, sl.axial, sl.flags, sl.thresholds, sl.rng,
+                            sl.out_e, sl.out_ext, sl.out_dented, springs.WIDTH)
         broken = []
         for lat, rng in tasks:
             mine = sl.lat_of == lat.index

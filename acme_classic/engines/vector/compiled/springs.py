@@ -36,11 +36,13 @@ import math
 
 import numpy as np
 
-from .jit import (breaks, dented, dents, hysteretic_step, inline, jit, parallel, prange, summed, tension_thesis,
-                  TINY_DIST)
+from .jit import (breaks, dented, dents, extremes, hysteretic_step, inline, jit, parallel, prange, summed,
+                  tension_thesis, TINY_DIST)
 from .motion import node_runs
 
 WIDTH = 256               # nodes a chunk (its forces, positions and the second ends' rows stay in the L1 cache)
+GAP = 64                  # occupied stretches less than this many nodes apart are one chunk (a masked spring costs
+                          # less than a loop's start: measured, 24 → 64 saves a tenth of the pass on the 60-cell pair)
 LAYER_NODES = 2048        # a slab holds at least this many nodes (whole layers of the first axis)
 
 
@@ -52,12 +54,12 @@ def slab_layers(shape):
     return max(1, -(-LAYER_NODES // layer))
 
 
-def chunks(occupied, shape, off, width=WIDTH):
-    """The lattice's occupied runs cut at slab boundaries and into pieces of
-    at most ``width`` nodes: (lo, hi) flat node ranges and ptr (slabs + 1,):
+def chunks(occupied, shape, off, width=WIDTH, gap=GAP):
+    """The lattice's occupied runs (joined across gaps under ``gap`` nodes)
+    cut at slab boundaries and into pieces of at most ``width`` nodes: (lo, hi) flat node ranges and ptr (slabs + 1,):
     slab k's chunks are lo[ptr[k]:ptr[k + 1]].  Every spring's first end is
     an occupied node, so the chunks hold every spring."""
-    run_lo, run_hi = node_runs(occupied, off)
+    run_lo, run_hi = node_runs(occupied, off, gap)
     slab_nodes = slab_layers(shape) * int(np.prod(shape[1:]))
     size = int(np.prod(shape))
     slabs = -(-size // slab_nodes)
@@ -81,14 +83,12 @@ def chunks(occupied, shape, off, width=WIDTH):
 # -- the loops ------------------------------------------------------------------------------
 
 @inline
-def _row(al, ag, ah, x0, y0, z0, x1, y1, z1, dm, ax, ay, az, F, kc, ke, r0, all_aff, n, three):
-    """n springs of one direction, the hysteretic law: the forces (times
-    1/m) added to the first ends' accelerations ``ax, ay, az`` and kept in
-    F[0:3] for the second ends, F[3] T², F[4] the length (r0 where the
-    spring is not worked).  ``three`` False (2D): z0, z1 and az are x's,
-    dz = 0 and nothing is added along z (the length is the 2-component one
-    to the bit).  No branches inside the loop (the mask and the law are
-    selects)."""
+def _row(al, ag, ah, x0, y0, z0, x1, y1, z1, dm, F, kc, ke, r0, all_aff, n):
+    """n springs of one direction, the hysteretic law: F[0:3] the forces on
+    the first ends (times 1/m), F[3] T², F[4] the length (r0 where the
+    spring is not worked).  In 2D z0 and z1 are the same array, so dz = 0
+    and the length is the 2-component one to the bit.  No branches inside
+    the loop (the mask and the law are selects)."""
     for i in range(n):
         m = al[i] & (all_aff | ag[i] | ah[i])
         dx = x1[i] - x0[i]
@@ -100,16 +100,31 @@ def _row(al, ag, ah, x0, y0, z0, x1, y1, z1, dm, ax, ay, az, F, kc, ke, r0, all_
         t = t if m else 0.0
         dm[i] = new if m else old
         s = t / max(dist, TINY_DIST)
-        fx = s * dx
-        fy = s * dy
-        F[0, i] = fx
-        F[1, i] = fy
-        ax[i] += fx
-        ay[i] += fy
-        if three:
-            fz = s * dz
-            F[2, i] = fz
-            az[i] += fz
+        F[0, i] = s * dx
+        F[1, i] = s * dy
+        F[2, i] = s * dz
+        F[3, i] = t * t
+        F[4, i] = dist if m else r0
+
+
+@inline
+def _row_all(al, x0, y0, z0, x1, y1, z1, dm, F, kc, ke, r0, n):
+    """``_row`` where every particle of the lattice is affected: the spring's
+    life is its mask."""
+    for i in range(n):
+        m = al[i]
+        dx = x1[i] - x0[i]
+        dy = y1[i] - y0[i]
+        dz = z1[i] - z0[i]
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+        old = dm[i]
+        t, new = hysteretic_step(dist - r0, old, kc, ke)
+        t = t if m else 0.0
+        dm[i] = new if m else old
+        s = t / max(dist, TINY_DIST)
+        F[0, i] = s * dx
+        F[1, i] = s * dy
+        F[2, i] = s * dz
         F[3, i] = t * t
         F[4, i] = dist if m else r0
 
@@ -126,7 +141,7 @@ def _length(x0, x1, i, dim):
 
 
 @inline
-def _row_checked(al, ag, ah, x0, x1, dm, rest, acc0, F, kc, ke, r0, all_aff, hysteretic, use_rest, fracture, dent,
+def _row_checked(al, ag, ah, x0, x1, dm, rest, F, kc, ke, r0, all_aff, hysteretic, use_rest, fracture, dent,
                  plastic, events, n, dim):
     """``_row`` where springs can break or dent, or the law is the thesis's:
     fracture first (the spring is marked in ``events`` and gives no force),
@@ -156,9 +171,7 @@ def _row_checked(al, ag, ah, x0, x1, dm, rest, acc0, F, kc, ke, r0, all_aff, hys
         t = t if m else 0.0
         s = t / max(dist, TINY_DIST)
         for c in range(dim):
-            f = s * (x1[c, i] - x0[c, i])
-            F[c, i] = f
-            acc0[c, i] += f
+            F[c, i] = s * (x1[c, i] - x0[c, i])
         F[3, i] = e if m else 0.0
         F[4, i] = dist if m else r0
     return made
@@ -166,10 +179,20 @@ def _row_checked(al, ag, ah, x0, x1, dm, rest, acc0, F, kc, ke, r0, all_aff, hys
 
 @summed
 def _sum(x, n):
+    """Σ x[:n] in any order (vectorised; the same order every run)."""
     s = 0.0
     for i in range(n):
         s += x[i]
     return s
+
+
+@extremes
+def _extremes(x, n, lo, hi):
+    """min(lo, x[:n]), max(hi, x[:n]) (vectorised)."""
+    for i in range(n):
+        lo = min(lo, x[i])
+        hi = max(hi, x[i])
+    return lo, hi
 
 
 @jit
@@ -197,24 +220,26 @@ def _slab(q, acc, alive, dm, rest, aff, events, c_lo, c_hi, ptr, slab, lat, shif
             n = hi - lo
             al, ag, ah = alive[d, lo:hi], aff[lo:hi], aff[lo + sh:hi + sh]
             if checked or not hysteretic:
-                made += _row_checked(al, ag, ah, q[:, lo:hi], q[:, lo + sh:hi + sh], dm[d, lo:hi], rest[d, lo:hi],
-                                     acc[:, lo:hi], F, kc[lat, d], ke[lat, d], rest0[lat, d], all_aff, hysteretic,
-                                     use_rest, fracture, dent, plastic, events[d, lo:hi], n, dim)
+                made += _row_checked(al, ag, ah, q[:, lo:hi], q[:, lo + sh:hi + sh], dm[d, lo:hi], rest[d, lo:hi], F,
+                                     kc[lat, d], ke[lat, d], rest0[lat, d], all_aff, hysteretic, use_rest, fracture,
+                                     dent, plastic, events[d, lo:hi], n, dim)
+            elif all_aff:
+                _row_all(al, q[0, lo:hi], q[1, lo:hi], q[z, lo:hi], q[0, lo + sh:hi + sh], q[1, lo + sh:hi + sh],
+                         q[z, lo + sh:hi + sh] if three else q[z, lo:hi], dm[d, lo:hi], F, kc[lat, d], ke[lat, d],
+                         rest0[lat, d], n)
             else:
                 _row(al, ag, ah, q[0, lo:hi], q[1, lo:hi], q[z, lo:hi], q[0, lo + sh:hi + sh],
-                     q[1, lo + sh:hi + sh], q[z, lo + sh:hi + sh] if three else q[z, lo:hi], dm[d, lo:hi],
-                     acc[0, lo:hi], acc[1, lo:hi], acc[z, lo:hi], F, kc[lat, d], ke[lat, d], rest0[lat, d],
-                     all_aff, n, three)
+                     q[1, lo + sh:hi + sh], q[z, lo + sh:hi + sh] if three else q[z, lo:hi], dm[d, lo:hi], F,
+                     kc[lat, d], ke[lat, d], rest0[lat, d], all_aff, n)
             for c in range(dim):
-                b, f = acc[c, lo + sh:hi + sh], F[c]
+                a, b, f = acc[c, lo:hi], acc[c, lo + sh:hi + sh], F[c]
+                for i in range(n):
+                    a[i] += f[i]
                 for i in range(n):
                     b[i] -= f[i]
             out_e[slab, d] += _sum(F[3], n)
             if axial[d]:
-                for i in range(n):
-                    v = F[4, i]
-                    dmin = min(dmin, v)
-                    dmax = max(dmax, v)
+                dmin, dmax = _extremes(F[4], n, dmin, dmax)
     out_ext[slab, 0], out_ext[slab, 1] = dmin, dmax
     out_dented[slab] = made
 
