@@ -175,6 +175,12 @@ def young_rest_array(rest, d, d_t):
     return np.minimum(d_t, np.maximum(rest, d))
 
 
+def bumper_constants(mat_a, mat_b):
+    """(5.2): (k_comp, k_extn) of two objects' bumper springs in series."""
+    return (laws.series(mat_a.bumper_comp, mat_b.bumper_comp),
+            laws.series(mat_a.bumper_extn, mat_b.bumper_extn))
+
+
 def smooth_constants(kc_a, kc_b, ke_a, ke_b):
     """(k_comp, k_extn) of a smoothed bumper: half the thesis's series
     constants (5.2) of the two objects, since a's bumper in B's field and b's

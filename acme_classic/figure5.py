@@ -11,7 +11,7 @@ import math
 
 from . import contact, laws
 from .classes import affected
-from .forces import bumper_constants
+from .contact import bumper_constants
 from .printed import direction as _direction, g as _g, g4 as _g4, vec as _vec
 
 

@@ -27,9 +27,11 @@ particle nodes and dicts, the numpy engine's arrays over the objects'
 grids) and writes it to these records (``Engine.record``) or reads it back
 from them (``Engine.restore``): a checkpoint is the three records
 (``checkpoint``), and a run resumed from one goes on to the bit.
-``Activity`` is what the chapter 4 timestep needs of each object.
+``Activity`` is what the chapter 4 timestep needs of each object,
+``ForceSummary`` what one force evaluation saw (both engines fill one).
 """
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -87,6 +89,32 @@ class Activity:
         return self.n_affected > 0 or self.colliding
 
 
+class ForceSummary:
+    """What one force evaluation saw, for the timestep (ch. 4) and the stats.
+    Both engines fill one."""
+
+    __slots__ = ("d_min", "d_max", "energy", "k_particle_max", "bumpers", "contact_gap", "closest")
+
+    def __init__(self):
+        self.contact_gap = math.inf  # how far the nearest new contact is from starting
+        self.d_min = math.inf       # over axial springs evaluated and collision pairs
+        self.d_max = 0.0            # over axial springs evaluated
+        self.energy = 0.0           # elastic energy, springs and bumpers
+        self.k_particle_max = 0.0   # max over particles of Σ k / m (bumpers included)
+        self.bumpers = 0
+        self.closest = None         # (d / l, name, name): the nearest two particles of different objects
+
+    def to_json(self):
+        return {k: getattr(self, k) for k in self.__slots__}
+
+    @classmethod
+    def from_json(cls, d):
+        summary = cls()
+        for k, v in d.items():
+            setattr(summary, k, tuple(v) if k == "closest" and v is not None else v)
+        return summary
+
+
 @dataclass
 class ObjectRecord:
     """One object of the object list: its name, ids, mass, the ids of its
@@ -128,7 +156,7 @@ class State:
     rest: np.ndarray = None         # (N, D) rest lengths (when something dents)
     objects: list = field(default_factory=list)       # ObjectRecord, in object-list order
     next_oid: int = 0
-    summary: dict = field(default_factory=dict)       # the last ``forces.ForceSummary``
+    summary: dict = field(default_factory=dict)       # the last ``ForceSummary``
     asleep: list = field(default_factory=list)        # Asleep
     quiet_since: dict = field(default_factory=dict)   # object id -> time its ringing fell below the bounds
     sleep_steps: int = 0

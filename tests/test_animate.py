@@ -8,7 +8,7 @@ import pytest
 from PIL import Image
 
 from acme_classic.animate import Projector
-from acme_classic.cli import animate_main as main
+from acme_classic.commands.frame_tools import animate_main as main
 from acme_classic.frames import write_frame
 
 
@@ -179,7 +179,7 @@ def test_iso_puts_up_straight_up_on_the_image(up):
 def test_iso_draws_a_scene_upright_for_its_gravity(tmp_path, gravity, axis):
     """Two spheres one above the other (along the axis opposite the scene's
     gravity): under --view iso the upper one is drawn straight above the lower."""
-    from acme_classic.cli import sim_main
+    from acme_classic.commands.sim import main as sim_main
     from helpers import scene_text
     low, high = [20, 20, 20], [20, 20, 20]
     low[axis], high[axis] = 11, 29

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from acme_classic import checks
-from acme_classic.cli import sim_main
+from acme_classic.commands.sim import main as sim_main
 from acme_classic.frames import list_frames, read_frame, read_stats
 
 from helpers import circle, scene_text

@@ -124,7 +124,7 @@ def test_figure7_classic_shows_the_thesis_figure_under_its_own_methods(tmp_path)
     yes``, to its end with exit 0: the circles touch, deform near the point
     of impact (the near side flattens, the far side keeps its curve) and
     part, the total energy within 5% of its start in every frame."""
-    from acme_classic.cli import sim_main
+    from acme_classic.commands.sim import main as sim_main
     from acme_classic.frames import list_frames, read_frame, read_stats
     out = tmp_path / "f7"
     assert sim_main([os.path.join(ROOT, "input", "figure7_classic.dat"), "-o", str(out), "--quiet"]) == 0

@@ -1,4 +1,4 @@
-"""cli.py: the commands' errors as a user meets them: one line in their own
+"""commands/: the commands' errors as a user meets them: one line in their own
 words (no usage dump, no traceback), a suggestion for a misspelt option,
 choice or keyword, and every write failure exit 2 with the path and the
 reason, nothing half-written left behind."""
@@ -8,9 +8,9 @@ import os
 
 import pytest
 
-from acme_classic import cli
-from acme_classic.cli import animate_main
-from acme_classic.cli import export_main
+from acme_classic.commands import sim
+from acme_classic.commands.frame_tools import animate_main
+from acme_classic.commands.frame_tools import export_main
 from acme_classic.frames import list_frames
 
 from helpers import circle, scene_text
@@ -41,7 +41,7 @@ def test_bad_flag_values_are_one_line_in_the_users_words(tmp_path, capsys, flags
     scene = tmp_path / "scene.dat"
     scene.write_text(TWO)
     with pytest.raises(SystemExit) as info:
-        cli.sim_main([str(scene), *flags])
+        sim.main([str(scene), *flags])
     assert info.value.code == 2
     line = one_line(capsys)
     assert words in line, line
@@ -64,7 +64,7 @@ def test_a_misspelt_keyword_gets_the_nearest_known_one(tmp_path, capsys, line, n
     text = TWO.replace("  cells 6\n", f"  cells 6\n{line}\n", 1)
     scene = tmp_path / "scene.dat"
     scene.write_text(text)
-    assert cli.sim_main([str(scene), "-o", str(tmp_path / "out"), "--quiet"]) == 2
+    assert sim.main([str(scene), "-o", str(tmp_path / "out"), "--quiet"]) == 2
     assert f"did you mean '{near}'?" in one_line(capsys)
     assert not (tmp_path / "out").exists()
 
@@ -76,10 +76,10 @@ def test_force_into_a_folder_that_cannot_be_written_is_exit_2_naming_the_path(tm
     scene = tmp_path / "scene.dat"
     scene.write_text(TWO)
     out = tmp_path / "RO"
-    assert cli.sim_main([str(scene), "-o", str(out), "--quiet"]) == 0
+    assert sim.main([str(scene), "-o", str(out), "--quiet"]) == 0
     before = {p: open(p).read() for p in list_frames(str(out))}
     monkeypatch.setattr(os, "access", lambda path, mode: False)
-    assert cli.sim_main([str(scene), "-o", str(out), "--quiet", "--force"]) == 2
+    assert sim.main([str(scene), "-o", str(out), "--quiet", "--force"]) == 2
     line = one_line(capsys)
     assert str(out) in line and "Permission denied" in line
     assert {p: open(p).read() for p in list_frames(str(out))} == before
@@ -88,7 +88,7 @@ def test_force_into_a_folder_that_cannot_be_written_is_exit_2_naming_the_path(tm
     def refuse(path):
         raise PermissionError(errno.EACCES, "Permission denied", path)
     monkeypatch.setattr(os, "remove", refuse)
-    assert cli.sim_main([str(scene), "-o", str(out), "--quiet", "--force"]) == 2
+    assert sim.main([str(scene), "-o", str(out), "--quiet", "--force"]) == 2
     line = one_line(capsys)
     assert "cannot remove" in line and str(out) in line and "Permission denied" in line
 
@@ -107,7 +107,7 @@ def test_a_frame_that_cannot_be_written_is_exit_2_with_its_path_and_no_temporary
         return real(*args, **kw)
     monkeypatch.setattr(frames, "format_positions", full_disk)
     out = tmp_path / "out"
-    assert cli.sim_main([str(scene), "-o", str(out), "--quiet"]) == 2
+    assert sim.main([str(scene), "-o", str(out), "--quiet"]) == 2
     line = one_line(capsys)
     assert "No space left on device" in line and str(out) in line
     assert not [n for n in os.listdir(out) if n.endswith(".tmp")]
@@ -119,7 +119,7 @@ def test_frame_tools_name_the_file_they_cannot_write(tmp_path, capsys, monkeypat
     scene = tmp_path / "scene.dat"
     scene.write_text(TWO)
     out = tmp_path / "out"
-    assert cli.sim_main([str(scene), "-o", str(out), "--quiet"]) == 0
+    assert sim.main([str(scene), "-o", str(out), "--quiet"]) == 0
     real_open = open
 
     def refuse(path, mode="r", *args, **kw):

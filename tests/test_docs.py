@@ -8,9 +8,9 @@ import re
 
 import pytest
 
-from acme_classic import options
+from acme_classic.commands import options
 from acme_classic.edit import parser as edit_parser
-from acme_classic.sweep import parser as sweep_parser
+from acme_classic.commands.sweep import parser as sweep_parser
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FORMATS = os.path.join(ROOT, "docs", "FORMATS.md")

@@ -485,7 +485,7 @@ def test_a_run_can_be_stopped_and_a_bad_one_says_why(client):
 
 
 def test_acme_edit_prints_its_url_and_stops_on_sigterm(folder):
-    cmd = [sys.executable, "-c", "import sys; from acme_classic.cli import edit_main; sys.exit(edit_main())",
+    cmd = [sys.executable, "-c", "import sys; from acme_classic.edit import main; sys.exit(main())",
            "figure7_circles.dat"]
     proc = subprocess.Popen(cmd, cwd=folder, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:

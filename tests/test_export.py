@@ -11,8 +11,8 @@ import pytest
 import vtk
 from vtk.util.numpy_support import vtk_to_numpy
 
-from acme_classic.cli import sim_main
-from acme_classic.cli import export_main
+from acme_classic.commands.sim import main as sim_main
+from acme_classic.commands.frame_tools import export_main
 from acme_classic.export import CLASS_NAME
 from acme_classic.frames import list_frames, read_frame
 

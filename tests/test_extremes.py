@@ -8,7 +8,7 @@ import math
 
 import pytest
 
-from acme_classic.cli import sim_main
+from acme_classic.commands.sim import main as sim_main
 
 from deadlines import deadline
 

@@ -6,7 +6,7 @@ import os
 import numpy as np
 import pytest
 
-from acme_classic.cli import sim_main
+from acme_classic.commands.sim import main as sim_main
 from acme_classic.frames import STATS_COLUMNS, FrameError, list_frames, read_frame, read_stats
 
 from helpers import circle, scene_text
@@ -130,7 +130,7 @@ def test_full_frames_carry_velocities_and_classes_that_agree_with_the_run(tmp_pa
     the bit, Σ m·v over the velocities is stats.csv's momentum, the classes are
     the particles' own (codes of ``classes``), and a plain reader that drops
     what follows '#' reads the positions unchanged."""
-    from acme_classic.cli import sim_main
+    from acme_classic.commands.sim import main as sim_main
     from acme_classic.classes import COLLIDING, PERIPHERAL
     scene = os.path.join(os.path.dirname(os.path.dirname(os.path.abspath(__file__))), "input", "walk_circles.dat")
     plain, full = str(tmp_path / "plain"), str(tmp_path / "full")
@@ -202,8 +202,8 @@ def two_runs_in_one_folder(tmp_path, how):
 @pytest.mark.parametrize("how", ["appended", "extents", "two frame 0s"])
 @pytest.mark.parametrize("tool", ["acme-animate", "acme-export"])
 def test_a_folder_of_two_runs_is_refused_naming_the_first_file_that_breaks_it(tmp_path, capsys, how, tool):
-    from acme_classic.cli import animate_main as animate
-    from acme_classic.cli import export_main as export
+    from acme_classic.commands.frame_tools import animate_main as animate
+    from acme_classic.commands.frame_tools import export_main as export
     folder, culprit, words = two_runs_in_one_folder(tmp_path, how)
     capsys.readouterr()
     main = animate if tool == "acme-animate" else export
@@ -288,7 +288,7 @@ def test_a_damaged_frame_is_a_frame_error_at_its_line(tmp_path, how):
 @pytest.mark.parametrize("how", DAMAGE)
 @pytest.mark.parametrize("tool", ["acme-animate", "acme-export"])
 def test_the_frame_tools_say_where_a_hand_made_frame_is_wrong(tmp_path, capsys, tool, how):
-    from acme_classic.cli import animate_main, export_main
+    from acme_classic.commands.frame_tools import animate_main, export_main
     rc, out = run(tmp_path, TWO, "--frames", "2")
     assert rc == 0
     path = out / "frame0000.txt"
@@ -326,7 +326,7 @@ def test_stats_gravity_column_closes_the_balance_the_summary_and_sweep_report(tm
     as it falls, kinetic + potential + gravity + dropped stays; the summary
     line's energies and acme-sweep's measures are that same sum."""
     import re
-    from acme_classic.measures import measure_run
+    from acme_classic.commands.measures import measure_run
     fall = scene_text([circle("disc", (20, 30), 3, (1, 0), cells=6)], frames=4, frame_time=0.2, gravity="0 -2")
     rc, out = run(tmp_path, fall)
     assert rc == 0

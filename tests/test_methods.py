@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from acme_classic.classes import AFFECTED_OF, PERIPHERAL
-from acme_classic.cli import sim_main
+from acme_classic.commands.sim import main as sim_main
 from acme_classic.engines import make_engine
 from acme_classic.materials import lattice_constants
 from acme_classic.model import build_world

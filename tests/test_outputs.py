@@ -11,7 +11,8 @@ import stat
 import pytest
 
 from acme_classic import outputs
-from acme_classic.cli import animate_main, export_main, sim_main
+from acme_classic.commands.frame_tools import animate_main, export_main
+from acme_classic.commands.sim import main as sim_main
 from acme_classic.frames import list_frames
 
 from helpers import circle, parse, scene_text

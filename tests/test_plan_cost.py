@@ -11,7 +11,7 @@ import random
 import numpy as np
 import pytest
 
-from acme_classic import plan
+from acme_classic.commands import plan
 from acme_classic.creation import UNDEFINED, flood_fill, make_grid, region_seeds
 from acme_classic.errors import SceneError
 from acme_classic.shapes import nurbs

@@ -13,7 +13,8 @@ import sys
 
 import pytest
 
-from acme_classic import plan, resolution
+from acme_classic import resolution
+from acme_classic.commands import plan
 from acme_classic.scene import SceneError, parse_scene, parse_scene_text
 from acme_classic.simulation import Simulation
 
@@ -98,8 +99,8 @@ def test_cells_auto_and_accuracy_in_the_scene_file():
 
 
 def _run(path, tmp_path, *extra):
-    done = subprocess.run([sys.executable, "-m", "acme_classic.cli", path, "-o", str(tmp_path / "out"), "--force",
-                           *extra], capture_output=True, text=True, cwd=ROOT)
+    done = subprocess.run([sys.executable, "-m", "acme_classic.commands.sim", path, "-o", str(tmp_path / "out"),
+                           "--force", *extra], capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 0, done.stderr
     return done
 
@@ -136,8 +137,9 @@ def test_the_plan_counts_the_run_and_foresees_its_intervals_and_memory(name, tmp
 
 def test_plan_prints_and_runs_nothing(tmp_path):
     out = tmp_path / "nothing"
-    done = subprocess.run([sys.executable, "-m", "acme_classic.cli", os.path.join(ROOT, "input", "auto_cells.dat"),
-                           "--plan", "-o", str(out)], capture_output=True, text=True, cwd=ROOT)
+    done = subprocess.run([sys.executable, "-m", "acme_classic.commands.sim",
+                           os.path.join(ROOT, "input", "auto_cells.dat"), "--plan", "-o", str(out)],
+                          capture_output=True, text=True, cwd=ROOT)
     assert done.returncode == 0, done.stderr
     assert "'ball' cells auto -> " in done.stdout and "set by" in done.stdout
     assert re.search(r"^total\s+[\d,]+\s+[\d,]+$", done.stdout, re.M)
@@ -184,8 +186,8 @@ def test_consistency_ends_when_a_ladder_runs_out_and_says_which_two_conflict(tmp
     for ever.  It must stop at the beam's finest rung and warn naming both."""
     path = tmp_path / "beam.dat"
     path.write_text(BEAM_AND_BALL)
-    done = subprocess.run([sys.executable, "-m", "acme_classic.cli", str(path), "--plan"], capture_output=True,
-                          text=True, cwd=ROOT, timeout=30)
+    done = subprocess.run([sys.executable, "-m", "acme_classic.commands.sim", str(path), "--plan"],
+                          capture_output=True, text=True, cwd=ROOT, timeout=30)
     assert done.returncode == 0, done.stderr
     scene = parse_scene_text(BEAM_AND_BALL, "beam.dat")
     beam, ball = resolution.resolve(scene)

@@ -15,7 +15,7 @@ import time
 
 import pytest
 
-from acme_classic.cli import sim_main
+from acme_classic.commands.sim import main as sim_main
 from acme_classic.frames import CHECKPOINT_NAME, list_frames
 
 from helpers import circle, scene_text
@@ -25,7 +25,8 @@ from test_engines import SCENES, sphere
 CHILD = textwrap.dedent('''
     import os, signal, sys
     import numpy as np
-    from acme_classic import cli, frames, simulation
+    from acme_classic import frames, simulation
+    from acme_classic.commands import sim
     mode, n = sys.argv[1], int(sys.argv[2])
     calls = {"n": 0}
 
@@ -59,7 +60,7 @@ CHILD = textwrap.dedent('''
             if self.path.endswith("stats.csv") and hit():
                 die()
         frames.TableWriter.write = write
-    sys.exit(cli.sim_main(sys.argv[3:]))
+    sys.exit(sim.main(sys.argv[3:]))
 ''')
 
 
@@ -92,7 +93,7 @@ def outputs(folder):
 def child(scene, out, engine, mode, n):
     argv = [str(scene), "-o", str(out), "--quiet", "--engine", engine]
     if mode == "timer":                    # killed mid-interval, once frame n is on disk
-        run = subprocess.Popen([sys.executable, "-m", "acme_classic.cli", *argv])
+        run = subprocess.Popen([sys.executable, "-m", "acme_classic.commands.sim", *argv])
         target = out / f"frame{n:04d}.txt"
         deadline = time.monotonic() + 300
         while not target.exists() and run.poll() is None and time.monotonic() < deadline:

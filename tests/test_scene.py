@@ -4,7 +4,7 @@
 import pytest
 
 from acme_classic import methods
-from acme_classic.cli import sim_main
+from acme_classic.commands.sim import main as sim_main
 from acme_classic.errors import SceneError
 from acme_classic.scene import parse_scene_text
 

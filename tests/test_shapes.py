@@ -5,7 +5,7 @@ import math
 
 import pytest
 
-from acme_classic.cli import sim_main
+from acme_classic.commands.sim import main as sim_main
 from acme_classic.creation import UNDEFINED, make_grid
 from acme_classic.errors import SceneError
 
@@ -178,7 +178,7 @@ def test_malformed_mesh_or_nurbs_is_a_file_line_error(tmp_path, capsys, name, te
 
 def test_a_polygon_whose_edges_cross_is_refused_naming_the_edges_and_the_point(tmp_path, capsys):
     """A bow tie, (5,5) (15,15) (15,5) (5,15), is not a zero-area polygon: its edges cross."""
-    from acme_classic.cli import sim_main
+    from acme_classic.commands.sim import main as sim_main
     bow = {"name": "bow", "type": "polygon", "mass": 1, "youngs": 10, "restitution": 1, "cells": 10,
            "vertex": ["5 5", "15 15", "15 5", "5 15"]}
     scene = tmp_path / "scene.dat"

@@ -4,7 +4,7 @@ landing exactly on the frame times, the instability checks, Ctrl-C."""
 import pytest
 
 from acme_classic import simulation
-from acme_classic.cli import sim_main
+from acme_classic.commands.sim import main as sim_main
 from acme_classic.errors import UnstableError
 from acme_classic.frames import list_frames, read_frame, read_stats
 from acme_classic.simulation import Simulation

@@ -21,8 +21,8 @@ import pytest
 distributed = pytest.importorskip("distributed",
                                   reason="acme-sweep needs Dask distributed: pip install -e '.[cluster]'")
 
-from acme_classic import measures, sweep, variants      # noqa: E402
-from acme_classic.cli import sim_main                   # noqa: E402
+from acme_classic.commands import measures, sweep, variants      # noqa: E402
+from acme_classic.commands.sim import main as sim_main                   # noqa: E402
 from acme_classic.frames import frame_name, list_frames, read_stats, write_frame   # noqa: E402
 
 PAIR = """\
@@ -169,9 +169,9 @@ def test_a_refused_flag_says_one_line_and_leaks_nothing(tmp_path):
     leaked semaphore at exit (no cluster was started to leak one)."""
     import subprocess
     import sys
-    done = subprocess.run([sys.executable, "-c", "import sys; from acme_classic.sweep import main; sys.exit(main())",
-                           pair(tmp_path), "--vary", "frames=2,3", "--flags", "--resume", "-o", str(tmp_path / "out")],
-                          capture_output=True, text=True, timeout=120)
+    main = "import sys; from acme_classic.commands.sweep import main; sys.exit(main())"
+    done = subprocess.run([sys.executable, "-c", main, pair(tmp_path), "--vary", "frames=2,3", "--flags", "--resume",
+                           "-o", str(tmp_path / "out")], capture_output=True, text=True, timeout=120)
     assert done.returncode == 2 and done.stdout == ""
     assert done.stderr == f"acme-sweep: --flags: {variants.REFUSED['resume']}\n"
 
@@ -211,8 +211,8 @@ def test_a_sweep_is_the_same_runs_as_acme_sim_one_by_one(tmp_path, capsys):
     lines = said.err.splitlines()                   # progress from the start, then a line a run
     assert lines[0] == "acme-sweep: 4 of 4 runs to make; starting a local Dask cluster of 2 workers"
     assert lines[1].startswith("acme-sweep: 4 runs under way on 2 workers; dashboard http://127.0.0.1:")
-    assert [line.split(",")[0] for line in lines[2:]] == [f"acme-sweep: {k}/4 runs" for k in range(1, 5)]
-    assert all(line.endswith(": exit 0") for line in lines[2:])
+    assert [line.split("  ")[0] for line in lines[2:]] == [f"acme-sweep: run {k}/4" for k in range(1, 5)]
+    assert all(": exit 0  " in line for line in lines[2:])
     table = rows(out)
     assert [(r["left.cells"], r["contact"]) for r in table] == [("8", "all"), ("8", "peripheral"),
                                                                ("10", "all"), ("10", "peripheral")]

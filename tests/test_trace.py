@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from acme_classic.cli import sim_main
+from acme_classic.commands.sim import main as sim_main
 from acme_classic.classes import COLLIDING
 from acme_classic.scene import parse_scene
 from acme_classic.simulation import Simulation
@@ -110,8 +110,8 @@ def test_a_closed_pipe_ends_the_trace_without_a_traceback(tmp_path):
     finishes quietly (its frames whole, exit 0), no BrokenPipeError."""
     path = os.path.join(REPO, "input", "walk_circles.dat")
     env = dict(os.environ, PYTHONUNBUFFERED="1")
-    run = subprocess.Popen([sys.executable, "-m", "acme_classic.cli", path, "-o", str(tmp_path / "o"), "--quiet",
-                            "--frames", "3", "--trace", "all"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
+    run = subprocess.Popen([sys.executable, "-m", "acme_classic.commands.sim", path, "-o", str(tmp_path / "o"),
+                            "--quiet", "--frames", "3", "--trace", "all"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, env=env)
     first = run.stdout.readline()
     run.stdout.close()                                    # the reader has gone
     err = run.stderr.read().decode()

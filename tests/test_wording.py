@@ -8,7 +8,7 @@ import os
 import numpy as np
 import pytest
 
-from acme_classic import sweep
+from acme_classic.commands import sweep
 from acme_classic.frames import FrameError, frame_name, read_run, write_frame
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))

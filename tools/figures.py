@@ -33,8 +33,8 @@ FIGURES = {
 def figure(name, size=(320, 320)):
     scene, picks, view, flags = FIGURES[name]
     with tempfile.TemporaryDirectory() as out:
-        subprocess.run([sys.executable, "-m", "acme_classic.cli", os.path.join(ROOT, scene), "-o", out, "--force",
-                        "--quiet", *flags], check=True)
+        subprocess.run([sys.executable, "-m", "acme_classic.commands.sim", os.path.join(ROOT, scene), "-o", out,
+                        "--force", "--quiet", *flags], check=True)
         paths = list_frames(out)
         frames = [read_frame(paths[i]) for i in picks]
     renderer = Renderer(frames[0], size, view)

@@ -39,7 +39,7 @@ import numpy as np
 def make_export(folder):
     """Write ``folder/export.xyz`` with acme-export; False when there is no acme-export here."""
     if importlib.util.find_spec("acme_classic") is not None:
-        command = [sys.executable, "-c", ("import sys; from acme_classic.cli import export_main; "
+        command = [sys.executable, "-c", ("import sys; from acme_classic.commands.frame_tools import export_main; "
                    "sys.exit(export_main())"), folder]
     elif shutil.which("acme-export"):
         command = [shutil.which("acme-export"), folder]

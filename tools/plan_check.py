@@ -20,7 +20,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 ROOT = os.path.dirname(HERE)
 sys.path.insert(0, ROOT)
 
-from acme_classic import plan                            # noqa: E402
+from acme_classic.commands import plan                            # noqa: E402
 from acme_classic.scene import parse_scene               # noqa: E402
 from acme_classic.simulation import Simulation           # noqa: E402
 
@@ -29,7 +29,7 @@ SCENES = ["figure7_circles", "two_spheres_20", "shatter", "ball_drop", "polygons
 
 
 # The child: acme-sim, then its peak resident memory (VmHWM) on stderr.
-CHILD = ("import sys; from acme_classic.cli import sim_main; rc = sim_main(sys.argv[1:]); "
+CHILD = ("import sys; from acme_classic.commands.sim import main as sim_main; rc = sim_main(sys.argv[1:]); "
          "sys.stdout.flush(); sys.stderr.write('MAXRSS %s\\n' % [l.split()[1] for l in open('/proc/self/status') "
          "if l.startswith('VmHWM')][0]); sys.exit(rc)")
 

@@ -1,5 +1,5 @@
 """Speed against accuracy: the 1991 methods and the fixes on a problem with
-an analytic answer, swept on Dask through ``acme-sweep`` (``acme_classic.sweep``).
+an analytic answer, swept on Dask through ``acme-sweep`` (``acme_classic.commands.sweep``).
 
     python tools/speed_accuracy.py --out DIR [--quick] [--engine linked] [--workers N | --scheduler ADDRESS]
 
@@ -25,7 +25,7 @@ Every collision is one ``acme-sim`` run of a sweep (``DIR/runs/rods`` and
 ``DIR/runs/spheres``, each with its ``sweep.csv``; rerun into the same DIR
 and the finished runs are kept), on a local cluster of ``--workers`` (default:
 one per core) or the cluster at ``--scheduler``; the numbers are then read
-from each run's ``stats.csv`` and frames (``acme_classic.measures``).  The
+from each run's ``stats.csv`` and frames (``acme_classic.commands.measures``).  The
 runs step exactly as the old in-process loop did (``interval`` mode, so
 storing frames changes no interval); what a run cannot do is stop when the
 contact ends, so:
@@ -64,7 +64,7 @@ import sys
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
 sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "tests"))
 
-from acme_classic import measures, sweep                # noqa: E402
+from acme_classic.commands import measures, sweep                # noqa: E402
 from acme_classic.frames import read_frame, read_stats  # noqa: E402
 from helpers import rods_scene                          # noqa: E402
 

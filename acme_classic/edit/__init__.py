@@ -21,6 +21,8 @@ import signal
 import sys
 import threading
 
+from ..commands.options import Parser, whole
+
 EPILOG = """\
 examples:
   acme-edit input/figure7_circles.dat      edit a scene; open the URL it prints
@@ -34,13 +36,13 @@ frames/edit/NAME/.  The URL carries a token that every request needs
 
 
 def parser():
-    ap = argparse.ArgumentParser(
+    ap = Parser(
         prog="acme-edit", description="Edit an ACME scene in the browser: draw it to scale, move objects and "
         "set their velocities by dragging, add, duplicate and delete objects, edit attributes checked by the "
         "scene parser, see the particle lattice and the start checks, save and run it.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("scene", nargs="?", help="scene file to edit (created on the first save if it does not exist)")
-    ap.add_argument("--port", type=int, default=0, help="port on 127.0.0.1 (default: a free one)")
+    ap.add_argument("--port", type=whole(0), default=0, help="port on 127.0.0.1 (default: a free one)")
     ap.add_argument("--open", action="store_true", help="open the editor in the default web browser")
     return ap
 

@@ -25,7 +25,7 @@ import re
 import threading
 
 from .. import creation, resolution
-from ..document import SceneText
+from ..commands.document import SceneText
 from ..errors import SceneError
 from . import edits, start_checks, templates
 from .edits import Refused, parse, string

@@ -26,7 +26,7 @@ import re
 
 import numpy as np
 
-from ..document import SceneText
+from ..commands.document import SceneText
 from ..errors import SceneError
 from ..scene import parse_scene_text
 from . import templates

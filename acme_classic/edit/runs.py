@@ -4,8 +4,8 @@ One run at a time per server.  The page's scene text is written to
 ``frames/edit/NAME/scene.dat`` under the start folder (NAME: the scene
 file's name), and
 
-    python -m acme_classic.cli frames/edit/NAME/scene.dat -o frames/edit/NAME --force
-    acme-animate frames/edit/NAME --quiet --view xy|iso   (cli.animate_main in this Python)
+    python -m acme_classic.commands.sim frames/edit/NAME/scene.dat -o frames/edit/NAME --force
+    acme-animate frames/edit/NAME --quiet --view xy|iso   (frame_tools.animate_main in this Python)
 
 run one after the other, each in a process group of its own, so Stop
 (``SIGTERM`` to the group) ends the run and anything it started; the frames
@@ -31,7 +31,7 @@ from .files import write_new
 PROGRESS_RE = re.compile(r"frame (\d+)/(\d+)")
 STEM_RE = re.compile(r"^(?!\.+$)[A-Za-z0-9_.\-]{1,200}$")     # a run's NAME: not '.', '..'; no separator
 # acme-animate in the Python that runs the editor (no console script needed on PATH)
-ANIMATE = "import sys; from acme_classic.cli import animate_main; sys.exit(animate_main())"
+ANIMATE = "import sys; from acme_classic.commands.frame_tools import animate_main; sys.exit(animate_main())"
 RUNS_DIR = os.path.join("frames", "edit")
 PACKAGE_PARENT = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
 
@@ -84,7 +84,8 @@ class Runner:
                          "folder": os.path.relpath(folder, self.root), "summary": None, "message": None,
                          "started": time.time()}
             rel = os.path.relpath(folder, self.root)          # the commands run in the start folder
-            cmd = [sys.executable, "-m", "acme_classic.cli", os.path.join(rel, "scene.dat"), "-o", rel, "--force"]
+            cmd = [sys.executable, "-m", "acme_classic.commands.sim", os.path.join(rel, "scene.dat"), "-o", rel,
+                   "--force"]
             self.proc = self._spawn(cmd)
             threading.Thread(target=self._watch, args=(self.run_id, self.proc, rel, view), daemon=True).start()
             return self.status_locked()

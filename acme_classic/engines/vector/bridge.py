@@ -16,7 +16,7 @@ import numpy as np
 
 from ... import checkpoint
 from ...classes import affected
-from ...forces import ForceSummary
+from ...state import ForceSummary
 from ...fracture import SpringCheck, separate_broken_objects
 from ...state import ContactState, Table
 

@@ -26,7 +26,7 @@ import numpy as np
 
 from ...classes import (AFFECTED_INTERIOR, AFFECTED_OF, AFFECTED_PERIPHERAL, COLLIDING, INTERIOR,
                         PERIPHERAL, affected, colliding)
-from ...forces import ForceSummary
+from ...state import ForceSummary
 from ...objects import directions
 from ...observer import NULL
 from ...state import Activity

@@ -1,6 +1,7 @@
 """Chapter 5, "Computing External Forces": bumper springs, walked over the
 linked lists (the laws are in ``laws`` and ``contact``; the numpy engine's
-twins are ``engines/vector/contacts.py`` and ``field.py``).
+twins are ``engines/vector/contacts.py``, the point bumpers and walls, and
+``field.py``, the smoothed bumpers).
 
 * ``contact peripheral`` (the thesis): ``point_bumpers``, (5.2)-(5.4) on the
   collision pair lists: two bumper springs in series, k_new = k_A·k_B/(k_A +
@@ -28,8 +29,9 @@ however it is resumed.
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
-from . import contact, friction, laws
-from .forces import bonded, bumper_constants, note_closest, push, stiffer
+from ... import contact, friction, laws
+from ...contact import bumper_constants
+from .forces import bonded, note_closest, push, stiffer
 
 
 # -- contact peripheral: (5.2)-(5.4) -------------------------------------------------

@@ -41,6 +41,7 @@ import uuid
 import zlib
 
 from . import measures
+from .report import Progress
 from .variants import Run, SweepError, plan, run_name  # noqa: F401  (the sweep's API: sweep.Run, sweep.plan, ...)
 
 SWEEP_CSV, RUN_JSON, SCENE_COPY = "sweep.csv", "run.json", "scene.dat"
@@ -66,11 +67,11 @@ def run_variant(name, text, flags, compress=False):
     worth it across a network, not on loopback), exit status, message, wall
     time and measures returned to the client.
 
-    In-process (``cli.sim_main``), not a subprocess: killing the worker then
+    In-process (``sim.main``), not a subprocess: killing the worker then
     kills its run with it (a child process would go on as an orphan, holding
     a core), and a worker's later runs start warm (no interpreter to start,
     numpy and any compiled kernels already loaded)."""
-    from .cli import sim_main
+    from .sim import main as sim_main
     with tempfile.TemporaryDirectory(prefix="acme-sweep-") as tmp:
         scene, out = os.path.join(tmp, SCENE_COPY), os.path.join(tmp, "run")
         with open(scene, "w", encoding="utf-8") as handle:
@@ -251,20 +252,16 @@ def dashboard(client, local):
 
 def progress_line(total, quiet=False):
     """``update(done, failed, lost, name, status)``: the sweep's progress on
-    stderr as each run finishes: in place on a terminal, else a line a run."""
-    start, last, tty = time.monotonic(), [0.0], sys.stderr.isatty()
+    stderr as each run finishes (``report.Progress``, counted from now): in
+    place on a terminal, else a line a run, naming it."""
+    if quiet:
+        return lambda *args: None
+    bar = Progress("acme-sweep", total, what="runs", every=0.0)
+    bar.begin()
 
     def update(done, failed, lost, name="", status=""):
-        now = time.monotonic()
-        if quiet or (tty and done < total and now - last[0] < 0.2):
-            return
-        last[0], elapsed = now, now - start
-        text = (f"acme-sweep: {done}/{total} runs, {failed} failed, {lost} lost, {elapsed:.0f} s, "
-                f"{elapsed / done * (total - done):.0f} s left")
-        if not tty and name:
-            text += f"; {name}: {status}"
-        sys.stderr.write(("\r" + text.ljust(90) + ("\n" if done >= total else "")) if tty else text + "\n")
-        sys.stderr.flush()
+        detail = f"{failed} failed, {lost} lost" + (f"; {name}: {status}" if name and not bar.tty else "")
+        bar.update(done, detail)
     return update
 
 
@@ -324,8 +321,7 @@ def sweep(runs, out, client=None, workers=None, scheduler=None, quiet=False):
 
 def parser():
     """acme-sweep's arguments."""
-    from .options import whole
-    from .options import Parser
+    from .options import Parser, whole
     ap = Parser(prog="acme-sweep", epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter,
                                  description="Run an ACME scene for every combination of the --vary values, on "
                                  "Dask distributed: each run in a folder under DIR, a row per run in DIR/sweep.csv.")

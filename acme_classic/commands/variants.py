@@ -18,9 +18,9 @@ import json
 import re
 from collections import namedtuple
 
-from .errors import SceneError
-from .methods import METHODS
-from .scene import GLOBAL_KEYWORDS, OBJECT_KEYWORDS, REPEATABLE, SHAPE_KEYWORDS, TYPE_NAMES, parse_scene_text
+from ..errors import SceneError
+from ..methods import METHODS
+from ..scene import GLOBAL_KEYWORDS, OBJECT_KEYWORDS, REPEATABLE, SHAPE_KEYWORDS, TYPE_NAMES, parse_scene_text
 
 FLAG_CHOICES = dict({key: choices for key, (choices, _, _) in METHODS.items()}, engine=("linked", "numpy"))
 

@@ -1,6 +1,7 @@
-"""Chapter 5, "Computing Forces": the internal springs, walked over the
-linked lists, and what every force pass shares (the laws themselves are in
-``laws``; the bumper springs, external forces, are in ``bumpers``).
+"""Chapter 5, "Computing Forces": the linked engine's internal springs,
+walked over the lists, and what its force passes share (the laws themselves
+are in ``laws``; the bumper springs, external forces, are in ``bumpers``;
+what an evaluation saw is a ``state.ForceSummary``).
 
 * (5.7) |f_i| = k·(l_i − d_i) along the line to neighbour i; (5.8)
   a = Σ f_i / m.
@@ -17,40 +18,8 @@ momentum is conserved to summation rounding, not to stiffness × rounding.
 
 import math
 
-from . import laws
-from .classes import affected
-
-
-class ForceSummary:
-    """What one force evaluation saw, for the timestep (ch. 4) and the stats.
-    Both engines fill one."""
-
-    __slots__ = ("d_min", "d_max", "energy", "k_particle_max", "bumpers", "contact_gap", "closest")
-
-    def __init__(self):
-        self.contact_gap = math.inf  # how far the nearest new contact is from starting
-        self.d_min = math.inf       # over axial springs evaluated and collision pairs
-        self.d_max = 0.0            # over axial springs evaluated
-        self.energy = 0.0           # elastic energy, springs and bumpers
-        self.k_particle_max = 0.0   # max over particles of Σ k / m (bumpers included)
-        self.bumpers = 0
-        self.closest = None         # (d / l, name, name): the nearest two particles of different objects
-
-    def to_json(self):
-        return {k: getattr(self, k) for k in self.__slots__}
-
-    @classmethod
-    def from_json(cls, d):
-        summary = cls()
-        for k, v in d.items():
-            setattr(summary, k, tuple(v) if k == "closest" and v is not None else v)
-        return summary
-
-
-def bumper_constants(mat_a, mat_b):
-    """(5.2): (k_comp, k_extn) of two objects' bumper springs in series."""
-    return (laws.series(mat_a.bumper_comp, mat_b.bumper_comp),
-            laws.series(mat_a.bumper_extn, mat_b.bumper_extn))
+from ... import laws
+from ...classes import affected
 
 
 def push(a, b, d, t):

@@ -1,7 +1,7 @@
 """The study's measures of one finished run: a folder of frame files and
 ``stats.csv`` (docs/FORMATS.md), read back, never the simulation itself.
 
-    from acme_classic.measures import measure_run
+    from acme_classic.commands.measures import measure_run
     measure_run("sweep/left.cells=8")     # {'restitution': 0.78, 'contact_time': 0.21, ...}
 
 Everything comes from the files, so a run made anywhere (a sweep's worker,
@@ -45,7 +45,7 @@ import os
 
 import numpy as np
 
-from .frames import FRAME_RE, read_frame, read_stats
+from ..frames import FRAME_RE, read_frame, read_stats
 
 MEASURES = ("frames", "steps", "time", "particles", "energy_start", "energy_end", "restitution",
             "contact_time", "closest_spacings", "closest_length", "broken", "pieces")

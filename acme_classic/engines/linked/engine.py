@@ -35,17 +35,16 @@ import math
 
 import numpy as np
 
-from .. import bumpers, checkpoint, forces, laws, timestep
-from ..classes import (AFFECTED_OF, INTERIOR, PERIPHERAL, RELEASED_OF, SETTLED_OF, TEMPORARY_OF, UNAFFECTED_OF,
-                       affected, colliding, colliding_of, peripheral)
-from ..fracture import SpringCheck, separate_broken_objects
-from ..objects import count_springs
-from ..observer import NULL
-from ..state import Activity
-from ..forces import ForceSummary
-from ..state import ContactState, Table
-from ..voxels import CollisionList, detect_collisions, find_pairs
-from .base import Engine, Measure
+from ... import checkpoint, laws, timestep
+from ...classes import (AFFECTED_OF, INTERIOR, PERIPHERAL, RELEASED_OF, SETTLED_OF, TEMPORARY_OF, UNAFFECTED_OF,
+                        affected, colliding, colliding_of, peripheral)
+from ...fracture import SpringCheck, separate_broken_objects
+from ...objects import count_springs
+from ...observer import NULL
+from ...state import Activity, ContactState, ForceSummary, Table
+from ...voxels import CollisionList, detect_collisions, find_pairs
+from ..base import Engine, Measure
+from . import bumpers, forces
 
 
 class LinkedEngine(Engine):
@@ -164,7 +163,7 @@ class LinkedEngine(Engine):
         for obj in w.objects:
             w.voxels.update(obj)
         broken, freed, newly_cracked = self.spring_check.take_events()
-        summary = forces.ForceSummary()
+        summary = ForceSummary()
         if w.contact_all:
             self.collisions = self._smooth_contacts(summary, broken, newly_cracked)
             self.observer.voxels(w)

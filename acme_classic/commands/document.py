@@ -19,12 +19,20 @@ a line ``shape`` starts another one, whose lines the edits leave alone
 unless asked for that shape (``shape=1`` is the second).  Keywords compare
 case-insensitively, ``colour`` is ``color``.  Line endings (``\n`` or
 ``\r\n``) are kept as the file has them.
+
+Why it is one of the commands' modules: it is the scene file as a command
+works on it, not the thesis's model (``scene`` is that, and the simulation
+never reads this), and both its users are commands: acme-sweep writes its
+variants with it (``variants``) and acme-edit its edits (``edit.edits``).
+Kept here, the editor reaches into the commands (for this and for
+``options.Parser``) and the commands never reach into the editor: the
+imports go one way.
 """
 
 import re
 from dataclasses import dataclass
 
-from .scene import ALL_SHAPE_KEYWORDS
+from ..scene import ALL_SHAPE_KEYWORDS
 
 NAME_RE = re.compile(r"^[A-Za-z0-9_.\-]+$")
 ALIASES = {"colour": "color"}

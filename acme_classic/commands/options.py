@@ -1,14 +1,16 @@
-"""The commands' options (SPEC §4; every one is listed in docs/FORMATS.md,
-and ``tests/test_docs.py`` holds the page to the parsers): ``Parser``, whose
+"""The commands' options (every one is listed in docs/FORMATS.md, and
+``tests/test_docs.py`` holds the page to the parsers): ``Parser``, whose
 errors are one line in the user's words with the nearest option or choice
-suggested, the argparse types, and one parser per command of ``cli``.
+suggested, the argparse types, and the parsers of acme-sim, acme-animate and
+acme-export.  acme-sweep's (``sweep.parser``) and acme-edit's
+(``edit.parser``) are ``Parser``s too, with these types.
 """
 
 import argparse
 import re
 
-from .errors import suggest
-from .methods import METHODS
+from ..errors import suggest
+from ..methods import METHODS
 
 DEFAULT_ENGINE = "numpy"
 
@@ -93,7 +95,7 @@ def image_size(text):
 def _trace_option(name):
     """An argparse type from ``trace.parse_kinds`` / ``trace.parse_steps``."""
     def parse(text):
-        from . import trace
+        from .. import trace
         try:
             return getattr(trace, name)(text)
         except ValueError as exc:
@@ -146,7 +148,7 @@ def sim_parser():
 
 
 def animate_parser():
-    from .animate import COLOUR_BY
+    from ..animate import COLOUR_BY
     ap = Parser(
         prog="acme-animate", description="Animate the frame files of an acme-sim run with Pillow: an animated "
         "GIF (and with --png one PNG per frame) showing the scene box and every particle in its object's colour.",
@@ -168,7 +170,7 @@ def animate_parser():
 
 
 def export_parser():
-    from .export import FORMATS
+    from ..export import FORMATS
     ap = Parser(
         prog="acme-export", description="Convert the frame files of an acme-sim run for OVITO, ParaView, ASE or "
         "VMD: one extended-XYZ file with every frame (xyz), or one VTK PolyData file per frame and a .pvd "

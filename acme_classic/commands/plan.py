@@ -34,11 +34,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from . import timestep
-from .classes import UNDEFINED
-from .engines.vector import compiled
-from .model import _fmt_bytes, _memory_bytes
-from .objects import count_springs
+from .. import timestep
+from ..classes import UNDEFINED
+from ..engines.vector import compiled
+from ..model import _fmt_bytes, _memory_bytes
+from ..objects import count_springs
 
 BASE_BYTES = {"python": 36e6, "numpy": 36e6, "compiled": 160e6}   # VmHWM of small runs
 # A brittle object's particles, on the numpy engine: the fracture redefinition works on the
