@@ -87,8 +87,28 @@ def format_positions(positions, extra=None):
     return (line * arr.shape[0]) % tuple(arr.ravel().tolist())
 
 
-def write_frame(path, number, step, time, lo, hi, objects, full=False):
-    """``objects``: iterable of (name, (r, g, b), positions[, velocities, classes])."""
+def format_block(positions, extra=None, formatter=None):
+    """``format_positions``'s text, made by ``formatter`` where one is given
+    (the compiled path's, ``engines.vector.compiled.text.format_rows``: the
+    same bytes); the rows it leaves (numbers out of its exact range) are
+    formatted here."""
+    if formatter is None:
+        return format_positions(positions, extra)
+    arr = np.asarray(positions, dtype=np.float64)
+    values = arr if extra is None else np.concatenate([arr, np.asarray(extra, dtype=np.float64)], axis=1)
+    data, bad = formatter(values, arr.shape[1])
+    text = data.decode("ascii")
+    if len(bad):
+        lines = text.splitlines(keepends=True)
+        for i in bad.tolist():
+            lines[i] = format_positions(arr[i:i + 1], None if extra is None else values[i:i + 1, arr.shape[1]:])
+        text = "".join(lines)
+    return text
+
+
+def write_frame(path, number, step, time, lo, hi, objects, full=False, formatter=None):
+    """``objects``: iterable of (name, (r, g, b), positions[, velocities, classes]);
+    ``formatter``: ``format_block``'s."""
     objects = list(objects)
     dim = len(lo)
     magic = MAGIC
@@ -106,9 +126,10 @@ def write_frame(path, number, step, time, lo, hi, objects, full=False):
             if full:
                 extra = np.concatenate([np.asarray(more[0], float).reshape(count, dim),
                                         np.asarray(more[1], float).reshape(count, 1)], axis=1)
-            for start in range(0, count, BLOCK):       # a block at a time: big frames stay small in memory
-                handle.write(format_positions(positions[start:start + BLOCK],
-                                              None if extra is None else extra[start:start + BLOCK]))
+            step_ = BLOCK if formatter is None else 16 * BLOCK
+            for start in range(0, count, step_):       # a block at a time: big frames stay small in memory
+                handle.write(format_block(positions[start:start + step_],
+                                          None if extra is None else extra[start:start + step_], formatter))
 
 
 def list_frames(folder):
@@ -135,15 +156,65 @@ class TableWriter:
         self.columns = columns
         self.rows = [",".join(columns), *rows]
 
-    def add(self, row):
-        """Append a row (a dict by column, or a sequence in column order) and rewrite."""
+    def add(self, row, writer=None):
+        """Append a row (a dict by column, or a sequence in column order) and
+        rewrite (now, or by ``writer``, a ``Writer``, from a copy of the rows)."""
         values = [row[key] for key in self.columns] if isinstance(row, dict) else list(row)
         self.rows.append(csv_line(values))
-        self.write()
+        self.write(writer)
 
-    def write(self):
+    def write(self, writer=None):
+        if writer is not None:
+            writer.put(self._write, list(self.rows))
+        else:
+            self._write(self.rows)
+
+    def _write(self, rows):
         with atomic(self.path) as handle:
-            handle.write("\n".join(self.rows) + "\n")
+            handle.write("\n".join(rows) + "\n")
+
+
+class Writer:
+    """Frames, tables and checkpoints written on a thread of their own, in
+    the order they were handed over, while the run steps on (the kernels let
+    go of the interpreter: ``engines/vector/compiled/jit.py``).  What is handed
+    over is a copy: the positions of a frame, the rows of a table as they
+    are.  A write that fails is raised by the next ``put`` or by ``drain``;
+    ``drain`` waits until everything handed over is on disk."""
+
+    def __init__(self):
+        from concurrent.futures import ThreadPoolExecutor
+        self._pool = ThreadPoolExecutor(1, thread_name_prefix="acme-writer")
+        self._pending = []
+
+    def put(self, job, *args):
+        self._raise_failed(block=False)
+        self._pending.append(self._pool.submit(job, *args))
+
+    def drain(self):
+        self._raise_failed(block=True)
+
+    def close(self):
+        """Wait for what was handed over, then stop the thread (raising a failed write)."""
+        try:
+            self.drain()
+        finally:
+            self._pool.shutdown(wait=True)
+
+    def _raise_failed(self, block):
+        keep = []
+        failure = None
+        for f in self._pending:
+            if block or f.done():
+                exc = f.exception()
+                failure = failure or exc
+            else:
+                keep.append(f)
+        self._pending = keep
+        if failure is not None:
+            for f in keep:
+                f.cancel()
+            raise failure
 
 
 def stats_writer(folder, rows=()):

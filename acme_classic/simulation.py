@@ -24,20 +24,35 @@ the object list, so it no longer sets the interval, and the frames from then
 on leave it out.
 """
 
+import copy
 import math
 import os
+import time
+
+import numpy as np
 
 from . import checkpoint, checks, outputs
 from .engines import engine_class, make_engine
 from .engines.vector import compiled
 from .errors import UnstableError
-from .frames import csv_line, frame_name, pieces_writer, stats_writer, write_frame
+from .frames import Writer, csv_line, frame_name, pieces_writer, stats_writer, write_frame
 from .model import build_world, check_memory
 from .resolution import resolve
 from .observer import NULL
 
 # Kept for callers that read them here.
 RUNAWAY, SHRUNK, OVERRUN, GAIN = checks.RUNAWAY, checks.SHRUNK, checks.OVERRUN, checks.GAIN
+CHECKPOINT_EVERY = 60.0       # seconds of wall time between checkpoints (acme-sim --checkpoint-every)
+
+
+class Stopped(Exception):
+    """The run was asked to stop (``Simulation.request_stop``, acme-sim's
+    SIGINT and SIGTERM): it stopped after a whole interval, wrote what it
+    had and a checkpoint of that interval (``--resume`` goes on from it)."""
+
+    def __init__(self, why, step):
+        super().__init__(why)
+        self.why, self.step = why, step
 
 
 class Simulation:
@@ -46,8 +61,11 @@ class Simulation:
 
     def __init__(self, scene, engine="numpy", classic=False, methods=None,
                  frames=None, interval=None, frame_time=None, observer=NULL, warn=None, frame_data="positions",
-                 precision="double", resume=None, kernels=None, threads=None, plan_only=False):
+                 precision="double", resume=None, kernels=None, threads=None, plan_only=False,
+                 checkpoint_every=CHECKPOINT_EVERY):
         self.scene = scene
+        self.checkpoint_every = checkpoint_every
+        self.stop_request = None
         self.methods = scene.methods(classic, methods)
         self.frames = frames if frames is not None else scene.frames
         if interval is not None:
@@ -187,19 +205,31 @@ class Simulation:
             if self.warn:
                 self.warn(f"{short}: {detail}")
 
+    def request_stop(self, why="interrupted"):
+        """Ask the run to stop after the interval it is stepping (from a signal
+        handler: the run stops whole, ``Stopped``)."""
+        self.stop_request = why
+
     def advance_frame(self, number):
-        """Step until frame ``number`` is due."""
+        """Step until frame ``number`` is due (from wherever the run is: a
+        run resumed from a checkpoint between two frames goes on from there)."""
+        w = self.state
         if self.frame_time:
             target = number * self.frame_time
-            w = self.state
             while target - w.time > 1e-12 * self.frame_time:
                 t_left = target - w.time
                 dt = self.step(t_left)
                 if dt == t_left:
                     w.time = target
+                self._stop_if_asked()
         else:
-            for _ in range(self.interval):
+            while w.step < number * self.interval:
                 self.step()
+                self._stop_if_asked()
+
+    def _stop_if_asked(self):
+        if self.stop_request:
+            raise Stopped(self.stop_request, self.state.step)
 
     # -- frames and stats ------------------------------------------------------
     def frame_objects(self):
@@ -223,24 +253,52 @@ class Simulation:
                 "affected": m.affected, "sleeping": self.engine.sleeping_particles(),
                 "dropped": w.sleep_dropped, "gravity": m.gravitational}
 
-    def write(self, folder, number, stats, pieces=None):
-        """Frame ``number``, its stats row, the pieces so far and the
-        checkpoint, in that order (each file whole or not at all)."""
+    def write(self, folder, number, stats, pieces=None, writer=None, last=False):
+        """Frame ``number``, its stats row, the pieces so far and (when one is
+        due: the first frame, the last, and every ``checkpoint_every``
+        seconds) the checkpoint, in that order, each file whole or not at
+        all; by ``writer`` (a ``frames.Writer``) from copies, while the run
+        goes on, or now."""
         w, state = self.world, self.state
-        objects = self.frame_objects()
-        write_frame(os.path.join(folder, frame_name(number, self.frames)), number, state.step, state.time,
-                    w.lo, w.hi, objects, full=self.full_frames)
-        stats.add(self.stats_row(number))
+        objects = [(name, color, *(np.array(x) for x in data))     # copies: the run goes on meanwhile
+                   for name, color, *data in self.frame_objects()]
+        path = os.path.join(folder, frame_name(number, self.frames))
+        frame = (path, number, state.step, state.time, w.lo, w.hi, objects)
+        if writer is None:
+            write_frame(*frame, full=self.full_frames, formatter=self._formatter())
+        else:
+            writer.put(lambda: write_frame(*frame, full=self.full_frames, formatter=self._formatter()))
+        stats.add(self.stats_row(number), writer)
         if pieces is not None:
             new = state.pieces[len(pieces.rows) - 1:]
             pieces.rows.extend(csv_line(row) for row in new)
             if new or number == 0:
-                pieces.write()
+                pieces.write(writer)
         spacings = {obj.name: obj.spacing for obj in w.objects}
         self._overrun(checks.closest_between_objects([(o[0], o[2]) for o in objects], spacings), "by")
         state.frame = number
+        now = time.monotonic()
+        if number == 0 or last or now - getattr(self, "_checkpointed", -math.inf) >= self.checkpoint_every:
+            self.save_checkpoint(folder, stats, writer)
+
+    def save_checkpoint(self, folder, stats, writer=None):
+        """The checkpoint of the run as it is now (after the frames handed to ``writer``)."""
         record = self.engine.record()
-        checkpoint.write(folder, dict(self.manifest(), stats=stats.rows[1:], gravity=list(w.gravity)), state, *record)
+        meta = dict(self.manifest(), stats=stats.rows[1:], gravity=list(self.world.gravity))
+        state = self.state
+        run = copy.deepcopy(state)                              # a copy: the run goes on meanwhile
+        if writer is None:
+            checkpoint.write(folder, meta, run, *record)
+        else:
+            writer.put(checkpoint.write, folder, meta, run, *record)
+        self._checkpointed = time.monotonic()
+
+    def _formatter(self):
+        """The compiled path's frame text (the same bytes, faster), or None."""
+        if self.kernels != "compiled":
+            return None
+        from .engines.vector.compiled import text
+        return text.format_rows
 
     def run(self, folder, progress=None, force=False):
         """Store all frames in ``folder`` (a resumed run: the ones after its
@@ -261,17 +319,25 @@ class Simulation:
                 raise outputs.OutputError(refusal)
         stats = stats_writer(folder, self.stats_rows)
         pieces = pieces_writer(folder, [csv_line(row) for row in self.state.pieces])
-        if first == 0:
-            self._start_checks()
-            self.write(folder, 0, stats, pieces)
-            first = 1
-        else:
-            self._resumed_frame = first - 1
-        if progress:
-            progress(first, self)
-        for number in range(first, self.frames):
-            self.advance_frame(number)
-            self.write(folder, number, stats, pieces)
+        writer = Writer()
+        try:
+            if first == 0:
+                self._start_checks()
+                self.write(folder, 0, stats, pieces, writer, last=self.frames == 1)
+                first = 1
+            else:
+                self._resumed_frame = first - 1
             if progress:
-                progress(number + 1, self)
+                progress(first, self)
+            for number in range(first, self.frames):
+                try:
+                    self.advance_frame(number)
+                except Stopped:                   # after a whole interval: its checkpoint, after the frames
+                    self.save_checkpoint(folder, stats, writer)
+                    raise
+                self.write(folder, number, stats, pieces, writer, last=number == self.frames - 1)
+                if progress:
+                    progress(number + 1, self)
+        finally:
+            writer.close()
         return self.frames

@@ -81,7 +81,8 @@ def rigid_motion(m, x, v):
     The sums over particles are contractions (Σ m r rᵀ, Σ m r uᵀ), so a
     check of a 100,000-particle object costs a few passes over it; they are
     ``einsum``'s, not BLAS's: a BLAS product leaves its threads spinning
-    for a while afterwards, on the cores the compiled kernels run on."""
+    for a while afterwards, on the cores the compiled kernels run on.  (The
+    compiled path makes the same sums in a loop: ``rigid_from_sums``.)"""
     M = float(m.sum())
     c = np.einsum("i,ij->j", m, x) / M
     V = np.einsum("i,ij->j", m, v) / M
@@ -90,19 +91,29 @@ def rigid_motion(m, x, v):
     mr = r * m[:, None]
     S = np.einsum("ij,ik->jk", mr, r)     # Σ m r rᵀ
     A = np.einsum("ij,ik->jk", mr, u)     # Σ m r uᵀ
-    if x.shape[1] == 2:
+    L, I, omega, W = spin_of(S, A)
+    rel = u - np.einsum("ij,kj->ik", r, W)       # u − ω × r
+    k_int = 0.5 * float(np.einsum("i,ij,ij->", m, rel, rel))
+    return c, V, L, I, omega, k_int
+
+
+def spin_of(S, A):
+    """From Σ m r rᵀ and Σ m r uᵀ: the angular momentum L, the inertia I,
+    ω = I⁻¹ L and W, the matrix with W r = ω × r."""
+    if S.shape[0] == 2:
         L = float(A[0, 1] - A[1, 0])
         I = float(S[0, 0] + S[1, 1])
         omega = L / I if I > 0 else 0.0
-        rel = u - cross2(omega, r)
-    else:
-        L = np.array([A[1, 2] - A[2, 1], A[2, 0] - A[0, 2], A[0, 1] - A[1, 0]])
-        I = np.eye(3) * float(np.trace(S)) - S
-        omega = inverse3(I) @ L if det3(I) > 0 else np.zeros(3)
-        wx = np.array([[0.0, -omega[2], omega[1]], [omega[2], 0.0, -omega[0]], [-omega[1], omega[0], 0.0]])
-        rel = u - np.einsum("ij,kj->ik", r, wx)       # u − ω × r
-    k_int = 0.5 * float(np.einsum("i,ij,ij->", m, rel, rel))
-    return c, V, L, I, omega, k_int
+        return L, I, omega, np.array([[0.0, -omega], [omega, 0.0]])
+    L = np.array([A[1, 2] - A[2, 1], A[2, 0] - A[0, 2], A[0, 1] - A[1, 0]])
+    I = np.eye(3) * float(np.trace(S)) - S
+    omega = inverse3(I) @ L if det3(I) > 0 else np.zeros(3)
+    return L, I, omega, np.array([[0.0, -omega[2], omega[1]], [omega[2], 0.0, -omega[0]], [-omega[1], omega[0], 0.0]])
+
+
+def extent(x):
+    """The largest extent of positions (n, dim) along an axis."""
+    return max(float(np.ptp(x[:, k])) for k in range(x.shape[1]))
 
 
 def det3(M):
@@ -121,11 +132,12 @@ def inverse3(M):
     return adj / det3(M)
 
 
-def tolerance(obj, M, x):
-    """K_tol = ½ M (A·l·ω_f)², ω_f = π c / D, and the window 2·2π/ω_f."""
+def tolerance(obj, M, size):
+    """K_tol = ½ M (A·l·ω_f)², ω_f = π c / D, and the window 2·2π/ω_f;
+    D the object's largest extent ``size`` (at least l)."""
     l = obj.spacing
     c = obj.wave_speed
-    D = max(max(float(np.ptp(x[:, k])) for k in range(x.shape[1])), l)
+    D = max(size, l)
     omega_f = math.pi * c / D
     return 0.5 * M * (AMPLITUDE * l * omega_f) ** 2, WINDOW * 2.0 * math.pi / omega_f
 
@@ -263,13 +275,12 @@ class Sleeper:
             if obj.fixed or obj.id in self.asleep or not act.n_affected or act.colliding:
                 self.quiet_since.pop(obj.id, None)
                 continue
-            m, x, v = self.engine.object_state(obj)
-            motion = rigid_motion(m, x, v)
-            k_tol, window = tolerance(obj, float(m.sum()), x)
+            M, size, motion = self.engine.rigid_motion(obj)
+            k_tol, window = tolerance(obj, M, size)
             if scene is None:
                 scene = self.engine.scene_energy()
             c, V, L, I, omega, k_int = motion
-            own = rigid_energy(float(m.sum()), V, L, omega)
+            own = rigid_energy(M, V, L, omega)
             if k_int >= k_tol or k_int >= ENERGY * scene or (own > 0.0 and k_int >= ENERGY * own):
                 self.quiet_since.pop(obj.id, None)
                 continue
@@ -277,7 +288,7 @@ class Sleeper:
             if t - since < window:
                 continue
             del self.quiet_since[obj.id]
-            self.fall_asleep(obj, t, x, motion)
+            self.fall_asleep(obj, t, motion=motion)
             fell = True
         return fell
 
@@ -286,9 +297,10 @@ class Sleeper:
         (the internal kinetic energy dropped is counted), its particles
         unaffected.  ``x`` and ``motion`` (``rigid_motion``), if the caller
         has them.  Returns the energy dropped."""
-        if motion is None:
+        if x is None:
             m, x, v = self.engine.object_state(obj)
-            motion = rigid_motion(m, x, v)
+            if motion is None:
+                motion = rigid_motion(m, x, v)
         c, V, L, I, omega, k_int = motion
         frozen = self.engine.object_spring_energy(obj)
         body = Asleep(t, c, V, x - c, L, I, omega, np.array(self.engine.world.gravity, dtype=np.float64), frozen)

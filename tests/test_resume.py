@@ -54,12 +54,12 @@ CHILD = textwrap.dedent('''
                 die()
         simulation.write_frame = write_frame
     elif mode == "stats":                    # after the n-th stats.csv, before pieces.csv and the checkpoint
-        real_write = frames.TableWriter.write
-        def write(self):
-            real_write(self)
+        real_write = frames.TableWriter._write
+        def write(self, rows):
+            real_write(self, rows)
             if self.path.endswith("stats.csv") and hit():
                 die()
-        frames.TableWriter.write = write
+        frames.TableWriter._write = write
     sys.exit(sim.main(sys.argv[3:]))
 ''')
 
@@ -90,8 +90,9 @@ def outputs(folder):
     return {n: (folder / n).read_bytes() for n in names}
 
 
-def child(scene, out, engine, mode, n):
-    argv = [str(scene), "-o", str(out), "--quiet", "--engine", engine]
+def child(scene, out, engine, mode, n, every="0"):
+    """The run killed at the n-th moment of ``mode`` (a checkpoint every ``every`` s: 0, with every frame)."""
+    argv = [str(scene), "-o", str(out), "--quiet", "--engine", engine, "--checkpoint-every", every]
     if mode == "timer":                    # killed mid-interval, once frame n is on disk
         run = subprocess.Popen([sys.executable, "-m", "acme_classic.commands.sim", *argv])
         target = out / f"frame{n:04d}.txt"
@@ -117,7 +118,7 @@ def test_a_killed_run_resumes_to_the_same_bytes(tmp_path, capsys, case, engine):
     before = len(list_frames(str(out)))
     assert 0 < before < len(list_frames(str(whole)))
     capsys.readouterr()
-    assert sim_main([str(scene), "-o", str(out), "--engine", engine, "--resume"]) == 0
+    assert sim_main([str(scene), "-o", str(out), "--engine", engine, "--resume", "--checkpoint-every", "0"]) == 0
     summary = capsys.readouterr().out
     assert "resumed from frame" in summary
     assert outputs(out) == outputs(whole)
@@ -190,3 +191,46 @@ def test_resume_of_a_finished_run_writes_nothing_new(tmp_path, capsys):
     assert sim_main([str(scene), "-o", str(out), "--quiet", "--resume"]) == 0
     assert "resumed from frame 7" in capsys.readouterr().out
     assert outputs(out) == before
+
+
+def test_checkpoints_come_by_the_clock_and_a_kill_loses_only_what_came_after(tmp_path, capsys):
+    """By default the checkpoint comes with the first frame, the last, and
+    the first frame after each minute: a quick run killed after frame 5 has
+    only frame 0's, goes on from there and writes the same bytes."""
+    scene = tmp_path / "scene.dat"
+    scene.write_text(SCENES["circles 2D"])
+    whole = tmp_path / "whole"
+    assert sim_main([str(scene), "-o", str(whole), "--quiet"]) == 0
+    out = tmp_path / "killed"
+    assert child(scene, out, "numpy", "frame", 6, every="60") == -signal.SIGKILL
+    assert len(list_frames(str(out))) == 6
+    capsys.readouterr()
+    assert sim_main([str(scene), "-o", str(out), "--resume"]) == 0
+    assert "resumed from frame 0," in capsys.readouterr().out
+    assert outputs(out) == outputs(whole)
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_a_signal_stops_the_run_whole_with_a_checkpoint_of_its_last_interval(tmp_path, capsys, sig, code):
+    """Ctrl-C or SIGTERM: the run stops after the interval it is in, with its
+    frames whole and a checkpoint of that interval (between two frames), and
+    --resume goes on from it to the same bytes as a run never stopped."""
+    scene = tmp_path / "scene.dat"
+    scene.write_text(SCENES["circles 2D"].replace("frames 8", "frames 40"))      # a few seconds on the linked engine
+    whole = tmp_path / "whole"
+    assert sim_main([str(scene), "-o", str(whole), "--quiet", "--engine", "linked"]) == 0
+    out = tmp_path / "stopped"
+    run = subprocess.Popen([sys.executable, "-m", "acme_classic.commands.sim", str(scene), "-o", str(out),
+                            "--engine", "linked"], stderr=subprocess.PIPE, text=True)
+    target = out / "frame0002.txt"
+    deadline = time.monotonic() + 300
+    while not target.exists() and run.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.002)
+    run.send_signal(sig)
+    _, err = run.communicate()
+    assert run.returncode == code, err
+    assert "a checkpoint of step" in err and "--resume goes on from it" in err
+    assert 2 <= len(list_frames(str(out))) < len(list_frames(str(whole)))
+    capsys.readouterr()
+    assert sim_main([str(scene), "-o", str(out), "--engine", "linked", "--resume"]) == 0
+    assert outputs(out) == outputs(whole)

@@ -100,7 +100,7 @@ def test_momentum_is_kept_through_sleep_and_the_dropped_energy_is_below_toleranc
     for obj in sim.world.objects:
         if not obj.fixed:
             m, x, _ = sim.engine.object_state(obj)
-            tolerances.append(sleep.tolerance(obj, float(m.sum()), x)[0])
+            tolerances.append(sleep.tolerance(obj, float(m.sum()), sleep.extent(x))[0])
     assert 0 < sim.state.sleep_dropped < 2 * sum(tolerances)   # each object fell asleep once at most twice
 
 
@@ -231,3 +231,28 @@ def test_sleep_drops_no_more_than_its_energy_bound_and_stats_balance_with_droppe
     kp, kpd, dropped = balance["energy too"]
     assert dropped <= 2 * sleep.ENERGY
     assert min(kpd) > 0.998 and max(kpd) < 1.002 and kp[-1] > 0.998
+
+
+@pytest.mark.skipif(not compiled.AVAILABLE, reason="the compiled kernels need numba (pip install -e '.[fast]')")
+@pytest.mark.parametrize("dim", [2, 3])
+def test_the_compiled_sleep_check_weighs_what_rigid_motion_weighs(dim):
+    """The compiled path's one-loop sums give the rigid motion and the
+    internal energy ``sleep.rigid_motion`` gives from the gathered arrays."""
+    if dim == 2:
+        text = scene_text([circle("a", (20, 20), 4, (3, -1), cells=10, spin=0.7)], frames=3, frame_time=0.1)
+    else:
+        text = scene_text([sphere("a", (20, 20, 20), (3, -1, 0.5), cells=6, spin="0.2 -0.4 0.7")], dim=3,
+                          frames=3, frame_time=0.1)
+    sim = Simulation(parse(text), engine="numpy", kernels="compiled")
+    for _ in range(5):
+        sim.step()
+    eng = sim.engine
+    obj = next(iter(sim.world.objects))
+    m, x, v = eng.object_state(obj)
+    want = sleep.rigid_motion(m, x, v)
+    M, size, got = eng.rigid_motion(obj)
+    assert M == pytest.approx(float(m.sum()), rel=1e-14) and size == pytest.approx(sleep.extent(x), rel=1e-14)
+    for a, b in zip(got[:5], want[:5]):
+        assert np.allclose(a, b, rtol=1e-12, atol=1e-12)
+    assert got[5] == pytest.approx(want[5], rel=1e-9)
+    assert want[5] > 1e-6 * sleep.rigid_energy(M, want[1], want[2], want[4])   # a spinning, ringing object

@@ -25,7 +25,7 @@ from helpers import parse               # noqa: E402
 from test_contact import sphere_pair    # noqa: E402
 
 from acme_classic.simulation import Simulation              # noqa: E402
-from acme_classic.sleep import AMPLITUDE, rigid_motion, tolerance   # noqa: E402
+from acme_classic.sleep import AMPLITUDE, extent, rigid_motion, tolerance   # noqa: E402
 
 WINDOW = 0.1
 FLIGHT = 0.45
@@ -48,7 +48,7 @@ def ringing(cells):
         m, x, v = eng.object_state(obj)
         _, V, _, _, _, k_int = rigid_motion(m, x, v)
         M = float(m.sum())
-        k_tol, window = tolerance(obj, M, x)
+        k_tol, window = tolerance(obj, M, extent(x))
         omega_f = 2.0 * 2.0 * math.pi / window
         key = min(int((sim.state.time - parted) / WINDOW), int(FLIGHT / WINDOW) - 1)
         row = (k_int, k_int / (0.5 * M * float(V @ V)), math.sqrt(2.0 * k_int / M) / omega_f / l, k_tol)

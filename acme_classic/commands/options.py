@@ -70,6 +70,17 @@ def whole(minimum=1):
     return parse
 
 
+def not_negative(text):
+    """An argparse type: a finite number ≥ 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        value = None
+    if value is None or not 0 <= value < float("inf"):
+        raise argparse.ArgumentTypeError(f"must be a number ≥ 0, got '{text}'")
+    return value
+
+
 def positive(text):
     """An argparse type: a finite number > 0."""
     try:
@@ -138,9 +149,12 @@ def sim_parser():
         "frame, the default) or full: each particle's velocity and class too, after a '#' on its line")
     add("--force", action="store_true", help="replace frames already in the output folder (their stats.csv, "
         "pieces.csv and checkpoint, and the animation.gif and frameNNNN.png acme-animate made, go too)")
-    add("--resume", action="store_true", help="continue the run in the output folder from its last whole "
-        "frame (its checkpoint): the same frames to the bit as a run never stopped; the scene file and the "
-        "flags must be the run's")
+    add("--resume", action="store_true", help="continue the run in the output folder from its checkpoint: "
+        "the same frames to the bit as a run never stopped; the scene file and the flags must be the run's")
+    add("--checkpoint-every", type=not_negative, metavar="SECONDS", default=60.0, help="write the checkpoint "
+        "--resume goes on from with the first frame stored after every SECONDS of wall time (default 60; 0: "
+        "with every frame), with the first frame and the last, and on Ctrl-C or SIGTERM: a run killed outright "
+        "loses at most that much work")
     add("--plan", action="store_true", help="run nothing: print each object's cells, spacing, particles and "
         "springs, the memory, intervals and wall time the run will take (cells auto resolved), then exit")
     add("--quiet", action="store_true", help="no progress line on stderr")

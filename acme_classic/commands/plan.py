@@ -243,7 +243,7 @@ def estimate(sim):
     for c in chosen.values():
         if c.warning:
             warnings.append(f"'{c.name}': {c.warning}")
-    threads = (getattr(sim, "threads", None) or compiled.cores()) if path == "compiled" else 1
+    threads = (getattr(sim, "threads", None) or compiled.free_cores()) if path == "compiled" else 1
     return Plan(objs, particles, sum(o.springs for o in objs), memory, limit, intervals, exact, wall, path, why,
                 warnings, busy(threads))
 

@@ -9,6 +9,7 @@ path and the reason, nothing half-written: ``outputs``), 3 an unstable run
 runs it too (acme-edit's runs do).
 """
 
+import signal
 import sys
 
 from .. import methods, outputs
@@ -17,6 +18,7 @@ from ..errors import OptionError, SceneError, UnstableError
 from ..methods import METHODS
 from ..outputs import OutputError
 from ..scene import parse_scene
+from ..simulation import Stopped
 from .options import DEFAULT_ENGINE, sim_parser
 from .report import Progress, final_name
 
@@ -90,6 +92,7 @@ def _simulation(args, tracer, plan_only=False):
                       frames=args.frames, interval=args.interval, frame_time=args.frame_time,
                       frame_data=args.frame_data, precision=args.precision, kernels=args.kernels, threads=args.threads,
                       resume=args.output if args.resume else None, plan_only=plan_only,
+                      checkpoint_every=args.checkpoint_every,
                       **({"observer": tracer} if tracer else {}))
 
 
@@ -145,8 +148,17 @@ def _run(sim, args):
             bar.interrupt()
         _err(f"warning: {message}")
     sim.warn = warn
+    if bar and sim.engine.kernels == "compiled":
+        _err(_threads_said(sim))
     try:
-        stored = sim.run(folder, progress if bar else None, force=args.force)
+        with _stop_on_signals(sim):
+            stored = sim.run(folder, progress if bar else None, force=args.force)
+    except Stopped as exc:
+        if bar:
+            bar.interrupt()
+        _err(f"{exc.why} at step {exc.step}; {_kept(sim, folder)}, and a checkpoint of step {exc.step} "
+             f"(--resume goes on from it)")
+        return 130 if exc.why == "interrupted" else 143
     except OutputError as exc:
         if bar:
             bar.interrupt()
@@ -177,6 +189,48 @@ def _run(sim, args):
     except BrokenPipeError:
         pass
     return 0
+
+
+def _threads_said(sim):
+    """What the compiled path chose: its threads, and why that many."""
+    from ..engines.vector import compiled
+    choice = sim.engine.compiled_pass.choice
+    if choice.fixed:
+        return f"compiled kernels on {choice.best} thread{'s' if choice.best > 1 else ''} (--threads)"
+    cores = compiled.cores()
+    busy = compiled.busy_elsewhere()
+    return (f"compiled kernels on {choice.best} thread{'s' if choice.best > 1 else ''}: {cores} core"
+            f"{'s' if cores > 1 else ''}, {min(busy, cores)} busy with other work; the run tries the other counts "
+            f"every {choice.PROBE:g} s and keeps the fastest")
+
+
+class _stop_on_signals:
+    """SIGINT and SIGTERM ask the run to stop after its interval (``Simulation.
+    request_stop``); a second SIGINT stops it at once (KeyboardInterrupt)."""
+
+    def __init__(self, sim):
+        self.sim = sim
+
+    def __enter__(self):
+        self.old = {}
+        for sig, why in ((signal.SIGINT, "interrupted"), (signal.SIGTERM, "terminated")):
+            try:
+                self.old[sig] = signal.signal(sig, self._handler(why))
+            except (ValueError, OSError):          # not the main thread: leave them
+                pass
+        return self
+
+    def _handler(self, why):
+        def handler(signum, frame):
+            if self.sim.stop_request and signum == signal.SIGINT:
+                raise KeyboardInterrupt
+            self.sim.request_stop(why)
+        return handler
+
+    def __exit__(self, *exc):
+        for sig, old in self.old.items():
+            signal.signal(sig, old)
+        return False
 
 
 def _kept(sim, folder):

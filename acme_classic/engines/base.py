@@ -20,7 +20,7 @@ algorithms do; ``acme-sim --trace`` passes a ``trace.Tracer``.
 import math
 from dataclasses import dataclass
 
-from .. import checks, timestep
+from .. import checks, sleep, timestep
 from ..observer import NULL
 from ..sleep import Sleeper
 from ..state import RunState
@@ -48,7 +48,7 @@ class Engine:
 
     An engine supplies ``activity()`` (each object's ``state.Activity``),
     ``evaluate()`` (forces at the current positions, into ``self.summary``,
-    a ``forces.ForceSummary``), ``_update``, ``_kick``,
+    a ``state.ForceSummary``), ``_update``, ``_kick``,
     ``_mark_newly_affected``, ``_measure_motion`` (``self.kinetic``,
     ``self.s_max``), ``_gravitational``, ``measure``, ``frame_objects``,
     ``sync`` and ``particle_state``."""
@@ -190,6 +190,12 @@ class Engine:
 
     def set_object_state(self, obj, x, v):
         raise NotImplementedError
+
+    def rigid_motion(self, obj):
+        """(M, largest extent, ``sleep.rigid_motion``'s (c, V, L, I, ω, K_int))
+        of ``obj`` now: what the sleep check weighs."""
+        m, x, v = self.object_state(obj)
+        return float(m.sum()), sleep.extent(x), sleep.rigid_motion(m, x, v)
 
     def first_position(self, obj):
         """The position (dim,) of ``obj``'s first particle (None: it has none)."""

@@ -56,6 +56,7 @@ class Bridge:
     def separate(self):
         """Test the objects that lost springs for separation (Figure 6) and
         redefine those in pieces, on the nodes; the arrays take the new objects."""
+        self.eng.settle()
         self.sync()
         separate_broken_objects(self.eng.world, self.check, self.eng.observer, self.eng.state.when(self.eng.dt_now))
         self.eng.objects_changed()
@@ -105,6 +106,7 @@ def record(eng):
     st.next_oid = w.next_oid
     st.summary = eng.summary.to_json()
     st.events = eng.bridge.check.record()
+    st.extra.update(eng.coasting.record())
     if eng.sleeper:
         eng.sleeper.record(st)
     return st, contact_record(eng)

@@ -200,6 +200,24 @@ class Contacts:
             summary.k_particle_max = max(summary.k_particle_max, float(wmax))
 
     # -- boundary wall ----------------------------------------------------------------
+    def _walls_near_coasting(self, rest, lo, hi, summary):
+        """A coasting lattice (``coasting``) whose box comes within a wall
+        bumper's rest length of a wall stops coasting; the others' nearest
+        particle to a wall is their box's side."""
+        eng = self.eng
+        c = eng.coasting
+        settled = False
+        for i in np.flatnonzero(c.on):
+            b_lo, b_hi = c.box(int(i))
+            gap = float(min((b_lo - lo).min(), (hi - b_hi).min()))
+            if gap < rest:
+                c.settle(int(i))
+                settled = True
+            else:
+                summary.contact_gap = min(summary.contact_gap, gap - rest)
+        if settled:
+            eng._active_changed()
+
     def walls(self, summary, colliding_objs):
         """``bumpers.wall_forces`` on arrays: every particle of a movable
         object against every wall (a crushed lattice or a piece can bring an
@@ -207,8 +225,9 @@ class Contacts:
         eng = self.eng
         w = eng.world
         rest = contact.wall_rest(w.d_t)
-        nodes = eng.mov_g
         lo, hi = np.asarray(w.lo), np.asarray(w.hi)
+        self._walls_near_coasting(rest, lo, hi, summary)
+        nodes = eng.active_g
         kc = eng.obj_kc[eng.obj_of[nodes]]
         ke = eng.obj_ke[eng.obj_of[nodes]]
         touching = np.zeros(len(nodes), dtype=bool)

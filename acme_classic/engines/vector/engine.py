@@ -1,5 +1,5 @@
 """The numpy engine: the same model and the same algorithm steps as the
-linked engine (``linked.py`` is the reference), computed on arrays laid out
+linked engine (``engines/linked/`` is the reference), computed on arrays laid out
 as the objects' own grids.
 
 Per interval, exactly as ``Engine.advance`` (``base.py``): the chapter 4
@@ -33,6 +33,7 @@ from ...state import Activity
 from ..base import Engine, Measure
 from . import bridge, compiled, layout
 from .bridge import Bridge
+from .coasting import Coasting
 from .contacts import Contacts
 from .objects import ObjectQuestions
 from .field import SmoothContacts
@@ -91,17 +92,25 @@ class VectorEngine(ObjectQuestions, Engine):
         self.springs = SpringPass(self)
         self.compiled_pass = None
         if self.kernels == "compiled":
-            self.compiled_pass = compiled.load().CompiledPass(self, threads or compiled.cores())
-        self.threads = self.compiled_pass.threads if self.compiled_pass else 1
+            self.compiled_pass = compiled.load().CompiledPass(self, threads)
         self._motion = None                 # the compiled path's kick measures the motion too: held for _measure_motion
+        self.coasting = Coasting(self)
         self.objects_changed()
         self.contacts = Contacts(self)
         self.field = SmoothContacts(self) if world.contact_all else None
         if record is not None:
             bridge.restore(self, *record)
+            self.coasting.restore(record[0].extra)
+            self._active_changed()
+            self._measure_motion()
             return
         self._measure_motion()
         self.evaluate()
+
+    @property
+    def threads(self):
+        """The threads the compiled kernels use (most of the time, once some ran); 1 on the numpy path."""
+        return self.compiled_pass.choice.usual if self.compiled_pass else 1
 
     def record(self):
         """(state.State, state.ContactState) of the run now (a checkpoint)."""
@@ -135,10 +144,39 @@ class VectorEngine(ObjectQuestions, Engine):
         self.obj_colliding = np.array([np.any(colliding(self.cls[self.g_of_pid[p]])) for p in self.obj_pids],
                                       dtype=bool)
         self._count_affected()
+        self.coasting.objects_changed()
+        self._active_changed()
         if hasattr(self, "contacts"):
             self.contacts.objects_changed()
         if getattr(self, "field", None) is not None:
             self.field.objects_changed()
+
+    def _active_changed(self):
+        """The movable nodes of the lattices that do not coast (``active_g``)."""
+        on = self.coasting.on
+        if not on.any():
+            self.active_g = self.mov_g
+            return
+        keep = np.ones(len(self.mov_g), dtype=bool)
+        for i in np.flatnonzero(on):
+            lat = self.lattices[i]
+            lo, hi = np.searchsorted(self.mov_g, [lat.off, lat.off + lat.size])
+            keep[lo:hi] = False
+        self.active_g = self.mov_g[keep]
+
+    def settle(self, obj=None):
+        """Every coasting lattice (or ``obj``'s) stops coasting (``coasting``):
+        for a reader or a writer of particles that cannot take them as they are."""
+        c = self.coasting
+        if not c.on.any():
+            return
+        if obj is None:
+            c.settle_all()
+        else:
+            slot = self.objs.index(obj)
+            for i in np.flatnonzero(c.on & (c.slot == slot)):
+                c.settle(int(i))
+        self._active_changed()
 
     def _count_affected(self):
         aff = affected(self.cls)
@@ -210,12 +248,13 @@ class VectorEngine(ObjectQuestions, Engine):
         return self._scratch_buf[:, :lat.size]
 
     def _update(self, dt, kick):
+        self.coasting.update(dt, kick, self.verlet)
         if self.compiled_pass is not None:
             self.compiled_pass.update(dt, kick, self.verlet)
             return
         half = 0.5 * dt * dt
         for lat in self.lattices:
-            if not lat.movable:
+            if not lat.movable or self.coasting.on[lat.index]:
                 continue
             seg = lat.segment
             q, qd, a = self.q[:, seg], self.qd[:, seg], self.a[:, seg]
@@ -234,17 +273,27 @@ class VectorEngine(ObjectQuestions, Engine):
             qd += tmp
 
     def _kick(self, kick):
+        self.coasting.kick(kick)
         if self.compiled_pass is not None:
             self._motion = self.compiled_pass.kick_motion(kick)
             return
         for lat in self.lattices:
-            if lat.movable:
+            if lat.movable and not self.coasting.on[lat.index]:
                 seg = lat.segment
                 tmp = self._scratch(lat)
                 np.multiply(self.a[:, seg], kick, out=tmp)
                 self.qd[:, seg] += tmp
 
     def _mark_newly_affected(self):
+        self._mark()
+        if self.coasting.allowed and not self.coasting.on.all():
+            before = self.coasting.on.copy()
+            self.coasting.begin_where_they_can()
+            if (before != self.coasting.on).any():
+                self._active_changed()
+                self._motion = None              # (the kick measured them as particles)
+
+    def _mark(self):
         if all(self.all_affected[lat.index] for lat in self.lattices if lat.movable):
             return                           # nothing left to mark; the counts stand
         aff = affected(self.cls)
@@ -279,7 +328,7 @@ class VectorEngine(ObjectQuestions, Engine):
         and change a component's range only where it does not straddle 0
         (then the particles alone are measured)."""
         at_rest = self.obj_fixed.any() or self.world.boundary == "wall"
-        movable = [lat for lat in self.lattices if lat.movable]
+        movable = [lat for lat in self.lattices if lat.movable and not self.coasting.on[lat.index]]
         kinetic = 0.0
         lo = [math.inf] * self.dim
         hi = [-math.inf] * self.dim
@@ -293,14 +342,19 @@ class VectorEngine(ObjectQuestions, Engine):
                 v = self.qd[c, seg]
                 kinetic += float(np.einsum("i,i,i->", m, v, v))
                 lo[c], hi[c] = min(lo[c], float(v.min())), max(hi[c], float(v.max()))
+        k_coast, lo_coast, hi_coast = self.coasting.motion()
+        kinetic += k_coast
+        lo, hi = [min(x, float(y)) for x, y in zip(lo, lo_coast)], [max(x, float(y)) for x, y in zip(hi, hi_coast)]
         span2 = 0.0
-        g = self.mov_g
+        g = self.active_g
         for c in range(self.dim):
-            if not len(g):
+            if not len(self.mov_g):
                 continue
             if not at_rest and not (lo[c] < 0.0 < hi[c]):
                 v = self.qd[c, g]                # the segments' zeros may stand out here
-                lo[c], hi[c] = float(v.min()), float(v.max())
+                lo[c], hi[c] = float(lo_coast[c]), float(hi_coast[c])
+                if len(v):
+                    lo[c], hi[c] = min(lo[c], float(v.min())), max(hi[c], float(v.max()))
             if at_rest:
                 lo[c], hi[c] = min(lo[c], 0.0), max(hi[c], 0.0)
             span2 += (hi[c] - lo[c]) ** 2
@@ -316,6 +370,8 @@ class VectorEngine(ObjectQuestions, Engine):
         if motion is None or (self.sleeper and self.sleeper.asleep):
             motion = self.compiled_pass.kick_motion(None)
         kinetic, lo, hi = motion
+        k_coast, lo_coast, hi_coast = self.coasting.motion()
+        kinetic, lo, hi = kinetic + k_coast, np.minimum(lo, lo_coast), np.maximum(hi, hi_coast)
         span2 = 0.0
         for c in range(self.dim):
             if lo[c] > hi[c]:                     # no movable particle
@@ -331,12 +387,18 @@ class VectorEngine(ObjectQuestions, Engine):
         if not any(w.gravity):
             return 0.0
         ref = np.array(w.gravity_reference())
-        g = self.mov_g
-        return float((self.mass_g[g] * np.einsum("i,ij->j", self.gravity, ref[:, None] - self.q[:, g])).sum())
+        g = self.active_g
+        energy = float((self.mass_g[g] * np.einsum("i,ij->j", self.gravity, ref[:, None] - self.q[:, g])).sum())
+        c = self.coasting
+        if c.on.any():                            # Σ m g·(ref − x) = g·(M ref − Σ m x)
+            energy += float(self.gravity @ (c.mass[c.on].sum() * ref - c.mass_moment()))
+        return energy
 
     def measure(self):
-        g = self.mov_g
-        mom = [float(np.einsum("i,i->", self.mov_mass, self.qd[c, g])) for c in range(self.dim)]
+        g = self.active_g
+        mom = [float(np.einsum("i,i->", self.mass_g[g], self.qd[c, g])) for c in range(self.dim)]
+        if self.coasting.on.any():
+            mom = [x + float(y) for x, y in zip(mom, self.coasting.momentum())]
         springs = sum(int(x.sum()) for x in self.alive)
         return Measure(kinetic=self.kinetic, potential=self.potential(), gravitational=self._gravitational(),
                        momentum=tuple(float(x) for x in mom), objects=len(self.objs),
@@ -348,7 +410,8 @@ class VectorEngine(ObjectQuestions, Engine):
         out = []
         for obj, pids in zip(self.objs, self.obj_pids):
             g = self.g_of_pid[pids]
-            out.append((obj.name, obj.color, self.q[:, g].T) + ((self.qd[:, g].T, self.cls[g]) if full else ()))
+            out.append((obj.name, obj.color, self.coasting.positions(g, self.q[:, g]).T)
+                       + ((self.coasting.velocities(g, self.qd[:, g]).T, self.cls[g]) if full else ()))
         return out
 
     def collision_list(self):
@@ -366,14 +429,17 @@ class VectorEngine(ObjectQuestions, Engine):
         return list(elements.values())
 
     def mark_all_affected(self):
+        self.settle()
         movable = ~self.obj_fixed[np.maximum(self.obj_of, 0)] & (self.obj_of >= 0)
         for c, to in AFFECTED_OF.items():
             self.cls[movable & (self.cls == c)] = to
         self._count_affected()
 
     def sync(self):
+        self.settle()
         self.bridge.sync()
 
     def particle_state(self, pid):
+        self.settle()
         g = self.g_of_pid[pid]
         return self.q[:, g].tolist(), self.qd[:, g].tolist()

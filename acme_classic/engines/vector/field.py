@@ -108,9 +108,61 @@ class SmoothContacts:
         self.in_node_order = bool(np.all(np.diff(self.by_body) > 0))     # (then a subset needs no sort)
 
     # -- the pairs within two spacings -------------------------------------------
+    def _moving(self):
+        """(nodes, starts, bodies) of ``by_body`` without the coasting lattices'
+        bodies (``coasting``: their particles wait; their boxes stand in)."""
+        on = self.eng.coasting.on
+        key = on.tobytes()
+        if getattr(self, "_moving_key", None) != key or self._moving_of is not self.by_body:
+            coasting = self._coasting_bodies()
+            keep = ~np.isin(self.body_of[self.by_body], coasting)
+            nodes = self.by_body[keep]
+            b = self.body_of[nodes]
+            starts = np.flatnonzero(np.r_[True, np.diff(b) != 0]) if len(nodes) else np.zeros(0, np.int64)
+            self._moving_sets = (nodes, starts, b[starts])
+            self._moving_key, self._moving_of = key, self.by_body
+        return self._moving_sets
+
+    def _coasting_bodies(self):
+        c, eng = self.eng.coasting, self.eng
+        return np.array([eng.objs[int(c.slot[i])].body for i in np.flatnonzero(c.on)], np.int64)
+
+    def _settle_near(self, reach):
+        """A coasting lattice whose box comes within ``reach`` of another body's
+        stops coasting (``coasting``), so the search sees its particles."""
+        eng = self.eng
+        c = eng.coasting
+        if not c.on.any():
+            return
+        lats = np.flatnonzero(c.on)
+        boxes = {int(eng.objs[int(c.slot[i])].body): c.box(i) for i in lats}
+        nodes, starts, bodies = self._moving()
+        if len(nodes):
+            q = [eng.q[k, nodes] for k in range(eng.dim)]
+            lo = np.stack([np.minimum.reduceat(x, starts) for x in q], axis=1)
+            hi = np.stack([np.maximum.reduceat(x, starts) for x in q], axis=1)
+            for b, l, h in zip(bodies.tolist(), lo, hi):
+                boxes[b] = (l, h)
+        near = set()
+        items = list(boxes.items())
+        for i, (bi, (li, hi_)) in enumerate(items):
+            for bj, (lj, hj) in items[i + 1:]:
+                if np.all(li - reach <= hj) and np.all(lj - reach <= hi_):
+                    near.update((bi, bj))
+        settled = False
+        for i in lats:
+            if int(eng.objs[int(c.slot[i])].body) in near:
+                c.settle(int(i))
+                settled = True
+        if settled:
+            eng._active_changed()
+
     def _candidates(self, reach, cracked):
         eng = self.eng
-        nodes, starts, bodies = self.by_body, self.starts, self.bodies
+        self._settle_near(reach)
+        nodes, starts, bodies = self._moving()
+        if not len(nodes):
+            return nodes
         ends = np.r_[starts[1:], len(nodes)]
         if eng.compiled_pass is not None:             # the same loops compiled (``compiled.field``)
             is_cracked = np.array([int(b) in cracked for b in bodies], dtype=bool)

@@ -6,7 +6,7 @@ springs, its classes, its departure.  A part of ``VectorEngine``.
 
 import numpy as np
 
-from ... import laws
+from ... import laws, sleep
 from ...classes import AFFECTED_OF, UNAFFECTED_OF, UNDEFINED, affected
 
 
@@ -15,19 +15,36 @@ class ObjectQuestions:
         return self.g_of_pid[self.obj_pids[self.objs.index(obj)]]
 
     def object_state(self, obj):
+        self.settle(obj)
         g = self._nodes_of(obj)             # (np.take copies, and gathers faster than q[:, g])
         return np.take(self.mass_g, g), np.take(self.q, g, axis=1).T, np.take(self.qd, g, axis=1).T
 
+    def rigid_motion(self, obj):
+        """``Engine.rigid_motion``; on the compiled path the sums are one loop
+        over the object's particles, not gathered copies of them."""
+        if self.compiled_pass is None:
+            return super().rigid_motion(obj)
+        self.settle(obj)
+        M, c, V, S, A, lo, hi = self.compiled_pass.moments(self._nodes_of(obj))
+        L, I, omega, W = sleep.spin_of(S, A)
+        k_int = self.compiled_pass.internal_energy(self._nodes_of(obj), c, V, W)
+        return M, float((hi - lo).max()), (c, V, L, I, omega, k_int)
+
     def first_position(self, obj):
         pids = self.obj_pids[self.objs.index(obj)]
-        return self.q[:, self.g_of_pid[pids[0]]].tolist() if len(pids) else None
+        if not len(pids):
+            return None
+        g = self.g_of_pid[pids[:1]]
+        return self.coasting.positions(g, self.q[:, g])[:, 0].tolist()
 
     def set_object_state(self, obj, x, v):
+        self.settle(obj)
         g = self._nodes_of(obj)
         self.q[:, g] = x.T
         self.qd[:, g] = v.T
 
     def object_spring_energy(self, obj):
+        self.settle(obj)
         g = np.sort(self._nodes_of(obj))
         lat = self._lattice_of(int(g[0]))
         total = 0.0
@@ -53,6 +70,7 @@ class ObjectQuestions:
         raise KeyError(g)
 
     def depart(self, obj):
+        self.settle(obj)
         g = self._nodes_of(obj)
         super().depart(obj)
         lat = self._lattice_of(int(g.min()))
@@ -67,6 +85,7 @@ class ObjectQuestions:
         self.contacts.peripherals_changed()
 
     def _reclass(self, obj, mapping):
+        self.settle(obj)
         g = self._nodes_of(obj)
         cls = self.cls[g]
         for old, new in mapping.items():

@@ -31,6 +31,8 @@ path or on the linked engine never pays for it.
 import importlib.util
 import os
 
+from .machine import busy_elsewhere, cores, free_cores  # noqa: F401  (what a run may use)
+
 SMALL = 4000              # particles: below, the default path is numpy (loading numba costs more than it saves)
 
 
@@ -41,14 +43,6 @@ def _findable():
 
 
 AVAILABLE = _findable()
-
-
-def cores():
-    """The cores this process may use."""
-    try:
-        return len(os.sched_getaffinity(0))
-    except (AttributeError, OSError):
-        return os.cpu_count() or 1
 
 
 def choose(kernels, precision, particles=None):

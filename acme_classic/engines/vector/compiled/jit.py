@@ -7,7 +7,9 @@ Every kernel is cached on disk (``cache=True``: beside these modules, or in
 numba's user cache where that is not writable), so only the first run
 compiles.  ``error_model="numpy"``: a division by zero gives inf or nan, as
 in numpy, instead of raising (the laws never divide by zero; the spring
-length is guarded by ``TINY_DIST``).
+length is guarded by ``TINY_DIST``).  ``nogil``: a kernel lets go of the
+interpreter while it runs, so the frame writer's thread formats and writes
+the last frame meanwhile.
 """
 
 import numba
@@ -15,12 +17,12 @@ from numba import njit, prange  # noqa: F401  (prange: the kernels' parallel loo
 
 from .... import laws
 
-jit = njit(cache=True, error_model="numpy")
-inline = njit(cache=True, error_model="numpy", inline="always")
-parallel = njit(cache=True, error_model="numpy", parallel=True)
+jit = njit(cache=True, error_model="numpy", nogil=True)
+inline = njit(cache=True, error_model="numpy", inline="always", nogil=True)
+parallel = njit(cache=True, error_model="numpy", parallel=True, nogil=True)
 # Reductions, vectorised: a call of their own (an inlined function takes its caller's strict flags).
-summed = njit(cache=True, error_model="numpy", fastmath={"reassoc", "nsz"})     # sums in any order
-extremes = njit(cache=True, error_model="numpy", fastmath={"nnan", "nsz"})      # min / max (no NaN among them)
+summed = njit(cache=True, error_model="numpy", nogil=True, fastmath={"reassoc", "nsz"})     # sums in any order
+extremes = njit(cache=True, error_model="numpy", nogil=True, fastmath={"nnan", "nsz"})      # min / max (no NaN)
 
 hysteretic_step = inline(laws.hysteretic_step)
 tension_thesis = inline(laws.tension_thesis)

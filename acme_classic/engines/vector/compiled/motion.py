@@ -13,7 +13,7 @@ import math
 
 import numpy as np
 
-from .jit import parallel, prange
+from .jit import jit, parallel, prange
 
 GAP = 24                  # occupied stretches less than this many nodes apart are one run
 BLOCK = 16384             # nodes per parallel block
@@ -105,3 +105,59 @@ def kick_motion(qd, a, mass, lo, hi, ptr, kick, do_kick, out_k, out_lo, out_hi):
                         vmax = max(vmax, v)
             out_lo[k, c], out_hi[k, c] = vmin, vmax
         out_k[k] = s
+
+
+@jit
+def moments(q, qd, mass, nodes):
+    """One object's rigid motion's sums (``sleep.rigid_motion``), over its
+    nodes in order: M, centre c, velocity V, Σ m r rᵀ and Σ m r uᵀ (r = x − c,
+    u = v − V), and the positions' extremes."""
+    dim = q.shape[0]
+    M = 0.0
+    c, V = np.zeros(dim), np.zeros(dim)
+    lo, hi = np.full(dim, math.inf), np.full(dim, -math.inf)
+    for g in nodes:
+        m = mass[g]
+        M += m
+        for k in range(dim):
+            x = q[k, g]
+            c[k] += m * x
+            V[k] += m * qd[k, g]
+            lo[k] = min(lo[k], x)
+            hi[k] = max(hi[k], x)
+    c /= M
+    V /= M
+    S, A = np.zeros((dim, dim)), np.zeros((dim, dim))
+    r, u = np.empty(dim), np.empty(dim)
+    for g in nodes:
+        m = mass[g]
+        for k in range(dim):
+            r[k] = q[k, g] - c[k]
+            u[k] = qd[k, g] - V[k]
+        for j in range(dim):
+            mr = m * r[j]
+            for k in range(dim):
+                S[j, k] += mr * r[k]
+                A[j, k] += mr * u[k]
+    return M, c, V, S, A, lo, hi
+
+
+@jit
+def internal_energy(q, qd, mass, nodes, c, V, W):
+    """½ Σ m |v − V − ω × r|², ω × r = W r (W the cross-product matrix of ω;
+    in 2D W = ω [[0, −1], [1, 0]])."""
+    dim = q.shape[0]
+    k_int = 0.0
+    r = np.empty(dim)
+    for g in nodes:
+        for k in range(dim):
+            r[k] = q[k, g] - c[k]
+        s = 0.0
+        for j in range(dim):
+            w = 0.0
+            for k in range(dim):
+                w += W[j, k] * r[k]
+            e = qd[j, g] - V[j] - w
+            s += e * e
+        k_int += mass[g] * s
+    return 0.5 * k_int

@@ -5,11 +5,14 @@ engine makes instead of its array passes (``springs.SpringPass.run``,
 ``engine._update``, ``_kick``, ``_measure_motion``, ``field._pairs``).
 """
 
+import time
+
 import numpy as np
 
 from .... import laws
 from . import field, motion, springs
 from .jit import one_at_a_time, set_threads
+from .machine import cores, free_cores
 
 
 class Plan:
@@ -68,12 +71,61 @@ class Slabs:
         self.rng = np.zeros((L, 2), np.int64)
 
 
-class CompiledPass:
-    """The numpy engine's passes on the compiled kernels, ``threads`` threads."""
+class ThreadChoice:
+    """How many threads the kernels use.  Given (``--threads N``): that many.
+    Else it starts at the cores other work leaves free (``compiled.free_cores``)
+    and, every ``PROBE`` seconds of the run, times ``TRIES`` spring passes on
+    each count from 1 to the cores this process may use, then keeps the count
+    that worked the most springs a second: on a machine that gets busy (or
+    quiet) as the run goes, the run follows.  The frames are the same to the
+    bit whatever it picks.  ``clock`` is the wall clock (a test's own)."""
 
-    def __init__(self, eng, threads):
+    PROBE = 5.0
+    TRIES = 3
+
+    def __init__(self, fixed=None, start=None, most=None, clock=time.perf_counter):
+        self.fixed = fixed
+        self.most = max(1, most or cores())
+        self.best = min(self.most, fixed or start or free_cores())
+        self.clock = clock
+        self.next_probe = clock() + self.PROBE
+        self.trial = []                   # the counts still to time in this probe, TRIES passes each
+        self.rates = {}                   # count -> springs a second measured in this probe
+        self.used = {}                    # count -> spring passes run on it (the summary says the most used)
+
+    def now(self):
+        """The count for the next spring pass."""
+        if self.fixed is None and not self.trial and self.most > 1 and self.clock() >= self.next_probe:
+            self.trial = [n for n in range(1, self.most + 1) for _ in range(self.TRIES)]
+            self.rates = {}
+        return self.trial[0] if self.trial else self.best
+
+    def done(self, threads, work, seconds):
+        """A pass of ``work`` springs took ``seconds`` on ``threads``."""
+        self.used[threads] = self.used.get(threads, 0) + 1
+        if not self.trial or self.trial[0] != threads:
+            return
+        self.trial.pop(0)
+        rate = work / max(seconds, 1e-9)
+        self.rates[threads] = max(self.rates.get(threads, 0.0), rate)      # the best of its tries
+        if not self.trial:
+            self.best = max(self.rates, key=lambda n: (self.rates[n], -n))
+            self.next_probe = self.clock() + self.PROBE
+
+    @property
+    def usual(self):
+        """The count most passes ran on (the one chosen, before any pass)."""
+        return max(self.used, key=self.used.get) if self.used else self.best
+
+
+class CompiledPass:
+    """The numpy engine's passes on the compiled kernels; ``threads`` given
+    (``--threads``) fixes the count, None lets ``ThreadChoice`` choose."""
+
+    def __init__(self, eng, threads=None):
         self.eng = eng
-        self.threads = set_threads(threads)
+        self.choice = ThreadChoice(threads)
+        self.threads = set_threads(self.choice.best)
         self.plans = [Plan(eng, lat) if lat.movable else None for lat in eng.lattices]
         self.slabs = Slabs(eng, *zip(*self._movable_plans())) if self._movable_plans() else None
         nd = len(eng.half)
@@ -97,6 +149,11 @@ class CompiledPass:
     def _movable_plans(self):
         return [(lat, p) for lat, p in zip(self.eng.lattices, self.plans) if p is not None]
 
+    def _moving_plans(self):
+        """The movable lattices' plans but the coasting ones' (``coasting``: their particles wait)."""
+        on = self.eng.coasting.on
+        return [(lat, p) for lat, p in self._movable_plans() if not on[lat.index]]
+
     # -- the spring pass -------------------------------------------------------------------
     def run(self, summary, aff, tasks):
         """Work ``tasks`` [(lattice, affected flat range)] (``SpringPass.run``),
@@ -108,14 +165,21 @@ class CompiledPass:
         sl = self.slabs
         sl.rng[:] = 0
         sl.flags[:] = False
+        work = 0
         for lat, rng in tasks:
             checked = check.active and (lat.fracture > 0 or lat.dent > 0)
             sl.flags[lat.index] = (bool(eng.all_affected[lat.index]), eng.dm is not None, eng.rest is not None, checked)
             sl.rng[lat.index] = rng
+            work += rng[1] - rng[0]
+        threads = self.choice.now()
+        if threads != self.threads:
+            self.threads = set_threads(threads)
+        start = time.perf_counter()
         with one_at_a_time():
             springs.springs(eng.q, eng.a, eng.alive, dm, rest, aff, self.events, sl.c_lo, sl.c_hi, sl.ptr, sl.lat_of,
                             sl.phase_ptr, sl.shifts, sl.kc, sl.ke, sl.rest0, sl.axial, sl.flags, sl.thresholds, sl.rng,
                             sl.out_e, sl.out_ext, sl.out_dented, springs.WIDTH)
+        self.choice.done(threads, work, time.perf_counter() - start)
         broken = []
         for lat, rng in tasks:
             mine = sl.lat_of == lat.index
@@ -145,14 +209,14 @@ class CompiledPass:
             return
         eng = self.eng
         movable = self._movable()
-        for _, p in self._movable_plans():
+        for _, p in self._moving_plans():
             motion.prepare(eng.a, gravity, movable, p.run_lo, p.run_hi, p.blocks)
 
     def update(self, dt, kick, verlet):
         """The update, and ``prepare`` for the evaluation that follows."""
         eng = self.eng
         movable = self._movable()
-        for _, p in self._movable_plans():
+        for _, p in self._moving_plans():
             motion.update(eng.q, eng.qd, eng.a, p.run_lo, p.run_hi, p.blocks, dt, kick, verlet, eng.gravity, movable)
         self.prepared = True
 
@@ -161,13 +225,22 @@ class CompiledPass:
         movable lattice, (Σ m·v², per-component minima, maxima over the particles)."""
         eng = self.eng
         k_sum, lo, hi = 0.0, np.full(eng.dim, np.inf), np.full(eng.dim, -np.inf)
-        for _, p in self._movable_plans():
+        for _, p in self._moving_plans():
             motion.kick_motion(eng.qd, eng.a, eng.mass_g, p.run_lo, p.run_hi, p.blocks, kick or 0.0,
                                kick is not None, p.out_k, p.out_lo, p.out_hi)
             k_sum += float(p.out_k.sum())
             lo, hi = np.minimum(lo, p.out_lo.min(axis=0, initial=np.inf)), \
                 np.maximum(hi, p.out_hi.max(axis=0, initial=-np.inf))
         return k_sum, lo, hi
+
+    # -- the sleep check's sums ---------------------------------------------------------------
+    def moments(self, nodes):
+        eng = self.eng
+        return motion.moments(eng.q, eng.qd, eng.mass_g, nodes)
+
+    def internal_energy(self, nodes, c, V, W):
+        eng = self.eng
+        return motion.internal_energy(eng.q, eng.qd, eng.mass_g, nodes, c, V, W)
 
     # -- the smoothed bumpers' pair search -----------------------------------------------------
     def candidates(self, nodes, starts, ends, reach, cracked, in_order):
