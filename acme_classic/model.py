@@ -7,9 +7,10 @@ writes it to them (a checkpoint) or reads it back.
 
 ``build_world`` runs chapter 2 for every object (``creation.make_grid`` then
 ``objects.define_object``), inserts the objects in the doubly linked object
-list and fixes the collision tolerance d_t (ch. 3).  It also makes the
-checks that need the objects' grids, as ``FILE:LINE`` errors: objects outside
-the extents, objects that overlap at the start.  ``check_memory`` (called
+list and fixes the collision tolerance d_t (ch. 3).  Before, it makes the
+start checks (``start_problems``: objects outside the extents or with no
+particles, objects that overlap at the start, ...) and raises the first that
+fails as a ``FILE:LINE`` error; the editor lists them all.  ``check_memory`` (called
 before, with the engine's cost per particle) refuses scenes that would not
 fit in memory.
 
@@ -21,6 +22,7 @@ fracture code or a reader that asks (``Engine.sync``).
 
 import math
 import os
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -101,9 +103,7 @@ class World:
         return tuple(l if g < 0 else h for g, l, h in zip(self.gravity, self.lo, self.hi))
 
     def voxel_reach(self):
-        """How far apart two particles are compared in the voxel lists: the smoothed
-        contact's support (``contact all``), or d_t and the next interval's motion."""
-        return contact.SUPPORT * self.d_t if self.contact_all else (1.0 + self.fraction) * self.d_t
+        return voxel_reach(self.contact_all, self.fraction, self.d_t)
 
     @property
     def has_nodes(self):
@@ -121,6 +121,12 @@ class World:
                 define_particles(obj)
             for p in self.voxels.members(obj):
                 self.voxels.insert(p)
+
+
+def voxel_reach(contact_all, fraction, d_t):
+    """How far apart two particles are compared in the voxel lists: the smoothed
+    contact's support (``contact all``), or d_t and the next interval's motion."""
+    return contact.SUPPORT * d_t if contact_all else (1.0 + fraction) * d_t
 
 
 MAX_NEIGHBOURHOOD = 13 ** 3       # voxels a voxel is compared with (13³: six voxels each way in 3D)
@@ -162,42 +168,113 @@ def check_memory(scene, bytes_per_particle, engine_name):
                              f"this machine's {_fmt_bytes(limit / 0.8)} of memory")
 
 
+class Cuts:
+    """The cutter's results for the start checks, each object's made once:
+    ``grid`` the classified grid or the ``creation.ShellLeak`` it raised,
+    ``bounds`` the extents (the editor's ``geometry.GridCache`` answers the same
+    two questions from its cache)."""
+
+    def __init__(self):
+        self.grids = {}
+
+    def grid(self, spec, cutter):
+        key = (id(spec), cutter)
+        if key not in self.grids:
+            try:
+                self.grids[key] = creation.make_grid(spec, cutter)
+            except creation.ShellLeak as exc:
+                self.grids[key] = exc
+        return self.grids[key]
+
+    def bounds(self, spec, cutter):
+        return creation.object_bounds(spec, cutter)
+
+
 def build_world(scene, methods):
-    """Create and define every object of ``scene`` (ch. 2) into a ``World``."""
+    """Create and define every object of ``scene`` (ch. 2) into a ``World``;
+    the first start check that fails (``start_problems``) is the ``SceneError``."""
     world = World(scene, methods)
-    path = scene.path
-    for spec in scene.objects:
-        problem = size_problem(spec, world.methods["cutter"])
-        if problem:
-            raise SceneError(path, spec.line, problem)
-        lo, hi = creation.object_bounds(spec, world.methods["cutter"])
-        for axis in range(scene.dim):
-            if lo[axis] < scene.lo[axis] or hi[axis] > scene.hi[axis]:
-                name = "xyz"[axis]
-                raise SceneError(path, spec.line,
-                                 f"object '{spec.name}' lies outside the extents: {name} from {lo[axis]:g} to {hi[axis]:g}, "
-                                 f"the scene from {scene.lo[axis]:g} to {scene.hi[axis]:g}")
+    cuts = Cuts()
+    for problem in start_problems(scene, world.methods, cuts):
+        raise SceneError(scene.path, problem.line, problem.message)
     first_pid = 0
     for spec in scene.objects:
-        try:
-            grid = creation.make_grid(spec, world.methods["cutter"])
-        except creation.ShellLeak as exc:
-            raise SceneError(path, spec.line, f"object '{spec.name}': {exc}") from None
-        if not (grid.cell != UNDEFINED).any():
-            raise SceneError(path, spec.line, f"object '{spec.name}' has no particles: at cells {spec.cells} "
-                                              f"(l = {grid.spacing:.4g}) no grid node lies inside it; give it more "
-                                              f"cells" + ("" if spec.auto else " or cells auto"))
-        obj = define_object(spec, grid, world.next_oid, first_pid, world.diagonal)
+        obj = define_object(spec, cuts.grid(spec, world.methods["cutter"]), world.next_oid, first_pid, world.diagonal)
         world.next_oid += 1
         first_pid += obj.n_particles
         world.objects.append(obj)
-    _check_overlaps(world)
     world.d_t = max(obj.spacing for obj in world.objects)
-    refused = _voxels_refused(scene, max(world.voxel_reach(), world.d_t))
-    if refused:
-        raise SceneError(path, scene.lines.get("voxels"), refused)
-    _check_start_contacts(world)
     return world
+
+
+@dataclass
+class StartProblem:
+    """A start check that failed: its ``kind`` (``size``, ``outside``, ``leak``,
+    ``empty``, ``overlap``, ``voxels``, ``contact``), the scene line and the
+    message of its ``SceneError``, the objects it names, and where to mark it
+    (``points``: the particle at fault first, or the closest pair; ``box``:
+    an object's extents)."""
+    kind: str
+    line: object
+    message: str
+    objects: list = field(default_factory=list)
+    points: list = field(default_factory=list)
+    box: object = None
+
+
+def start_problems(scene, methods, cuts, grids=True):
+    """Every start check of ``scene`` that fails, in the order ``build_world``
+    makes them: each object's size and place in the extents; then (with
+    ``grids``) each object's grid (a shell that leaks, no particles), objects
+    that overlap (a particle of one inside another's grid), ``voxels`` too
+    fine for the contact reach, and objects whose peripheral particles start
+    closer than d_t.  ``cuts`` gives the grids and bounds (``Cuts``).  Past
+    a failed object the checks go on with the others, so every failure is
+    found (the editor lists them all)."""
+    cutter = complete(methods)["cutter"]
+    cut = []
+    for spec in scene.objects:
+        lo, hi = cuts.bounds(spec, cutter)
+        problem = size_problem(spec, cutter, (lo, hi))
+        if problem:
+            yield StartProblem("size", spec.line, problem, [spec.name])
+            continue
+        cut.append(spec)
+        for axis in range(scene.dim):
+            if lo[axis] < scene.lo[axis] or hi[axis] > scene.hi[axis]:
+                name = "xyz"[axis]
+                yield StartProblem("outside", spec.line,
+                                   f"object '{spec.name}' lies outside the extents: {name} from {lo[axis]:g} to "
+                                   f"{hi[axis]:g}, the scene from {scene.lo[axis]:g} to {scene.hi[axis]:g}",
+                                   [spec.name], box=[[float(v) for v in lo], [float(v) for v in hi]])
+                break
+    if not grids:
+        return
+    specs, made = [], []
+    for spec in cut:
+        grid = cuts.grid(spec, cutter)
+        if isinstance(grid, creation.ShellLeak):
+            yield StartProblem("leak", spec.line, f"object '{spec.name}': {grid}", [spec.name])
+        elif not (grid.cell != UNDEFINED).any():
+            yield StartProblem("empty", spec.line,
+                               f"object '{spec.name}' has no particles: at cells {spec.cells} (l = "
+                               f"{grid.spacing:.4g}) no grid node lies inside it; give it more cells"
+                               + ("" if spec.auto else " or cells auto"), [spec.name])
+        else:
+            specs.append(spec)
+            made.append(grid)
+    if not made:
+        return
+    overlapping = set()
+    for i, j, problem in _overlaps(specs, made):
+        overlapping.add((i, j))
+        yield problem
+    d_t = max(grid.spacing for grid in made)
+    use = Choices.of(complete(methods))
+    refused = _voxels_refused(scene, max(voxel_reach(use.contact_all, scene.fraction, d_t), d_t))
+    if refused:
+        yield StartProblem("voxels", scene.lines.get("voxels"), refused)
+    yield from _start_contacts(specs, made, d_t, overlapping)
 
 
 def _boxes_near(lo, hi, reach):
@@ -213,42 +290,51 @@ def _boxes_near(lo, hi, reach):
     return out
 
 
-def _check_start_contacts(world):
+def _closest(pa, pb, box_lo, box_hi):
+    """The closest pair of points of ``pa`` and ``pb`` among those inside the box
+    ``box_lo``..``box_hi``: (distance, (p, q)), or (inf, None)."""
+    pa = pa[np.all((pa >= box_lo) & (pa <= box_hi), axis=1)]
+    pb = pb[np.all((pb >= box_lo) & (pb <= box_hi), axis=1)]
+    best, pair = math.inf, None
+    for start in range(0, len(pa), 256):
+        diff = pa[start:start + 256, None, :] - pb[None, :, :]
+        if diff.size:
+            dist = np.sqrt((diff * diff).sum(axis=2))
+            k = int(dist.argmin())
+            if float(dist.flat[k]) < best:
+                i, j = divmod(k, dist.shape[1])
+                best, pair = float(dist.flat[k]), (pa[start + i], pb[j])
+    return best, pair
+
+
+def _start_contacts(specs, grids, d_t, skip):
     """Objects whose peripheral particles start closer than d_t would start
-    with compressed bumper springs, energy from nowhere: an overlap too."""
-    objs = list(world.objects)
-    per = [o.grid.nodes(o.grid.cell == PERIPHERAL)[1] for o in objs]
+    with compressed bumper springs, energy from nowhere: an overlap too (the
+    pairs in ``skip`` overlap already)."""
+    per = [g.nodes(g.cell == PERIPHERAL)[1] for g in grids]
     lo = np.array([p.min(axis=0) for p in per])
     hi = np.array([p.max(axis=0) for p in per])
-    for i, j in _boxes_near(lo, hi, world.d_t):
-        a, b = objs[i], objs[j]
-        pa, pb = per[i], per[j]
-        box_lo = np.maximum(lo[i], lo[j]) - world.d_t
-        box_hi = np.minimum(hi[i], hi[j]) + world.d_t
-        pa = pa[np.all((pa >= box_lo) & (pa <= box_hi), axis=1)]
-        pb = pb[np.all((pb >= box_lo) & (pb <= box_hi), axis=1)]
-        best = math.inf
-        for start in range(0, len(pa), 256):
-            diff = pa[start:start + 256, None, :] - pb[None, :, :]
-            if diff.size:
-                best = min(best, float(np.sqrt((diff * diff).sum(axis=2)).min()))
-        if best < world.d_t:
-            later = a if a.spec.line > b.spec.line else b
-            raise SceneError(world.path, later.spec.line,
-                             f"objects '{a.name}' and '{b.name}' overlap at the start: particles "
-                             f"{best:.4g} apart, closer than the collision tolerance d_t = {world.d_t:.4g} "
-                             f"(the largest particle spacing); move them apart")
+    for i, j in _boxes_near(lo, hi, d_t):
+        if (i, j) in skip:
+            continue
+        a, b = specs[i], specs[j]
+        best, pair = _closest(per[i], per[j], np.maximum(lo[i], lo[j]) - d_t, np.minimum(hi[i], hi[j]) + d_t)
+        if best < d_t:
+            later = a if a.line > b.line else b
+            yield StartProblem("contact", later.line,
+                               f"objects '{a.name}' and '{b.name}' overlap at the start: particles "
+                               f"{best:.4g} apart, closer than the collision tolerance d_t = {d_t:.4g} "
+                               f"(the largest particle spacing); move them apart", [a.name, b.name], list(pair))
 
 
-def _check_overlaps(world):
-    """Objects that overlap at the start: a particle of one inside another's grid."""
-    objs = list(world.objects)
-    pos = [o.grid.nodes(o.grid.cell != UNDEFINED)[1] for o in objs]
+def _overlaps(specs, grids):
+    """Objects that overlap at the start, a particle of one inside another's
+    grid: (i, j, StartProblem) for each such pair, i < j."""
+    pos = [g.nodes(g.cell != UNDEFINED)[1] for g in grids]
     lo = np.array([p.min(axis=0) for p in pos])
     hi = np.array([p.max(axis=0) for p in pos])
-    for i, j in _boxes_near(lo, hi, max(o.spacing for o in objs)):     # a node rounds to one within l/2
-        a, grid_b = objs[i], objs[j].grid
-        b = objs[j]
+    for i, j in _boxes_near(lo, hi, max(g.spacing for g in grids)):     # a node rounds to one within l/2
+        a, b, grid_b = specs[i], specs[j], grids[j]
         counts = np.array(grid_b.cell.shape)
         idx = np.rint((pos[i] - np.array(grid_b.origin)) / grid_b.spacing).astype(np.int64)
         inside = np.all((idx >= 0) & (idx < counts), axis=1)
@@ -257,6 +343,7 @@ def _check_overlaps(world):
         if hit.any():
             first = pos[i][int(hit.argmax())]
             where = ", ".join(f"{x:g}" for x in first)
-            raise SceneError(world.path, b.spec.line,
-                             f"objects '{a.name}' and '{b.name}' overlap at the start "
-                             f"(a particle of '{a.name}' at ({where}) lies inside '{b.name}')")
+            yield i, j, StartProblem("overlap", b.line,
+                                     f"objects '{a.name}' and '{b.name}' overlap at the start "
+                                     f"(a particle of '{a.name}' at ({where}) lies inside '{b.name}')",
+                                     [a.name, b.name], [first] + list(pos[i][hit][1::max(1, int(hit.sum()) // 40)]))

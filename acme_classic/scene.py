@@ -416,10 +416,11 @@ def _validate(rd, scene):
 RELATIVE_SIZE = 1e-7
 
 
-def size_problem(obj, cutter):
+def size_problem(obj, cutter, bounds=None):
     """Why ``obj`` cannot be cut into cells where it stands under ``cutter`` (too
-    small for its coordinates, or an outline that is not finite), or None."""
-    lo, hi = object_bounds(obj, cutter)
+    small for its coordinates, or an outline that is not finite), or None;
+    ``bounds``, its extents under ``cutter`` if they are at hand."""
+    lo, hi = bounds or object_bounds(obj, cutter)
     extent = max(h - l for l, h in zip(lo, hi))
     scale = max(max(abs(x) for x in lo), max(abs(x) for x in hi))
     if not (math.isfinite(extent) and math.isfinite(scale)):
