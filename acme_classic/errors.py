@@ -1,11 +1,11 @@
 """Errors the user sees: one line each, never a traceback.
 
-``SceneError`` is bad input (SPEC §1 "Bad input"): it carries the file and the
+``SceneError`` is bad input (docs/FORMATS.md, 'Bad input'): it carries the file and the
 line so the message reads ``scene.dat:14: restitution must be in (0, 1], got 1.7``
 and the command exits with status 2 before anything is written.
 
 ``UnstableError`` is a simulation that went non-finite or whose energy ran away
-(SPEC §1 "unstable"): exit status 3, the step, and the option that would help.
+(docs/FORMATS.md, 'What the commands write'): exit status 3, the step, and the option that would help.
 """
 
 

@@ -17,8 +17,9 @@ for separation (the chain algorithm of Figure 6) and redefining an object.
   What a break lets touch that did not before (the pair itself, an exposed
   particle, the pieces of a redefinition, a whole body under ``contact
   all``) is recorded as an event for the contacts, which give those
-  bumpers a rest length or offset that stores nothing at first (SPEC §1,
-  "energy never comes from nowhere"; ``contact``).
+  bumpers a rest length or offset that stores nothing at first (energy never
+  from nowhere: docs/methods.md, 'What `--classic` restores, and what it does not';
+  ``contact``).
 * **Testing for separation** (Figure 6).  A queue is seeded with one
   peripheral particle; a pointer walks the queue and appends each current
   particle's neighbours that were never queued; a running count of the
@@ -120,7 +121,10 @@ class SpringCheck:
         for p in exposed:
             self.freed.setdefault(p.id, (p.obj.id, False))
             expose(self.world, p)
-        obj = a.obj
+        self.flag(a.obj)
+
+    def flag(self, obj):
+        """``obj`` lost a spring: it is tested for separation (once)."""
         if obj.id not in self._pending_ids:
             self._pending_ids.add(obj.id)
             self.pending.append(obj)
@@ -241,18 +245,11 @@ def redefine(world, obj, pieces, freed=None, state=None, when=(0, 0.0)):
     root = obj.spec.name
     made = []
     for number, particles in enumerate(pieces, start=1):
-        piece = SimObject.__new__(SimObject)
-        piece.__dict__.update(obj.__dict__)
         if state is not None:
             state.piece_count[root] = number = state.piece_count.get(root, 0) + 1
             state.pieces.append((f"{root}.{number}", obj.name, when[0], when[1], len(particles)))
-        piece.name = f"{root}.{number}"
-        piece.id = world.next_oid
+        piece = SimObject.piece(obj, f"{root}.{number}", world.next_oid, pmass * len(particles), 0.0)
         world.next_oid += 1
-        piece.prev = piece.next = piece.head = piece.tail = None
-        piece.peripheral_head = piece.peripheral_tail = None
-        piece.n_particles = piece.n_peripheral = 0
-        piece.mass = pmass * len(particles)
         for p in particles:
             p.prev = p.next = p.next_peripheral = None
             p.obj = piece

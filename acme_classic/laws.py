@@ -12,7 +12,7 @@ Tension laws
 * ``damping thesis`` (5.9): T = k·δ with k = k_comp while δ < 0 and
   k = k_extn = k_comp/e² while δ > 0.  Conservative: a piecewise quadratic
   potential ½·k·δ², so it takes no energy out whatever e is.
-* ``damping hysteretic`` (SPEC §1, Walton & Braun): while |δ| grows from 0
+* ``damping hysteretic`` (docs/methods.md, 'Damping'; Walton & Braun): while |δ| grows from 0
   the spring loads, T = k_comp·δ; from a turning point δ_m it unloads along
   T = k_comp·δ_m + k_extn·(δ − δ_m) until T = 0 at δ_0 = δ_m(1 − e²);
   between δ_0 and 0 it is slack; past 0 it loads afresh.  Reloading before

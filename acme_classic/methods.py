@@ -1,4 +1,4 @@
-"""The methods (SPEC §1 "Methods"): where the thesis's own choices fail, the
+"""The methods (docs/methods.md, 'The nine methods'): where the thesis's own choices fail, the
 standard fix is the default, and ``classic yes`` (``acme-sim --classic``)
 restores every 1991 choice at once; each can also be set on its own.
 

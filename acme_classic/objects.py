@@ -87,7 +87,8 @@ class Spring:
     """A spring between particles ``a`` and ``b`` (a before b in the list).
 
     ``rest`` is the current equilibrium length l_i (dents change it), ``rest0``
-    the length at creation (fractures are measured from it, SPEC §5),
+    the length at creation (fractures are measured from it:
+    docs/FORMATS.md, 'Object blocks'),
     ``dm`` the hysteretic turning point δ_m (0: none).
     """
 
@@ -156,6 +157,19 @@ class SimObject:
         self.head = self.tail = None             # particle list
         self.peripheral_head = None              # peripheral list
         self.peripheral_tail = None
+
+    @classmethod
+    def piece(cls, original, name, oid, mass, k_sum_max):
+        """A new object of ``original``'s lattice, material and colour (a
+        piece of it after a fracture, or an object a checkpoint records),
+        with empty particle lists: the caller gives it its particles."""
+        obj = cls.__new__(cls)
+        obj.__dict__.update(original.__dict__)
+        obj.name, obj.id, obj.mass, obj.k_sum_max = name, oid, mass, k_sum_max
+        obj.prev = obj.next = obj.head = obj.tail = None
+        obj.peripheral_head = obj.peripheral_tail = None
+        obj.n_particles = obj.n_peripheral = 0
+        return obj
 
     @property
     def particle_mass(self):

@@ -1,4 +1,4 @@
-"""The scene file (SPEC §1): plain text in, a validated ``Scene`` out.
+"""The scene file (docs/FORMATS.md, 'Scene file'): plain text in, a validated ``Scene`` out.
 
 The thesis read "all user input ... entirely from a data file before anything
 else is done" (ch. 7).  This module is that data file's grammar:
@@ -127,7 +127,7 @@ class ObjectSpec:
 
 @dataclass
 class Scene:
-    """A validated scene: global directives and object blocks (SPEC §1)."""
+    """A validated scene: global directives and object blocks (docs/FORMATS.md, 'Scene file')."""
 
     path: str
     dim: int = None

@@ -33,8 +33,8 @@ died down moves as one rigid body until something touches it:
   object moves, of its own rigid kinetic energy ½MV² + ½ω·L.
 * **As it falls asleep** its velocities become the rigid field V + ω × r
   (momentum and angular momentum unchanged to rounding; the K_int dropped,
-  below both bounds, is added to ``RunState.sleep_dropped``, SPEC §3
-  ``dropped``), its particles unaffected and its springs unworked; its shape
+  below both bounds, is added to ``RunState.sleep_dropped``, ``dropped`` in
+  docs/FORMATS.md, 'stats.csv'), its particles unaffected and its springs unworked; its shape
   at that instant is kept, so a spinning object keeps its centrifugal
   stretch.  The elastic energy frozen in that shape (``Engine.
   object_spring_energy``) is counted in ``potential`` while it sleeps, so

@@ -279,7 +279,8 @@ def test_the_thesis_contact_lets_brittle_pieces_pass_through_each_other(contact_
 def test_a_crack_opened_under_compression_stores_no_energy(engine):
     """A beam squeezed to 90% of its length and cut through its middle: the
     cut's two faces are closer than a spacing, inside each other's smoothed
-    surfaces and cores, yet the contact that appears stores nothing (SPEC §1)."""
+    surfaces and cores, yet the contact that appears stores nothing (energy never
+    from nowhere: docs/methods.md, 'What `--classic` restores, and what it does not')."""
     text = scene_text([{"name": "beam", "type": "polygon", "mass": 1, "youngs": 200, "restitution": 1, "cells": 20,
                         "fracture": 0.5, "vertex": ["10 18", "30 18", "30 22", "10 22"]}])
     world = build_world(parse(text), {})

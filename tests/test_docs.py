@@ -1,6 +1,6 @@
 """The user's pages against the code: every flag of every command on the
 reference page and nothing there that no command has, no history outside
-CHANGELOG.md, links that resolve, and each picture with the command that made it."""
+CHANGELOG.md, links (and their anchors) that resolve, and each picture with the command that made it."""
 
 import glob
 import os
@@ -59,6 +59,19 @@ def test_no_history_outside_the_changelog(path):
     assert not hits, f"{os.path.relpath(path, ROOT)} tells history (it belongs in CHANGELOG.md): {hits}"
 
 
+def anchors(page):
+    """The anchors of a page's headings, as GitHub makes them: lower case, punctuation
+    but ``-`` and ``_`` dropped, spaces to ``-``."""
+    return {re.sub(r"[^\w\- ]", "", line.lstrip("#").strip().lower()).replace(" ", "-")
+            for line in _text(page).splitlines() if line.startswith("#")}
+
+
+def test_anchors_are_githubs():
+    assert {"axes-up-and-units", "what---classic-restores-and-what-it-does-not", "--precision-single"} <= (
+        anchors(os.path.join(ROOT, "docs", "FORMATS.md")) | anchors(os.path.join(ROOT, "docs", "methods.md"))
+        | anchors(os.path.join(ROOT, "docs", "performance.md")))
+
+
 @pytest.mark.parametrize("path", PAGES, ids=[os.path.relpath(p, ROOT) for p in PAGES])
 def test_links_resolve_and_pictures_name_their_command(path):
     text = _text(path)
@@ -68,6 +81,10 @@ def test_links_resolve_and_pictures_name_their_command(path):
         if re.match(r"[a-z]+:", target):
             continue
         assert os.path.exists(os.path.join(here, target)), f"{os.path.relpath(path, ROOT)} links {target}: missing"
+    for target, anchor in re.findall(r"\]\(([^)#\s]*)#([^)\s]+)\)", text):
+        page = os.path.join(here, target) if target else path
+        if page.endswith(".md") and not re.match(r"[a-z]+:", target):
+            assert anchor in anchors(page), f"{os.path.relpath(path, ROOT)} links {target}#{anchor}: no such section"
     for i, line in enumerate(lines):
         if line.lstrip().startswith("!["):
             near = "\n".join(lines[i:i + 4])

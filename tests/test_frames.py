@@ -1,4 +1,5 @@
-"""frames.py and acme-sim end to end (SPEC §2-4): files, headers, stats,
+"""frames.py and acme-sim end to end (docs/FORMATS.md, 'Frame files', 'stats.csv' and
+'Commands'): files, headers, stats,
 overwrite protection, exit codes."""
 
 import os

@@ -1,4 +1,4 @@
-"""Where the 1991 methods fail (SPEC §1 "Methods"), each failure shown
+"""Where the 1991 methods fail (docs/methods.md, 'The nine methods'), each failure shown
 happening, each fix shown working, and accuracy against analytic results."""
 
 import math

@@ -91,7 +91,7 @@ class TestCollision:
 
 
 class TestBumperSpring:
-    """A particle pair on one bumper spring (SPEC §1 "hysteretic")."""
+    """A particle pair on one bumper spring (docs/methods.md, 'Damping')."""
 
     @pytest.mark.parametrize("e", [0.3, 0.5, 0.8, 0.95])
     def test_hysteretic_restitution_is_e(self, engine, e):

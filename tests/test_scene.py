@@ -1,4 +1,4 @@
-"""scene.py: the grammar of SPEC §1 and its FILE:LINE errors, through acme-sim."""
+"""scene.py: the grammar of docs/FORMATS.md, 'Scene file', and its FILE:LINE errors, through acme-sim."""
 
 
 import pytest

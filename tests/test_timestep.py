@@ -57,7 +57,7 @@ def test_velocity_spread_bounds_relative_speeds():
 
 
 def test_first_t_and_doubling():
-    """SPEC: t starts at the frame period (or 1), then twice the previous t."""
+    """t starts at the frame period (or 1), then twice the previous t."""
     text = scene_text([circle("a", (10, 20), 3, (1, 0), cells=6), circle("b", (30, 20), 3, (-1, 0), cells=6)],
                       frame_time=0.1)
     sim = Simulation(parse(text), classic=True)

@@ -31,7 +31,7 @@ def test_command_prints_what_the_page_shows(command, expected):
     assert walkthrough.run(command) == expected
 
 
-# Every 1991 failure of SPEC's methods table, on a tiny scene, failing: the flag
+# Every 1991 failure of docs/methods.md, 'The nine methods', on a tiny scene, failing: the flag
 # that selects the 1991 method and what the console block around it prints.
 FAILURES = {
     "integrator": ("--integrator thesis", "the thesis's integrator gains energy every step"),

@@ -1,5 +1,5 @@
 """Object blocks and scenes the editor writes for the user to start from
-(SPEC §1's grammar, one block per object type).
+(docs/FORMATS.md, 'Object blocks': one block per object type).
 
 ``object_block(kind, name, ...)`` returns the text of an ``object NAME ...
 end`` block placed at a point: a circle or sphere of radius ``size``, a

@@ -6,7 +6,7 @@ time, keeping what it is doing in its own form plus a ``state.RunState``:
     engine = LinkedEngine(world)           # evaluates the forces at t = 0
     dt = engine.advance(t_start, t_left)   # one interval (ch. 4 timestep inside)
     engine.state.time, engine.state.step   # the run's counters
-    m = engine.measure()                   # energies, momentum, counts (SPEC §3)
+    m = engine.measure()                   # energies, momentum, counts (stats.csv)
     engine.frame_objects()                 # (name, colour, positions) per object
     engine.sync()                          # particle nodes hold the current state
 
@@ -28,7 +28,7 @@ from ..state import RunState
 
 @dataclass
 class Measure:
-    """Scene-wide quantities at the current time (SPEC §3 columns)."""
+    """Scene-wide quantities at the current time (the columns of docs/FORMATS.md, 'stats.csv')."""
 
     kinetic: float
     potential: float          # elastic: springs and bumper springs
@@ -140,7 +140,7 @@ class Engine:
             self.sleeper.wake_touched()
 
     def sleeping_particles(self):
-        """Particles of sleeping objects now (SPEC §3 ``sleeping``)."""
+        """Particles of sleeping objects now (``sleeping`` in docs/FORMATS.md, 'stats.csv')."""
         return self.sleeper.sleeping_particles() if self.sleeper else 0
 
     def frozen_energy(self):
@@ -149,7 +149,7 @@ class Engine:
         return self.sleeper.frozen_energy() if self.sleeper else 0.0
 
     def potential(self):
-        """Elastic energy of every spring and bumper (SPEC §3 ``potential``)."""
+        """Elastic energy of every spring and bumper (``potential`` in docs/FORMATS.md, 'stats.csv')."""
         return self.summary.energy + self.frozen_energy()
 
     def scene_energy(self):
@@ -223,7 +223,8 @@ class Engine:
 
     def energy(self):
         """Total energy now (kinetic + elastic + gravitational): the
-        instability check's measure (SPEC §1)."""
+        instability check's measure (docs/FORMATS.md, 'What the commands write':
+        exit status 3)."""
         return self.kinetic + self.potential() + self._gravitational()
 
     def measure(self):
