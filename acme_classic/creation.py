@@ -90,7 +90,6 @@ class Grid:
     origin: tuple
     spacing: float
     cell: np.ndarray
-    shell_of_shape: list = None     # per shape: boolean shell mask
     seeds: list = None              # per shape: seed indices used
 
     @property
@@ -108,7 +107,6 @@ class Grid:
         return idx, pos
 
 
-CUTTERS = ("thesis", "exact")
 ON_BOUNDARY = 1e-7      # a node this close to the boundary (per spacing) is on it: inside
 
 
@@ -350,7 +348,7 @@ def _exact_grid(obj, module, counts, origin, spacing):
     seeds = region_seeds(inside & ~shell)
     cell = np.where(inside, INTERIOR, UNDEFINED).astype(np.int8)
     cell[shell] = PERIPHERAL
-    return Grid(origin=origin, spacing=spacing, cell=cell, shell_of_shape=[shell], seeds=[seeds])
+    return Grid(origin=origin, spacing=spacing, cell=cell, seeds=[seeds])
 
 
 def make_grid(obj, cutter="exact"):
@@ -361,7 +359,7 @@ def make_grid(obj, cutter="exact"):
         return _exact_grid(obj, module, counts, origin, spacing)
     any_shell = np.zeros(counts, dtype=bool)
     parity = np.zeros(counts, dtype=np.int32)
-    shells, all_seeds = [], []
+    all_seeds = []
     for shape in obj.shapes:
         shape.grid_spacing = spacing            # spline shapes sample points at this spacing
         band = getattr(module, "band_shell", lambda *a: None)(shape, counts, origin, spacing)
@@ -375,7 +373,6 @@ def make_grid(obj, cutter="exact"):
             interior, seeds = fill_shape(module, shape, shell, origin, spacing)
         any_shell |= shell
         parity += interior
-        shells.append(shell)
         all_seeds.append(seeds)
     filled = any_shell | (parity % 2 == 1)
     cell = np.where(filled, INTERIOR, UNDEFINED).astype(np.int8)
@@ -390,7 +387,7 @@ def make_grid(obj, cutter="exact"):
             shifted = np.roll(padded, step, axis=axis)[tuple(slice(1, -1) for _ in counts)]
             exposed |= filled & ~shifted
     cell[exposed] = PERIPHERAL
-    return Grid(origin=origin, spacing=spacing, cell=cell, shell_of_shape=shells, seeds=all_seeds)
+    return Grid(origin=origin, spacing=spacing, cell=cell, seeds=all_seeds)
 
 
 def estimate_particles(obj, cutter="exact"):

@@ -175,10 +175,6 @@ def breaks(d, rest0, fracture):
     return abs(d - rest0) > fracture * rest0
 
 
-def breaks_array(d, rest0, fracture):
-    return np.abs(d - rest0) > fracture * rest0
-
-
 FLOW_LIMIT = 0.5     # ``dents plastic``: a rest length stays within (1 ± FLOW_LIMIT)·l0
 
 

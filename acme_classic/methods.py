@@ -68,7 +68,8 @@ def describe(chosen):
 @dataclass(frozen=True)
 class Choices:
     """The methods in force as the questions the code asks of them, answered
-    once (``model.World.use``): each is True for the fix, False for 1991."""
+    once (``model.World.use``): each is True for the fix, False for 1991.  The
+    cutter is passed on by name (``World.methods["cutter"]``)."""
 
     verlet: bool               # integrator verlet (else (5.5)-(5.6))
     hysteretic: bool           # damping hysteretic (else (5.9))
@@ -77,7 +78,6 @@ class Choices:
     contact_all: bool          # contact all (else (5.3) between peripheral particles)
     plastic: bool              # dents plastic (else l becomes d)
     full_separation: bool      # separation full (else Figure 6's peripheral walk)
-    exact_cutter: bool         # cutter exact (else ch. 2's rounding to the nearest node)
     sleep: bool                # sleep on
 
     @classmethod
@@ -85,5 +85,4 @@ class Choices:
         return cls(verlet=chosen["integrator"] == "verlet", hysteretic=chosen["damping"] == "hysteretic",
                    stable=chosen["timestep"] == "stable", diagonal=chosen["springs"] == "diagonal",
                    contact_all=chosen["contact"] == "all", plastic=chosen["dents"] == "plastic",
-                   full_separation=chosen["separation"] == "full", exact_cutter=chosen["cutter"] == "exact",
-                   sleep=chosen["sleep"] == "on")
+                   full_separation=chosen["separation"] == "full", sleep=chosen["sleep"] == "on")

@@ -99,7 +99,8 @@ def test_thresholds_and_series_arrays_equal_the_scalar_ones():
     d[:4] = rest0[:4] * np.array([1.1, 0.9, 1.1000000001, 1.0])      # on and just past the threshold
     rest = rest0 * rng.uniform(0.9, 1.1, 3000)
     for fraction in (0.1, 0.05):
-        br = laws.breaks_array(d, rest0, fraction)
+        br = laws.breaks(d, rest0, fraction)           # one function for both engines: arrays and numbers
+        assert br.dtype == bool and br.shape == d.shape and br[2] and not br[3]
         for i in range(len(d)):
             assert br[i] == laws.breaks(float(d[i]), float(rest0[i]), fraction)
         for plastic in (False, True):

@@ -191,23 +191,6 @@ class SceneText:
         if i is not None:
             del self.lines[i]
 
-    def set_shape_lines(self, name, key, rows, shape=0):
-        """Set the ``key`` lines of a shape (``vertex`` …) to ``rows`` (lists of
-        words): the first lines keep their places and comments, extra ones
-        go, more are written after the last one (or before the shape's end)."""
-        key = _key(key)
-        b = self.block(name)
-        rng = self._shape_ranges(b)[shape]
-        found = [i for i in rng if (w := _split(self.lines[i])[0]) and _key(w[0]) == key]
-        indent = self._indent(b)
-        for i, row in zip(found, rows):
-            self._replace(i, key, [str(w) for w in row], indent)
-        for i in reversed(found[len(rows):]):
-            del self.lines[i]
-        at = found[len(rows) - 1] + 1 if found and len(rows) <= len(found) else (found[-1] + 1 if found else rng.stop)
-        for k, row in enumerate(rows[len(found):]):
-            self.lines.insert(at + k, indent + " ".join([key, *map(str, row)]))
-
     def _indent(self, block):
         for i in range(block.start + 1, block.end):
             line = self.lines[i]

@@ -137,11 +137,6 @@ def bounds(shape):
     return (min(xs), min(ys)), (max(xs), max(ys))
 
 
-def _edges(shape):
-    verts = shape.vertices
-    return zip(verts, verts[1:] + verts[:1])
-
-
 def _edge_arrays(shape):
     """The edges as two (n, 2) arrays of their ends, made once per vertex list."""
     cached = getattr(shape, "_edge_arrays", None)

@@ -13,7 +13,8 @@ direction, in a fixed way: how the work is split depends on the scene only
 to the bit with one thread or two, and does not depend on thread timing.
 
 Each force law comes from ``laws`` (``hysteretic_law``, ``thesis_law``,
-``breaks_array``, ``dents_array``), the array twins of the linked engine's.
+``breaks``, which takes arrays too, ``dents_array``), the array twins of the linked
+engine's.
 
 ``precision single`` (``acme-sim --precision single``; not the default):
 the end-to-end vectors are taken in float64 from the float64 positions and
@@ -303,7 +304,7 @@ class SpringPass:
         if act is None:
             act = np.ones(len(dist), dtype=bool)
         if lat.fracture > 0:
-            br = act & laws.breaks_array(dist, block.rest0, lat.fracture)
+            br = act & laws.breaks(dist, block.rest0, lat.fracture)
             if br.any():
                 broken = np.flatnonzero(br)
                 act = act & ~br                       # (``act`` may be a view of ``alive``)
