@@ -25,7 +25,7 @@ import zipfile
 
 import numpy as np
 
-from . import __version__
+from .version import __version__
 from .frames import CHECKPOINT_NAME
 from .outputs import atomic
 from .objects import SimObject

@@ -15,7 +15,7 @@ Three rules, so that nothing a user has is lost:
 * **A run's own files are the run's.**  An ACME run folder (``is_run``) is a
   folder holding ``checkpoint.npz`` or a frame file whose first line is the
   frame header: one of its frame files (any ``frameNNNN.txt``),
-  ``stats.csv``, ``pieces.csv``, ``checkpoint.npz`` or their temporaries is
+  ``stats.csv``, ``pieces.csv``, ``checkpoint.npz``, ``run.json`` or their temporaries is
   never the output of another command (``check_output``), however the path
   is spelt (relative, absolute, through ``..`` or a symlink).
 * **A run writes into an empty folder or over its own run.**
@@ -31,7 +31,8 @@ Three rules, so that nothing a user has is lost:
   a run file ACME did not write (going on would write through it).
 
 Glossary: *run file*, a file a run writes (frames, ``stats.csv``,
-``pieces.csv``, ``checkpoint.npz``); *ACME file*, a run file or what
+``pieces.csv``, ``checkpoint.npz``, ``run.json``: what the run was made
+with, ``runinfo``); *ACME file*, a run file or what
 acme-animate writes beside the frames (``animation.gif``,
 ``frameNNNN.png``); *temporary*, ``.NAME.tmp`` of any of them.
 """
@@ -47,12 +48,14 @@ PNG_RE = re.compile(r"^frame\d{4,}\.png$")
 STATS_NAME = "stats.csv"
 PIECES_NAME = "pieces.csv"
 CHECKPOINT_NAME = "checkpoint.npz"    # the run's state at its last frame (``checkpoint``)
+RUN_NAME = "run.json"                 # what the run was made with and where (``runinfo``)
+RUN_MAGIC = '{\n "acme_run": '         # how run.json starts (``runinfo.write``)
 GIF_NAME = "animation.gif"
 
 # What each kind of ACME file starts with (a CSV: its header's first columns).
 SIGNATURES = {"frame": FRAME_MAGIC.encode(), "stats": b"frame,step,time,", "pieces": b"piece,parent,",
-              "checkpoint": b"PK\x03\x04", "gif": b"GIF8", "png": b"\x89PNG\r\n\x1a\n"}
-RUN_KINDS = ("frame", "stats", "pieces", "checkpoint")
+              "checkpoint": b"PK\x03\x04", "gif": b"GIF8", "png": b"\x89PNG\r\n\x1a\n", "run": RUN_MAGIC.encode()}
+RUN_KINDS = ("frame", "stats", "pieces", "checkpoint", "run")
 
 
 class OutputError(Exception):
@@ -68,7 +71,8 @@ def kind_of(name):
         return "frame"
     if PNG_RE.match(name):
         return "png"
-    known = {STATS_NAME: "stats", PIECES_NAME: "pieces", CHECKPOINT_NAME: "checkpoint", GIF_NAME: "gif"}
+    known = {STATS_NAME: "stats", PIECES_NAME: "pieces", CHECKPOINT_NAME: "checkpoint", GIF_NAME: "gif",
+             RUN_NAME: "run"}
     if name in known:
         return known[name]
     if name.startswith(".") and name.endswith(".tmp") and kind_of(name[1:-4]) not in (None, "temporary"):
@@ -198,7 +202,8 @@ def check_output(path, inputs=()):
         if folder in ins or is_run(folder):
             via = f" ({path} leads there)" if os.path.abspath(path) != real else ""
             raise OutputError(f"refusing to write {real}{via}: it is one of the run's own files in {folder} "
-                              f"(frames, stats.csv, pieces.csv, checkpoint.npz): choose another output name")
+                              f"(frames, stats.csv, pieces.csv, checkpoint.npz, run.json): choose another output "
+                              f"name")
     return real
 
 

@@ -257,3 +257,39 @@ def test_resume_never_writes_through_a_file_it_did_not_make(fresh, capsys, monke
     (out / "frame0002.txt").unlink()
     assert sim_main([str(fresh / "scene.dat"), "-o", str(out), "--quiet", "--resume"]) == 0
     assert contents(out)["frame0002.txt"] == contents(fresh / "run")["frame0002.txt"]
+
+
+# -- run.json ----------------------------------------------------------------------------
+
+def test_run_json_says_what_made_the_run_and_is_the_runs_own_file(fresh, capsys):
+    """acme-sim writes run.json (the version, the settings and methods, the
+    grids, the date, the machine); no tool writes over it, --force replaces
+    it, a stray one is not ACME's, and a resumed run adds a line to it."""
+    import json
+    from acme_classic import __version__, runinfo
+    run = fresh / "run"
+    info = json.loads((run / "run.json").read_text())
+    assert info["acme_run"] == 1 and info["acme_classic"] == __version__
+    assert info["settings"]["methods"]["contact"] == "all" and info["settings"]["frames"] == 3
+    assert info["objects"]["left"] == {"cells": 6, "spacing": pytest.approx(8 / 6), "auto": False}
+    assert info["machine"]["cores"] == os.cpu_count() and "numba" in info["machine"]
+    assert info["started"].endswith("+00:00") and info["scene"].endswith("scene.dat")
+    assert outputs.kind_of("run.json") == "run" and outputs.written_by_acme(str(run / "run.json"))
+    for tool in (["-o", str(run / "run.json")], ["-o", str(run / "run.json"), "--format", "vtk"]):
+        assert export_main([str(run), "--quiet", *tool]) == 2
+        assert "run's own" in one_line(capsys)
+    assert runinfo.read(str(run)) == info
+    assert sim_main([str(fresh / "scene.dat"), "-o", str(run), "--quiet", "--resume"]) == 0
+    resumed = runinfo.read(str(run))
+    assert resumed["started"] == info["started"] and [r["frame"] for r in resumed["resumed"]] == [2]
+    (run / "run.json").write_text('{"mine": 1}\n')                   # a run's name, not ACME's content
+    assert sim_main([str(fresh / "scene.dat"), "-o", str(run), "--quiet", "--force"]) == 2
+    assert "run.json" in one_line(capsys) and (run / "run.json").read_text() == '{"mine": 1}\n'
+    (run / "run.json").unlink()
+    assert sim_main([str(fresh / "scene.dat"), "-o", str(run), "--quiet", "--force"]) == 0
+    assert runinfo.read(str(run))["acme_classic"] == __version__
+    alone = fresh / "alone"
+    alone.mkdir()
+    (alone / "run.json").write_text('{"mine": 1}\n')
+    assert sim_main([str(fresh / "scene.dat"), "-o", str(alone), "--quiet", "--force"]) == 2
+    assert "not an ACME run" in one_line(capsys) and os.listdir(alone) == ["run.json"]

@@ -11,6 +11,7 @@ import re
 
 from ..errors import suggest
 from ..methods import METHODS
+from ..version import __version__
 
 DEFAULT_ENGINE = "numpy"
 
@@ -29,7 +30,13 @@ that method.  Scene, frame and stats formats, every flag: docs/FORMATS.md.
 
 class Parser(argparse.ArgumentParser):
     """argparse with errors as one line in the user's words, no usage dump,
-    and the nearest known option or choice suggested for a misspelt one."""
+    and the nearest known option or choice suggested for a misspelt one;
+    every command's ``--version`` (``PROG VERSION`` on stdout, exit 0)."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.add_argument("--version", action="version", version=f"%(prog)s {__version__}",
+                          help="print the version of acme_classic and exit")
 
     def error(self, message):
         self.exit(2, f"{self.prog}: {self.reword(message)}\n")

@@ -12,7 +12,7 @@ runs it too (acme-edit's runs do).
 import signal
 import sys
 
-from .. import methods, outputs
+from .. import methods, outputs, runinfo
 from ..checkpoint import CheckpointError
 from ..errors import OptionError, SceneError, UnstableError
 from ..methods import METHODS
@@ -152,7 +152,7 @@ def _run(sim, args):
         _err(_threads_said(sim))
     try:
         with _stop_on_signals(sim):
-            stored = sim.run(folder, progress if bar else None, force=args.force)
+            stored = sim.run(folder, runinfo.recorder(folder, progress if bar else None), force=args.force)
     except Stopped as exc:
         if bar:
             bar.interrupt()
