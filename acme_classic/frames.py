@@ -32,6 +32,14 @@ after a ``#``, and the first line announces them:
 A reader of the plain format that drops what follows a ``#`` (as scene files do), or
 reads the first 2 or 3 numbers of a line, reads the positions unchanged.
 
+Full frames also end each line with the particle's id (``... class id``,
+announced as ``# vx vy vz class id``): an integer every particle gets at
+creation, 0 to N − 1 in frame 0's order, that follows it through fracture,
+pieces and redefinition (``state.State`` is indexed by it).  Full frames
+written before the id column (``... class``) still read, their ids None;
+``frame_ids`` gives a frame's ids either way, from frame 0's order where
+the frame does not carry them.
+
 ``read_frame`` parses a frame back (for the animator and the tests) and
 raises ``FrameError`` naming the file and line of anything malformed (a
 count below 0, extents not finite or empty, a colour beyond 0..255, a number
@@ -107,14 +115,15 @@ def format_block(positions, extra=None, formatter=None):
 
 
 def write_frame(path, number, step, time, lo, hi, objects, full=False, formatter=None):
-    """``objects``: iterable of (name, (r, g, b), positions[, velocities, classes]);
-    ``formatter``: ``format_block``'s."""
+    """``objects``: iterable of (name, (r, g, b), positions[, velocities,
+    classes[, ids]]); ``full``: the velocities, classes and (where every
+    object gives them) ids after a ``#``; ``formatter``: ``format_block``'s."""
     objects = list(objects)
     dim = len(lo)
     magic = MAGIC
+    with_ids = full and all(len(o) > 5 for o in objects)
     if full:
-        axes = "xyz"[:dim]
-        magic += " # columns " + " ".join(axes) + " # " + " ".join("v" + a for a in axes) + " class"
+        magic += " # " + " ".join(full_columns(dim, with_ids))
     with atomic(path) as handle:
         handle.write(f"{magic}\nframe {number}\nstep {step}\ntime {time:.12g}\n"
                      + "extents " + " ".join(f"{x:.12g}" for x in (*lo, *hi)) + "\n"
@@ -125,11 +134,20 @@ def write_frame(path, number, step, time, lo, hi, objects, full=False, formatter
             extra = None
             if full:
                 extra = np.concatenate([np.asarray(more[0], float).reshape(count, dim),
-                                        np.asarray(more[1], float).reshape(count, 1)], axis=1)
+                                        np.asarray(more[1], float).reshape(count, 1)]
+                                       + ([np.asarray(more[2], float).reshape(count, 1)] if with_ids else []), axis=1)
             step_ = BLOCK if formatter is None else 16 * BLOCK
             for start in range(0, count, step_):       # a block at a time: big frames stay small in memory
                 handle.write(format_block(positions[start:start + step_],
                                           None if extra is None else extra[start:start + step_], formatter))
+
+
+def full_columns(dim, ids=True):
+    """What the first line of a full frame announces after its first ``#``:
+    ``columns x y z # vx vy vz class id`` (without ``id``: a full frame
+    written before the id column)."""
+    axes = "xyz"[:dim]
+    return ["columns", *axes, "#", *("v" + a for a in axes), "class", *(["id"] if ids else [])]
 
 
 def list_frames(folder):
@@ -241,13 +259,14 @@ def read_stats(folder):
 
 class Frame:
     """A frame read back: header values and per-object (name, colour,
-    positions); with ``--frame-data full``, ``velocities`` and ``classes``
-    (lists in object order), else None."""
+    positions); with ``--frame-data full``, ``velocities``, ``classes`` and
+    ``ids`` (lists in object order; ``ids`` None in a full frame written
+    before the id column), else None."""
 
-    def __init__(self, path, number, step, time, lo, hi, objects, velocities=None, classes=None):
+    def __init__(self, path, number, step, time, lo, hi, objects, velocities=None, classes=None, ids=None):
         self.path, self.number, self.step, self.time = path, number, step, time
         self.lo, self.hi, self.objects = lo, hi, objects
-        self.velocities, self.classes = velocities, classes
+        self.velocities, self.classes, self.ids = velocities, classes, ids
 
     @property
     def full(self):
@@ -262,9 +281,15 @@ def read_frame(path):
     """Parse one frame file; raises FrameError on anything malformed."""
     try:
         with open(path, encoding="ascii") as handle:
-            lines = handle.read().split("\n")
+            text = handle.read()
     except (OSError, UnicodeDecodeError) as exc:
         raise FrameError(path, None, f"cannot read frame file: {exc}") from None
+    return parse_frame(text, path)
+
+
+def parse_frame(text, path="<frame>"):
+    """A frame file's text parsed (``read_frame``; ``path`` names it in a FrameError)."""
+    lines = text.split("\n")
     pos = 0
 
     def next_line(what):
@@ -304,13 +329,14 @@ def read_frame(path):
     if not all(math.isfinite(x) for x in ext) or any(ext[dim + a] <= ext[a] for a in range(dim)):
         raise FrameError(path, pos, f"extents must be finite, each upper bound above its lower one, got "
                          f"'{lines[pos - 1][:60]}'")
-    if full and first.split("#", 1)[1].split() != ["columns", *"xyz"[:dim], "#", *("v" + a for a in "xyz"[:dim]),
-                                                   "class"]:
+    announced = first.split("#", 1)[1].split() if full else []
+    if full and announced not in (full_columns(dim), full_columns(dim, ids=False)):
         raise FrameError(path, 1, f"unknown columns announced: '{first[:80]}'")
+    with_ids = announced[-1:] == ["id"]
     (count,) = keyed("objects", 1, int)
     if count < 0:
         raise FrameError(path, pos, f"the object count must be 0 or more, got {count}")
-    objects, velocities, classes = [], [], []
+    objects, velocities, classes, ids = [], [], [], []
     for _ in range(count):
         line = next_line("an 'object NAME R G B N' line")
         words = line.split()
@@ -329,7 +355,7 @@ def read_frame(path):
         block = lines[start:start + n]
         if len(block) < n or (n and block[-1] == "" and start + n == len(lines)):
             raise FrameError(path, len(lines), f"file ends early: object '{words[1]}' needs {n} particle lines")
-        width = 2 * dim + 1 if full else dim
+        width = 2 * dim + 1 + with_ids if full else dim
         arr = _parse_block(path, [row.replace("#", " ") for row in block] if full else block, start, n, width)
         finite = np.isfinite(arr).all(axis=1)
         if not finite.all():
@@ -338,6 +364,13 @@ def read_frame(path):
         if full:
             velocities.append(arr[:, dim:2 * dim])
             classes.append(arr[:, 2 * dim].astype(np.int8))
+            if with_ids:
+                column = arr[:, 2 * dim + 1]
+                wrong = np.flatnonzero((column < 0) | (column != np.floor(column)))
+                if len(wrong):
+                    raise FrameError(path, start + int(wrong[0]) + 1, f"a particle id is a whole number 0 or more, "
+                                     f"got '{block[int(wrong[0])][:60]}'")
+                ids.append(column.astype(np.int64))
             arr = arr[:, :dim]
         pos = start + n
         objects.append((words[1], color, arr))
@@ -346,7 +379,30 @@ def read_frame(path):
         raise FrameError(path, extra + 1, f"a line after the last object's particles: '{lines[extra][:60]}' (a "
                          f"particle or object count too small, or lines added)")
     return Frame(path, number, step, time, tuple(ext[:dim]), tuple(ext[dim:]), objects,
-                 velocities if full else None, classes if full else None)
+                 velocities if full else None, classes if full else None, ids if with_ids else None)
+
+
+def frame_ids(frame, first=None):
+    """The particle ids of ``frame``, an int64 array per object in object
+    order: the frame's own (full frames), else taken from ``first``, the
+    run's frame 0.  Ids are given at creation in frame 0's order, 0 to
+    N − 1, so an object that has not broken (frame 0's name and particle
+    count) has its ids there; the particles of a piece cannot be known from
+    plain frames, and are −1 (``--frame-data full`` writes every id)."""
+    if frame.ids is not None:
+        return list(frame.ids)
+    base = frame if first is None else first
+    if base.number != 0:
+        raise ValueError(f"{frame.path}: its ids come from frame 0 (plain frames carry none), not frame {base.number}")
+    if base.ids is not None:
+        known = {name: ids for (name, _, _), ids in zip(base.objects, base.ids)}
+    else:
+        known, start = {}, 0
+        for name, _, pts in base.objects:
+            known[name] = np.arange(start, start + len(pts), dtype=np.int64)
+            start += len(pts)
+    return [known[name] if name in known and len(known[name]) == len(pts) else np.full(len(pts), -1, np.int64)
+            for name, _, pts in frame.objects]
 
 
 def frame_number(path):

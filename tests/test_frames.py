@@ -28,7 +28,8 @@ def test_frames_and_stats_layout(tmp_path):
     rc, out = run(tmp_path)
     assert rc == 0
     names = sorted(os.listdir(out))
-    assert names == ["checkpoint.npz"] + [f"frame{i:04d}.txt" for i in range(6)] + ["pieces.csv", "stats.csv"]   # no temporaries
+    assert names == (["checkpoint.npz"] + [f"frame{i:04d}.txt" for i in range(6)]
+                     + ["pieces.csv", "run.json", "stats.csv"])   # no temporaries
     lines = (out / "frame0000.txt").read_text().splitlines()
     assert lines[:6] == ["ACME-FRAME 1", "frame 0", "step 0", "time 0", "extents 0 0 40 40", "objects 2"]
     assert lines[6].startswith("object left 200 50 50 ")
@@ -346,3 +347,76 @@ def test_stats_gravity_column_closes_the_balance_the_summary_and_sweep_report(tm
     rc, flat = run(tmp_path / "flat", TWO, "--frames", "2")
     assert rc == 0 and all(r["gravity"] == 0 for r in read_stats(str(flat)))
 
+
+
+# -- particle ids ---------------------------------------------------------------------
+
+def _full_objects():
+    """Two objects as ``Engine.frame_objects(full=True)`` gives them, with ids."""
+    a = (np.array([[1.0, 2.0], [1.5, 2.0]]), np.array([[0.25, 0.0], [0.5, -1.0]]), np.array([1, 7]), np.array([0, 1]))
+    b = (np.array([[5.0, 5.0]]), np.array([[-1.0, 0.0]]), np.array([5]), np.array([2]))
+    return [("a", (1, 2, 3), *a), ("b.1", (4, 5, 6), *b)]
+
+
+def test_full_frames_carry_each_particles_id_and_read_it_back(tmp_path):
+    from acme_classic.frames import frame_ids, write_frame
+    path = str(tmp_path / "frame0003.txt")
+    write_frame(path, 3, 30, 0.5, (0, 0), (10, 10), _full_objects(), full=True)
+    lines = open(path).read().splitlines()
+    assert lines[0] == "ACME-FRAME 1 # columns x y # vx vy class id"
+    assert lines[7] == "1 2 # 0.25 0 1 0" and lines[10] == "5 5 # -1 0 5 2"
+    frame = read_frame(path)
+    assert [i.tolist() for i in frame.ids] == [[0, 1], [2]] and frame.ids[0].dtype == np.int64
+    assert [c.tolist() for c in frame.classes] == [[1, 7], [5]]
+    assert [i.tolist() for i in frame_ids(frame)] == [[0, 1], [2]]
+    # the thesis's frame is unchanged: no '#', no id
+    write_frame(path, 3, 30, 0.5, (0, 0), (10, 10), [(n, c, p) for n, c, p, *_ in _full_objects()])
+    assert open(path).read().splitlines()[0] == "ACME-FRAME 1" and "#" not in open(path).read()
+    assert read_frame(path).ids is None
+
+
+def test_full_frames_made_before_the_id_column_still_read(tmp_path):
+    """A full frame of ``... class`` (no id): positions, velocities and classes as ever, ids None."""
+    path = tmp_path / "frame0000.txt"
+    path.write_text("ACME-FRAME 1 # columns x y # vx vy class\nframe 0\nstep 0\ntime 0\nextents 0 0 10 10\n"
+                    "objects 1\nobject a 1 2 3 2\n1 2 # 0.25 0 1\n1.5 2 # 0.5 -1 7\n")
+    frame = read_frame(str(path))
+    assert frame.full and frame.ids is None and frame.classes[0].tolist() == [1, 7]
+    assert frame.velocities[0].tolist() == [[0.25, 0.0], [0.5, -1.0]]
+
+
+def test_ids_of_plain_frames_come_from_frame_0_and_a_piece_has_none(tmp_path):
+    """Ids are given at creation in frame 0's order: an object with frame 0's
+    name and count has frame 0's; a piece's particles are unknown (−1)."""
+    from acme_classic.frames import frame_ids, write_frame
+    pts = np.zeros((3, 2))
+    write_frame(str(tmp_path / "frame0000.txt"), 0, 0, 0.0, (0, 0), (9, 9), [("a", (1, 1, 1), pts[:2]),
+                                                                            ("b", (2, 2, 2), pts)])
+    write_frame(str(tmp_path / "frame0001.txt"), 1, 5, 1.0, (0, 0), (9, 9), [("b", (2, 2, 2), pts),
+                                                                            ("a.1", (1, 1, 1), pts[:1])])
+    first, later = (read_frame(str(tmp_path / f"frame000{k}.txt")) for k in (0, 1))
+    assert [i.tolist() for i in frame_ids(first)] == [[0, 1], [2, 3, 4]]
+    assert [i.tolist() for i in frame_ids(later, first)] == [[2, 3, 4], [-1]]
+    with pytest.raises(ValueError, match="frame 0"):
+        frame_ids(later)
+
+
+@pytest.mark.parametrize("row", ["1 2 # 0.25 0 1 -1", "1 2 # 0.25 0 1 0.5"])
+def test_an_id_that_is_not_a_whole_number_is_a_frame_error_at_its_line(tmp_path, row):
+    path = tmp_path / "frame0000.txt"
+    path.write_text("ACME-FRAME 1 # columns x y # vx vy class id\nframe 0\nstep 0\ntime 0\nextents 0 0 10 10\n"
+                    f"objects 1\nobject a 1 2 3 1\n{row}\n")
+    with pytest.raises(FrameError, match=r"frame0000.txt:8: a particle id is a whole number"):
+        read_frame(str(path))
+
+
+def test_the_compiled_frame_text_writes_the_ids_to_the_byte():
+    compiled_text = pytest.importorskip("acme_classic.engines.vector.compiled.text")
+    from acme_classic.engines.vector import compiled
+    if not compiled.AVAILABLE:
+        pytest.skip("the compiled frame text needs numba")
+    from acme_classic.frames import format_block, format_positions
+    rng = np.random.default_rng(1)
+    pos, extra = rng.normal(size=(50, 3)) * 10, np.concatenate([rng.normal(size=(50, 3)), np.full((50, 1), 7),
+                                                              np.arange(10 ** 9, 10 ** 9 + 50)[:, None]], axis=1)
+    assert format_block(pos, extra, compiled_text.format_rows) == format_positions(pos, extra)
