@@ -35,14 +35,16 @@ from .scene import size_problem
 from .voxels import VoxelGrid
 
 
-def _memory_bytes():
+def memory_bytes():
+    """This machine's memory (8 GB where it cannot be read)."""
     try:
         return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
     except (ValueError, OSError, AttributeError):
         return 8 << 30
 
 
-def _fmt_bytes(n):
+def fmt_bytes(n):
+    """``n`` bytes in three digits: ``1.5 GB``."""
     for unit in ("B", "KB", "MB", "GB", "TB", "PB"):
         if n < 1024 or unit == "PB":
             return f"{n:.3g} {unit}"
@@ -155,7 +157,7 @@ def _voxels_refused(scene, clip):
 
 def check_memory(scene, bytes_per_particle, engine_name):
     """Refuse a scene whose particles would not fit in this machine's memory."""
-    limit = 0.8 * _memory_bytes()
+    limit = 0.8 * memory_bytes()
     total = 0
     for spec in scene.objects:
         estimate = creation.estimate_particles(spec, "thesis")     # the larger grid: an upper bound
@@ -164,8 +166,8 @@ def check_memory(scene, bytes_per_particle, engine_name):
             raise SceneError(scene.path, spec.lines["cells"],
                              f"object '{spec.name}': cells {spec.cells} makes a grid of {estimate:.3g} cells; "
                              f"the scene would need up to {total:.3g} particles, about "
-                             f"{_fmt_bytes(total * bytes_per_particle)} with the {engine_name} engine, more than "
-                             f"this machine's {_fmt_bytes(limit / 0.8)} of memory")
+                             f"{fmt_bytes(total * bytes_per_particle)} with the {engine_name} engine, more than "
+                             f"this machine's {fmt_bytes(limit / 0.8)} of memory")
 
 
 class Cuts:

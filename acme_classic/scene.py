@@ -88,10 +88,13 @@ HIDDEN_RE = re.compile("[\x00-\x08\x0a-\x1f\x7f-\x9f\u2028\u2029]")
 
 @dataclass
 class Shape:
-    """One closed shape of an object: its data lines, keyword -> [(values, line)]."""
+    """One closed shape of an object: its data lines, keyword -> [(values, line)].
+    ``cache`` holds what its shape module works out once from them (a spline's
+    samples and extents, a polygon's edges)."""
 
     line: int
     data: dict = field(default_factory=dict)
+    cache: dict = field(default_factory=dict, compare=False, repr=False)
 
     def one(self, key):
         """The single (values, line) of ``key``, or None."""

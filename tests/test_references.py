@@ -43,16 +43,6 @@ def texts():
     return out
 
 
-def folders(paths):
-    out = set()
-    for path in paths:
-        path = os.path.dirname(path)
-        while path:
-            out.add(path)
-            path = os.path.dirname(path)
-    return out
-
-
 def where(text, index):
     return text.count("\n", 0, index) + 1
 
@@ -97,6 +87,8 @@ def test_each_cited_section_is_a_heading_of_its_page():
     pages = {}
     missing = []
     for path, text in texts().items():
+        if path == "tests/test_references.py":             # its examples are examples
+            continue
         for page, heading, line in citations(text):
             if not os.path.exists(os.path.join(ROOT, "docs", page)):
                 missing.append(f"{path}:{line}: docs/{page} does not exist")
@@ -112,15 +104,13 @@ ROOTED = re.compile(r"(?<![\w./-])((?:acme_classic|tests|tools|docs|input)/[\w./
 def test_every_path_named_exists():
     """In the package, the tools and the pages (the tests name paths that do not
     exist on purpose, and CHANGELOG.md names files as they were)."""
-    files = tracked()
-    known = set(files) | folders(files)
     missing = []
     for path, text in texts().items():
         if path.startswith("tests/") or path == "CHANGELOG.md":
             continue
         for m in ROOTED.finditer(text):
             named = m.group(1).rstrip("./")
-            if named not in known and "__pycache__" not in named:
+            if not os.path.exists(os.path.join(ROOT, named)) and "__pycache__" not in named:
                 missing.append(f"{path}:{where(text, m.start())}: {named}")
     assert not missing, f"paths that do not exist: {missing}"
 
@@ -151,3 +141,84 @@ def test_the_modules_a_page_names_exist(page):
                 if not re.search(rf"^\s*def {test}\(", handle.read(), re.M):
                     missing.append(f"{page}:{where(text, m.start())}: {named} has no {test}")
     assert not missing, missing
+
+
+# -- private names -------------------------------------------------------------------
+
+def private(name):
+    return name.startswith("_") and not (name.startswith("__") and name.endswith("__"))
+
+
+def own(node):
+    """``self``, ``cls`` or ``super()``: an object's own names."""
+    return (isinstance(node, ast.Name) and node.id in ("self", "cls")) or (
+        isinstance(node, ast.Call) and isinstance(node.func, ast.Name) and node.func.id == "super")
+
+
+def private_reads(source):
+    """(line, what) of each place ``source`` reaches another module's or object's
+    ``_private`` name: ``from .model import _fmt_bytes``, ``eng._measure_motion()``,
+    ``shape._cache = ...``, ``getattr(shape, "_cache")``.  An object's own
+    (``self._x``, ``cls._x``, ``super()._x``) and a module's own are not."""
+    found = []
+    for node in ast.walk(ast.parse(source)):
+        if isinstance(node, ast.ImportFrom):
+            found += [(node.lineno, f"from {'.' * node.level}{node.module or ''} import {a.name}")
+                      for a in node.names if private(a.name)]
+        elif isinstance(node, ast.Attribute) and private(node.attr) and not own(node.value):
+            found.append((node.lineno, ast.unparse(node)))
+        elif (isinstance(node, ast.Call) and isinstance(node.func, ast.Name)
+              and node.func.id in ("getattr", "setattr", "hasattr", "delattr") and len(node.args) >= 2
+              and isinstance(node.args[1], ast.Constant) and isinstance(node.args[1].value, str)
+              and private(node.args[1].value) and not own(node.args[0])):
+            found.append((node.lineno, ast.unparse(node)))
+    return found
+
+
+def test_the_walk_finds_private_reads():
+    source = """
+from .model import _fmt_bytes, check_memory
+from . import _helpers
+class A:
+    def f(self, eng, shape):
+        self._mine(); cls_ok = super()._up(); self.__class__
+        eng._measure_motion()
+        shape._edges = 1
+        getattr(shape, "_cache", None)
+        getattr(self, "_own", None)
+        self.engine._state
+"""
+    assert sorted(what for _, what in private_reads(source)) == sorted([
+        "from .model import _fmt_bytes", "from . import _helpers", "eng._measure_motion", "shape._edges",
+        "getattr(shape, '_cache', None)", "self.engine._state"])
+
+
+# Found in files others are changing (the numpy engine): each to be made public there.
+# Until then the strict xfail below holds them; when they are gone it fails: drop them.
+PENDING = {
+    ("acme_classic/engines/vector/bridge.py", "eng._measure_motion"),
+    ("acme_classic/engines/vector/contacts.py", "eng._active_changed"),
+    ("acme_classic/engines/vector/field.py", "eng._active_changed"),
+}
+
+
+def package_private_reads():
+    out = set()
+    for folder, dirs, files in os.walk(PACKAGE):
+        dirs[:] = [d for d in dirs if not d.startswith((".", "__"))]
+        for name in files:
+            if name.endswith(".py"):
+                path = os.path.join(folder, name)
+                with open(path, encoding="utf-8") as handle:
+                    out |= {(os.path.relpath(path, ROOT), what) for _, what in private_reads(handle.read())}
+    return out
+
+
+def test_no_module_reads_anothers_private_names():
+    found = package_private_reads() - PENDING
+    assert not found, f"private names read from outside (make them public): {sorted(found)}"
+
+
+@pytest.mark.xfail(strict=True, reason="the numpy engine's private names, to be made public there")
+def test_the_pending_private_reads_are_gone():
+    assert not package_private_reads() & PENDING

@@ -262,7 +262,7 @@ def test_polygon_crossings_and_the_crossing_test_agree_with_one_edge_at_a_time()
         points = [(float(rng.randint(0, 4)), float(rng.randint(0, 4))) if rng.random() < 0.5 else
                   (rng.uniform(0, 4), rng.uniform(0, 4)) for _ in range(rng.randint(3, 9))]
         assert polygon.crossing_edges(points) == first_pair_loop(points), points
-        shape = type("Shape", (), {"vertices": points})()
+        shape = polygon.Outline(points)
         for axis in (0, 1):
             s = float(rng.randint(0, 4)) if rng.random() < 0.5 else rng.uniform(0, 4)
             assert polygon.crossings(shape, axis, [s]) == crossings_loop(points, axis, s)

@@ -200,7 +200,7 @@ class _Sampled:
         if shape.kind == "curve":
             pts = sample_curve(shape, spacing)
             self.points = [tuple(p) for p in pts]
-            self.polygon = type("P", (), {"vertices": self.points[:-1]})()
+            self.polygon = _polygon.Outline(self.points[:-1])
         else:
             S = sample_surface(shape, spacing)
             self.points = [tuple(p) for p in S.reshape(-1, 3)]
@@ -210,9 +210,9 @@ class _Sampled:
 
 def _sampled(shape):
     spacing = getattr(shape, "grid_spacing", None)
-    cached = getattr(shape, "_sampled", None)
+    cached = shape.cache.get("sampled")
     if cached is None or cached.spacing != spacing:
-        cached = shape._sampled = _Sampled(shape, spacing)
+        cached = shape.cache["sampled"] = _Sampled(shape, spacing)
     return cached
 
 
@@ -232,10 +232,9 @@ def bounds_exact(shape):
     smooth extreme the error is about κ·h²/8, under 1e-5 of the extent).
     Sampled once per shape (every grid of the object and every rung of
     ``cells auto`` asks)."""
-    cached = getattr(shape, "_bounds_exact", None)
-    if cached is None:
-        cached = shape._bounds_exact = _bounds_exact(shape)
-    return cached
+    if "bounds_exact" not in shape.cache:
+        shape.cache["bounds_exact"] = _bounds_exact(shape)
+    return shape.cache["bounds_exact"]
 
 
 def _bounds_exact(shape):

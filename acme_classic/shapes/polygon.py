@@ -137,12 +137,21 @@ def bounds(shape):
     return (min(xs), min(ys)), (max(xs), max(ys))
 
 
+class Outline:
+    """A closed polyline standing in for a polygon shape (a curve's samples):
+    what ``crossings`` and ``bounds`` read of one."""
+
+    def __init__(self, vertices):
+        self.vertices = vertices
+        self.cache = {}
+
+
 def _edge_arrays(shape):
     """The edges as two (n, 2) arrays of their ends, made once per vertex list."""
-    cached = getattr(shape, "_edge_arrays", None)
+    cached = shape.cache.get("edges")
     if cached is None or cached[0] is not shape.vertices:
         p = np.asarray(shape.vertices, dtype=np.float64).reshape(-1, 2)
-        cached = shape._edge_arrays = (shape.vertices, p, np.roll(p, -1, axis=0))
+        cached = shape.cache["edges"] = (shape.vertices, p, np.roll(p, -1, axis=0))
     return cached[1], cached[2]
 
 
