@@ -37,7 +37,7 @@ import numpy as np
 from .. import timestep
 from ..classes import UNDEFINED
 from ..engines.vector import compiled
-from ..model import _fmt_bytes, _memory_bytes
+from ..model import fmt_bytes, memory_bytes
 from ..objects import count_springs
 
 BASE_BYTES = {"python": 36e6, "numpy": 36e6, "compiled": 160e6}   # VmHWM of small runs
@@ -83,7 +83,7 @@ class Plan:
     def short(self):
         return (f"plan: {self.particles:,} particles, {self.springs:,} springs, "
                 f"{'' if self.exact_intervals else '~'}{self.intervals:,} intervals, ~{_wall(self.wall)}"
-                f"{' (' + self.busy + ')' if self.busy else ''}, ~{_fmt_bytes(self.memory)}")
+                f"{' (' + self.busy + ')' if self.busy else ''}, ~{fmt_bytes(self.memory)}")
 
     def lines(self):
         out = [f"{'object':<16} {'cells':>6} {'spacing':>10} {'particles':>11} {'springs':>11}"]
@@ -91,7 +91,7 @@ class Plan:
             out.append(f"{o.name:<16} {o.cells:>6} {o.spacing:>10.4g} {o.particles:>11,} {o.springs:>11,}"
                        + (f"   {o.chosen}" if o.chosen else ""))
         out.append(f"{'total':<16} {'':>6} {'':>10} {self.particles:>11,} {self.springs:>11,}")
-        out.append(f"memory    ~{_fmt_bytes(self.memory)} (this machine: {_fmt_bytes(self.memory_limit)})")
+        out.append(f"memory    ~{fmt_bytes(self.memory)} (this machine: {fmt_bytes(self.memory_limit)})")
         out.append(f"intervals {'' if self.exact_intervals else '~'}{self.intervals:,}  ({self.timeline})")
         out.append(f"wall time ~{_wall(self.wall)} on the {self.path} path" + (f"; {self.busy}" if self.busy else ""))
         out += [f"warning: {w}" for w in self.warnings]
@@ -234,10 +234,10 @@ def estimate(sim):
     frames = sim.frames
     wall = (FIRST_INTERVAL[path] + particles * (BUILD + frames * PER_FRAME)
             + intervals * (OVERHEAD[path] + particles * COST[path]))
-    limit = _memory_bytes()
+    limit = memory_bytes()
     warnings = []
     if memory > 0.8 * limit:
-        warnings.append(f"the run needs ~{_fmt_bytes(memory)}, more than 80% of this machine's {_fmt_bytes(limit)}")
+        warnings.append(f"the run needs ~{fmt_bytes(memory)}, more than 80% of this machine's {fmt_bytes(limit)}")
     if wall > HOUR:
         warnings.append(f"the run will take ~{_wall(wall)}")
     for c in chosen.values():
