@@ -29,7 +29,7 @@ import time
 
 import numpy as np
 
-from .frames import FrameError, check_names, list_frames, read_run
+from .frames import FrameError, read_run, run_frames
 from .outputs import atomic, check_output
 
 try:
@@ -281,11 +281,7 @@ def animate(folder, output=None, size=(512, 512), fps=None, view="xy", png=False
             up=None):
     """Animate ``folder``; returns (output path, frame count).  ``up``: the
     scene's up for ``iso`` (default ``scene_up(folder)``)."""
-    paths = list_frames(folder)
-    if not paths:
-        raise FrameError(folder, None, "no frame files (frameNNNN.txt) in this folder" if os.path.isdir(folder)
-                         else "no such folder")
-    check_names(paths)
+    paths = run_frames(folder)
     output = output_path(folder, output)
     for path in [output] + [png_path(p) for p in paths if png]:    # refused before anything is drawn
         check_output(path, [folder])

@@ -422,6 +422,17 @@ def check_names(paths):
                              f"(frames missing, or files of two runs in one folder)")
 
 
+def run_frames(folder):
+    """The frame files of the one run in ``folder``: ``list_frames``, numbered
+    0, 1, 2 … (``check_names``); FrameError if there are none or no folder."""
+    paths = list_frames(folder)
+    if not paths:
+        raise FrameError(folder, None, "no frame files (frameNNNN.txt) in this folder" if os.path.isdir(folder)
+                         else "no such folder")
+    check_names(paths)
+    return paths
+
+
 def read_run(paths):
     """The frames of ``paths`` read one at a time (``read_frame``), each
     checked to continue the one before it: its number is its file name's and

@@ -272,6 +272,14 @@ def split_lines(text):
     return [line[:-1] if line.endswith("\r") else line for line in lines]
 
 
+# The global directives of one number: (its range, the range in words, what it is).
+ONE_NUMBER = {
+    "accuracy": (lambda v: 0 < v < 1, "in (0, 1)", " (a relative error, e.g. 0.05)"),
+    "fraction": (lambda v: 0 < v <= 1, "in (0, 1]", ""),
+    "frame_time": (lambda v: v > 0, "> 0", ""),
+}
+
+
 def _global_directive(rd, scene, key, args, line):
     if key in scene.lines:
         rd.fail(line, f"'{key}' given twice (first at line {scene.lines[key]})")
@@ -291,27 +299,14 @@ def _global_directive(rd, scene, key, args, line):
         if value < 1:
             rd.fail(line, f"{key} must be at least 1, got {value}")
         setattr(scene, key, value)
-    elif key == "accuracy":
+    elif key in ONE_NUMBER:
+        within, must, hint = ONE_NUMBER[key]
         if len(args) != 1:
-            rd.fail(line, "accuracy needs one number (a relative error, e.g. 0.05)")
-        value = rd.number(args[0], line, "accuracy")
-        if not 0 < value < 1:
-            rd.fail(line, f"accuracy must be in (0, 1) (a relative error, e.g. 0.05), got {args[0]}")
-        scene.accuracy = value
-    elif key == "fraction":
-        if len(args) != 1:
-            rd.fail(line, "fraction needs one number")
-        value = rd.number(args[0], line, "fraction")
-        if not 0 < value <= 1:
-            rd.fail(line, f"fraction must be in (0, 1], got {args[0]}")
-        scene.fraction = value
-    elif key == "frame_time":
-        if len(args) != 1:
-            rd.fail(line, "frame_time needs one number")
-        value = rd.number(args[0], line, "frame_time")
-        if value <= 0:
-            rd.fail(line, f"frame_time must be > 0, got {args[0]}")
-        scene.frame_time = value
+            rd.fail(line, f"{key} needs one number{hint}")
+        value = rd.number(args[0], line, key)
+        if not within(value):
+            rd.fail(line, f"{key} must be {must}{hint}, got {args[0]}")
+        setattr(scene, key, value)
     elif key == "gravity":
         scene.gravity = rd.numbers(args, line, "gravity", (2, 3))
     elif key == "boundary":
