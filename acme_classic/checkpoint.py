@@ -71,9 +71,13 @@ def nodes_record(world, state):
     state.next_oid = world.next_oid
 
 
-def object_record(obj, members):
+def object_record(obj, members, peripherals=None):
+    """``obj`` as a ``state.ObjectRecord``: its particles ``members`` and its
+    peripheral list (``peripherals``, ids in list order, or its nodes')."""
+    if peripherals is None:
+        peripherals = [p.id for p in obj.peripherals()]
     return ObjectRecord(obj.name, obj.id, obj.body, obj.mass, obj.k_sum_max, list(map(int, members)),
-                        [p.id for p in obj.peripherals()])
+                        list(map(int, peripherals)))
 
 
 def restore_nodes(world, state):
@@ -113,12 +117,7 @@ def restore_nodes(world, state):
 
 
 def _object_from(original, rec, nodes):
-    obj = SimObject.__new__(SimObject)
-    obj.__dict__.update(original.__dict__)
-    obj.name, obj.id, obj.body, obj.mass, obj.k_sum_max = rec.name, rec.oid, rec.body, rec.mass, rec.k_sum_max
-    obj.prev = obj.next = obj.head = obj.tail = None
-    obj.peripheral_head = obj.peripheral_tail = None
-    obj.n_particles = obj.n_peripheral = 0
+    obj = SimObject.piece(original, rec.name, rec.oid, rec.mass, rec.k_sum_max)
     for i in rec.members:
         p = nodes[i]
         p.prev = p.next = p.next_peripheral = None

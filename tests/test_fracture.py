@@ -135,6 +135,7 @@ def totals(world):
 def test_brittle_impact_breaks_into_pieces_and_loses_nothing(engine):
     text = open("input/shatter.dat").read()
     sim = Simulation(parse(text), engine=engine)
+    sim.engine.sync()                                   # (the numpy engine makes nodes when asked)
     n0, m0, p0 = totals(sim.world)
     names = set()
     while sim.state.time < 0.3:

@@ -1,14 +1,12 @@
 """The bridge between the numpy engine's arrays and the thesis's particle nodes.
 
-When no object can fracture the world has no particle nodes at all: the
-arrays are the particles.  ``sync()`` makes the nodes on first use
-(``World.make_nodes``) for code that reads them, and writes the arrays into
-them.  When an object can fracture, the nodes exist from the start and rare
-events go through the literal code: a broken spring is removed with
-``fracture.SpringCheck.break_spring`` and objects that broke are redefined
-with ``fracture.separate_broken_objects``; the arrays then take the objects'
-new membership.  So pieces, names and particle orders are the linked
-engine's by construction.
+The numpy engine keeps no particle nodes: the arrays are the particles,
+and fractures are worked on them (``fracture``, the array twin of the
+literal code).  ``sync()`` makes the nodes when something asks for them (a
+reader of the world's object list, the collision list, a user's Python
+code): the scene's objects' nodes are defined, then given the arrays'
+state and the object list as it is now (``checkpoint.restore_nodes``, the
+same conversion a checkpoint takes), so pieces have their nodes too.
 """
 
 
@@ -16,8 +14,9 @@ import numpy as np
 
 from ... import checkpoint
 from ...classes import affected
+from ...objects import SimObject, define_particles
 from ...state import ForceSummary
-from ...fracture import SpringCheck, separate_broken_objects
+from ...fracture import SpringCheck
 from ...state import ContactState, Table
 
 
@@ -26,48 +25,34 @@ class Bridge:
         self.eng = eng
         w = eng.world
         self.check = SpringCheck(w, eng.state)
-        if not w.has_nodes and any(obj.material.fracture > 0 for obj in w.objects):
-            w.make_nodes()          # the literal fracture code walks them
         self.nodes = {p.id: p for p in w.particles()} if w.has_nodes else None
-
-    def break_springs(self, broken):
-        """Remove broken springs in the linked engine's order (particle, slot),
-        through ``SpringCheck.break_spring``; the arrays follow."""
-        eng = self.eng
-        broken.sort(key=lambda gd: (int(eng.pid_of[gd[0]]), gd[1]))
-        exposed = False
-        for g, d in broken:
-            p = self.nodes[int(eng.pid_of[g])]
-            s = p.springs[eng.slots[d]]
-            for node in (s.a, s.b):
-                gn = eng.g_of_pid[node.id]
-                node.cls = int(eng.cls[gn])
-                node.pos = eng.q[:, gn].tolist()
-            self.check.break_spring(s)
-            eng.alive[d][g] = False
-            for node in (s.a, s.b):
-                gn = eng.g_of_pid[node.id]
-                exposed = exposed or node.cls != eng.cls[gn]
-                eng.cls[gn] = node.cls
-                eng.ksum[gn] = node.k_sum
-        if exposed:
-            eng.contacts.peripherals_changed()
-
-    def separate(self):
-        """Test the objects that lost springs for separation (Figure 6) and
-        redefine those in pieces, on the nodes; the arrays take the new objects."""
-        self.eng.settle()
-        self.sync()
-        separate_broken_objects(self.eng.world, self.check, self.eng.observer, self.eng.state.when(self.eng.dt_now))
-        self.eng.objects_changed()
+        self.originals = {obj.id: obj for obj in w.objects}          # the scene's objects (ids are bodies)
 
     def sync(self):
-        """Write the arrays into the world's particle nodes (made on first use)."""
+        """The world's particle nodes, made (or made again, if the object
+        list changed since) and holding the arrays' state now."""
         eng = self.eng
         w = eng.world
-        if self.nodes is None:
-            w.make_nodes()
-            self.nodes = {p.id: p for p in w.particles()}
+        if self.nodes is not None and all(obj.head is not None or not obj.n_particles for obj in w.objects):
+            self._write_nodes()
+            return
+        st, _ = record(eng)
+        for obj in self.originals.values():               # fresh nodes of the whole grid, then the records'
+            obj.head = obj.tail = obj.peripheral_head = obj.peripheral_tail = None
+            define_particles(obj)
+        for obj in list(w.objects):
+            w.objects.remove(obj)
+        for obj in self.originals.values():
+            w.objects.append(obj)
+        if w.voxels is None:
+            w.make_nodes()                        # (the voxel grid; the nodes are there)
+        checkpoint.restore_nodes(w, st)
+        self.nodes = {p.id: p for p in w.particles()}
+        eng.objects_changed()
+
+    def _write_nodes(self):
+        eng = self.eng
+        w = eng.world
         q, qd, a = eng.q.T, eng.qd.T, eng.a.T
         for pid, p in self.nodes.items():
             g = int(eng.g_of_pid[pid])
@@ -100,7 +85,7 @@ def record(eng):
             st.dm[:, d] = eng.dm[d][g]
         if eng.rest is not None:
             st.rest[:, d] = eng.rest[d][g]
-    st.objects = [checkpoint.object_record(obj, pids) for obj, pids in zip(eng.objs, eng.obj_pids)]
+    st.objects = [checkpoint.object_record(obj, pids, obj.peripheral_pids) for obj, pids in zip(eng.objs, eng.obj_pids)]
     for rec, hit in zip(st.objects, eng.obj_colliding):
         rec.colliding = bool(hit)
     st.next_oid = w.next_oid
@@ -136,11 +121,18 @@ def restore(eng, st, contact):
     w = eng.world
     if eng.bridge.nodes is not None:
         checkpoint.restore_nodes(w, st)
-    else:
-        keep = {rec.oid for rec in st.objects}
+    else:                                     # the object list as the records have it: pieces made anew
+        originals = eng.bridge.originals
         for obj in list(w.objects):
-            if obj.id not in keep:            # it left the extents
-                w.objects.remove(obj)
+            w.objects.remove(obj)
+        for rec in st.objects:
+            obj = originals[rec.oid] if rec.oid == rec.body and rec.oid in originals else \
+                SimObject.piece(originals[rec.body], rec.name, rec.oid, rec.mass, rec.k_sum_max)
+            obj.n_particles = len(rec.members)
+            obj.member_pids = np.asarray(rec.members, np.int64)
+            obj.peripheral_pids = list(rec.peripherals)
+            obj.n_peripheral = len(rec.peripherals)
+            w.objects.append(obj)
         w.next_oid = st.next_oid
     g = eng.g_of_pid
     eng.q[:, g], eng.qd[:, g], eng.a[:, g] = st.pos.T, st.vel.T, st.acc.T

@@ -25,7 +25,7 @@ import math
 import numpy as np
 
 from ...classes import (AFFECTED_INTERIOR, AFFECTED_OF, AFFECTED_PERIPHERAL, COLLIDING, INTERIOR,
-                        PERIPHERAL, affected, colliding)
+                        PERIPHERAL, affected, colliding, peripheral)
 from ...state import ForceSummary
 from ...objects import directions
 from ...observer import NULL
@@ -34,6 +34,7 @@ from ..base import Engine, Measure
 from . import bridge, compiled, layout
 from .bridge import Bridge
 from .coasting import Coasting
+from .fracture import ArrayFracture
 from .contacts import Contacts
 from .objects import ObjectQuestions
 from .field import SmoothContacts
@@ -95,6 +96,7 @@ class VectorEngine(ObjectQuestions, Engine):
             self.compiled_pass = compiled.load().CompiledPass(self, threads)
         self._motion = None                 # the compiled path's kick measures the motion too: held for _measure_motion
         self.coasting = Coasting(self)
+        self.fracture = ArrayFracture(self, self.bridge.check)
         self.objects_changed()
         self.contacts = Contacts(self)
         self.field = SmoothContacts(self) if world.contact_all else None
@@ -126,10 +128,13 @@ class VectorEngine(ObjectQuestions, Engine):
         self.obj_of = np.full(self.G, -1, dtype=np.int64)
         self.obj_pids = []
         for slot, obj in enumerate(objs):
-            if self.bridge.nodes is not None:
-                pids = np.fromiter((p.id for p in obj.particles()), dtype=np.int64, count=obj.n_particles)
-            else:
-                pids = obj.first_pid + np.arange(obj.n_particles)
+            if obj.head is not None:                  # its nodes say (a world handed over, or synced)
+                obj.member_pids = np.fromiter((p.id for p in obj.particles()), dtype=np.int64, count=obj.n_particles)
+                obj.peripheral_pids = [p.id for p in obj.peripherals()]
+            elif getattr(obj, "member_pids", None) is None:          # a scene object, as created
+                obj.member_pids = obj.first_pid + np.arange(obj.n_particles)
+                obj.peripheral_pids = obj.member_pids[peripheral(self.cls[self.g_of_pid[obj.member_pids]])].tolist()
+            pids = obj.member_pids
             self.obj_pids.append(pids)
             self.obj_of[self.g_of_pid[pids]] = slot
         self.obj_fixed = np.array([o.fixed for o in objs], dtype=bool)
@@ -163,6 +168,13 @@ class VectorEngine(ObjectQuestions, Engine):
             lo, hi = np.searchsorted(self.mov_g, [lat.off, lat.off + lat.size])
             keep[lo:hi] = False
         self.active_g = self.mov_g[keep]
+
+    def lattice_at(self, g):
+        """The lattice holding node ``g``."""
+        for lat in self.lattices:
+            if lat.off <= g < lat.off + lat.size:
+                return lat
+        raise KeyError(g)
 
     def settle(self, obj=None):
         """Every coasting lattice (or ``obj``'s) stops coasting (``coasting``):
@@ -221,10 +233,10 @@ class VectorEngine(ObjectQuestions, Engine):
         self.wake_touched()
         broken = self.springs.run(summary)
         if broken:
-            self.bridge.break_springs(broken)
+            self.fracture.break_springs(broken)
         self.summary = summary
         if self.bridge.check.pending:
-            self.bridge.separate()
+            self.fracture.separate(self.state.when(self.dt_now))
 
     @property
     def pairs(self):

@@ -204,14 +204,8 @@ class SmoothContacts:
         skey, snode = key[order], cand[order]
         offsets = np.array(np.meshgrid(*[(-1, 0, 1)] * dim, indexing="ij")).reshape(dim, -1).T @ strides
         if eng.compiled_pass is not None:             # the same pairs, in the same order, compiled
-            a, b, d = eng.compiled_pass.neighbours(skey, snode, offsets, reach, self.body_of, cracked, self.n_bodies,
-                                                   int(np.prod(span)))
-            same = self.body_of[a] == self.body_of[b]
-            if same.any():
-                bonded = np.zeros(len(a), dtype=bool)
-                bonded[same] = self._bonded(a[same], b[same])
-                a, b, d = a[~bonded], b[~bonded], d[~bonded]
-            return a, b, d
+            return eng.compiled_pass.neighbours(skey, snode, offsets, reach, self.body_of, cracked, self.n_bodies,
+                                                int(np.prod(span)))   # (the bonded pairs left out as found)
         target = (skey[:, None] + offsets[None, :]).ravel()
         lo = np.searchsorted(skey, target, side="left")
         count = np.searchsorted(skey, target, side="right") - lo

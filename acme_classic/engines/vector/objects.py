@@ -46,7 +46,7 @@ class ObjectQuestions:
     def object_spring_energy(self, obj):
         self.settle(obj)
         g = np.sort(self._nodes_of(obj))
-        lat = self._lattice_of(int(g[0]))
+        lat = self.lattice_at(int(g[0]))
         total = 0.0
         for d, shift in enumerate(lat.shifts):
             src = g[self.alive[d][g]]
@@ -63,17 +63,11 @@ class ObjectQuestions:
             total += float(energy.sum())
         return total
 
-    def _lattice_of(self, g):
-        for lat in self.lattices:
-            if lat.off <= g < lat.off + lat.size:
-                return lat
-        raise KeyError(g)
-
     def depart(self, obj):
         self.settle(obj)
         g = self._nodes_of(obj)
         super().depart(obj)
-        lat = self._lattice_of(int(g.min()))
+        lat = self.lattice_at(int(g.min()))
         self.present[lat.index] -= len(g)
         self.cls[g] = UNDEFINED
         self.qd[:, g] = 0.0
@@ -91,7 +85,7 @@ class ObjectQuestions:
         for old, new in mapping.items():
             cls[cls == old] = new
         self.cls[g] = cls
-        lat = self._lattice_of(int(g.min()))
+        lat = self.lattice_at(int(g.min()))
         if lat.movable:
             self.all_affected[lat.index] = int(affected(self.cls[lat.segment]).sum()) == self.present[lat.index]
         self._count_affected()

@@ -89,7 +89,27 @@ def inside(q, nodes, c_lo, c_hi, c_body, lo, hi, cracked):
 
 
 @jit
-def neighbours(skey, snode, q, offsets, reach2, body_of, obj_of, cracked_body, dense, cap):
+def _bonded(a, b, lat_off, stencil, stencil_dir, alive):
+    """``field._bonded`` for one pair a < b of one body: of one lattice, a
+    stencil neighbour (one of its positive flat shifts: the padding makes
+    the shift say the offset), and its spring there or never one."""
+    L = len(lat_off) - 1
+    for k in range(L):
+        if lat_off[k] <= a < lat_off[k + 1]:
+            if not (lat_off[k] <= b < lat_off[k + 1]):
+                return False
+            delta = b - a
+            for j in range(stencil.shape[1]):
+                if stencil[k, j] == delta:
+                    d = stencil_dir[k, j]
+                    return d < 0 or alive[d, a]
+            return False
+    return False
+
+
+@jit
+def neighbours(skey, snode, q, offsets, reach2, body_of, obj_of, cracked_body, dense, cap, lat_off, stencil,
+               stencil_dir, alive):
     """Pairs (a, b, d) of candidates in neighbouring cells, a < b, closer
     than √reach2, not of one object of one uncracked body: for each
     candidate in cell order, the cells in ``offsets`` order, the others in
@@ -97,8 +117,10 @@ def neighbours(skey, snode, q, offsets, reach2, body_of, obj_of, cracked_body, d
     key's first candidate finds a cell at once (else a binary search).  A
     candidate's own object's candidates in a cell (one run: the candidates
     are in node order within a cell, and an object's nodes are one lattice)
-    are stepped over at once.  At most ``cap`` pairs are written; the count
-    returned is of all of them (more than ``cap``: call again with room)."""
+    are stepped over at once.  Pairs of one cracked body that are bonded
+    (``_bonded``) are left out as they are found.  At most ``cap`` pairs are
+    written; the count returned is of all of them (more than ``cap``: call
+    again with room)."""
     n = len(skey)
     dim = q.shape[0]
     first = np.empty(dense + 1 if dense > 0 else 1, np.int64)
@@ -145,6 +167,8 @@ def neighbours(skey, snode, q, offsets, reach2, body_of, obj_of, cracked_body, d
                     x = q[c, b] - q[c, a]
                     d2 += x * x
                 if d2 < reach2:
+                    if not own and body_of[b] == body_of[a] and _bonded(a, b, lat_off, stencil, stencil_dir, alive):
+                        continue
                     if m < cap:                   # (arrays grown inside the loop would cost it ten times over)
                         A[m], B[m], D[m] = a, b, math.sqrt(d2)
                     m += 1

@@ -243,6 +243,32 @@ class CompiledPass:
         return motion.internal_energy(eng.q, eng.qd, eng.mass_g, nodes, c, V, W)
 
     # -- the smoothed bumpers' pair search -----------------------------------------------------
+    def _stencils(self):
+        """Per lattice: its segment's bounds, the positive flat shifts of its
+        stencil (every offset of −1..1 but 0) and the half direction of each
+        (−1: no spring there ever, as an axial lattice's diagonals)."""
+        if getattr(self, "_stencil_table", None) is None:
+            import itertools
+            eng = self.eng
+            offsets = [o for o in itertools.product((-1, 0, 1), repeat=eng.dim) if any(o)]
+            positive = [o for o in offsets if tuple(-x for x in o) > o]       # one of each ± pair: b after a
+            L, S = len(eng.lattices), len(positive)
+            bounds = np.array([lat.off for lat in eng.lattices] + [eng.lattices[-1].off + eng.lattices[-1].size]
+                              if eng.lattices else [0], np.int64)
+            stencil, direction = np.zeros((L, S), np.int64), np.full((L, S), -1, np.int64)
+            for k, lat in enumerate(eng.lattices):
+                strides = [int(np.prod(lat.shape[a + 1:])) for a in range(eng.dim)]
+                for j, o in enumerate(positive):
+                    shift = sum(x * s for x, s in zip(o, strides))
+                    if shift < 0:
+                        shift, o = -shift, tuple(-x for x in o)
+                    stencil[k, j] = shift
+                    if shift in lat.shifts:
+                        direction[k, j] = lat.shifts.index(shift)
+            self._stencil_table = (bounds, stencil, direction)
+        return self._stencil_table
+
+
     def candidates(self, nodes, starts, ends, reach, cracked, in_order):
         """``field._candidates``: sorted nodes; ``cracked`` per body in ``starts``
         order; ``in_order``: ``nodes`` are sorted already (so is a subset)."""
@@ -265,9 +291,10 @@ class CompiledPass:
             self.cracked_body[b] = True
         dense = cells if cells <= 8 * len(skey) + (1 << 20) else 0
         cap = max(self._pair_room, 4 * len(skey))
+        st = self._stencils()
         while True:
             a, b, d, m = field.neighbours(skey, snode, self.eng.q, offsets, reach * reach, body_of, self.eng.obj_of,
-                                          self.cracked_body, dense, cap)
+                                          self.cracked_body, dense, cap, *st, self.eng.alive)
             if m <= cap:
                 self._pair_room = max(self._pair_room, m)
                 return a, b, d
