@@ -4,6 +4,7 @@ names exists, and no module reads another's ``_private`` names.  Markdown
 links and their anchors are ``tests/test_docs.py``'s."""
 
 import ast
+import functools
 import os
 import re
 import subprocess
@@ -202,6 +203,7 @@ PENDING = {
 }
 
 
+@functools.lru_cache(maxsize=None)
 def package_private_reads():
     out = set()
     for folder, dirs, files in os.walk(PACKAGE):
@@ -211,7 +213,7 @@ def package_private_reads():
                 path = os.path.join(folder, name)
                 with open(path, encoding="utf-8") as handle:
                     out |= {(os.path.relpath(path, ROOT), what) for _, what in private_reads(handle.read())}
-    return out
+    return frozenset(out)
 
 
 def test_no_module_reads_anothers_private_names():
