@@ -21,6 +21,7 @@ import pytest
 distributed = pytest.importorskip("distributed",
                                   reason="acme-sweep needs Dask distributed: pip install -e '.[cluster]'")
 
+from acme_classic import __version__, runinfo                      # noqa: E402
 from acme_classic.commands import measures, sweep, variants      # noqa: E402
 from acme_classic.commands.sim import main as sim_main                   # noqa: E402
 from acme_classic.frames import frame_name, list_frames, read_stats, write_frame   # noqa: E402
@@ -187,6 +188,30 @@ def test_a_varied_column_and_a_measured_column_of_one_name_are_two_columns(tmp_p
     assert (row["frames_varied"], row["frames"], row["left.cells"], row["status"]) == ("5", "2", "8", "3")
 
 
+def test_a_varied_vector_is_a_number_column_per_component_beside_its_text(tmp_path):
+    runs = sweep.plan(pair(tmp_path), ["left.velocity=2 0,3 0.5", "left.cells=8", "right.cells=8,10"])
+    folder = sweep.Folder(str(tmp_path / "out"), runs)
+    assert folder.columns[:6] == ["run", "left.velocity", "left.velocity.x", "left.velocity.y", "left.cells",
+                                  "right.cells"]
+    assert "version" in folder.columns and folder.columns[-6:] == measures.body_columns(["left", "right"])
+    row = folder.row(runs[2], {"status": 0, "message": "", "wall_s": 0.5, "version": "9.9", "measures": {}})
+    assert (row["left.velocity"], row["left.velocity.x"], row["left.velocity.y"]) == ("3 0.5", "3", "0.5")
+    assert row["version"] == "9.9"
+
+
+def test_a_sweep_run_json_is_acme_sims_with_the_sweeps_keys(tmp_path):
+    runs = sweep.plan(pair(tmp_path), ["left.cells=8"])
+    folder = sweep.Folder(str(tmp_path / "out"), runs)
+    made = runinfo.dumps({"acme_classic": "9.9", "settings": {"frames": 21}})
+    folder.write_run(0, {"status": 0, "message": "", "wall_s": 0.5, "measures": {}, "compressed": False,
+                         "files": {"run.json": made.encode(), "stats.csv": b"frame,step,time\n"}})
+    text = (tmp_path / "out" / runs[0].name / "run.json").read_text()
+    record = runinfo.loads(text)
+    assert record["acme_classic"] == "9.9" and record["settings"] == {"frames": 21}
+    assert record["ident"] == runs[0].ident and record["values"] == {"left.cells": "8"} and record["row"]["run"]
+    assert sweep.Folder(str(tmp_path / "out"), runs).kept == 1          # a rerun keeps it
+
+
 def test_an_output_that_cannot_be_written_is_exit_2_before_any_cluster(tmp_path, capsys, monkeypatch):
     monkeypatch.setattr(sweep, "connect", _no_cluster)
     (tmp_path / "file").write_text("")
@@ -231,6 +256,10 @@ def test_a_sweep_is_the_same_runs_as_acme_sim_one_by_one(tmp_path, capsys):
         expected = {key: sweep._cell(value) for key, value in measures.measure_run(str(serial)).items()}
         assert {key: row[key] for key in expected} == expected
         assert row["status"] == "0" and f"{row['steps']} steps" in summary
+        assert row["version"] == __version__ and row["left.cells_used"] == row["left.cells"]
+        record = runinfo.read(str(made))                 # acme-sim's run.json, the sweep's keys added
+        assert record["settings"]["methods"]["contact"] == row["contact"] and record["row"] == row
+        assert record["objects"] == runinfo.read(str(serial))["objects"]
         assert f"{row['particles']} particles" in summary
         assert float(row["wall_s"]) > 0
 

@@ -15,8 +15,9 @@ variant is made with ``document.SceneText`` (comments stay) and checked with
 
 Who writes what: a run happens on a worker in a private temporary folder and
 comes back as bytes; only the client writes into ``DIR``.  A run's folder
-(frames, ``stats.csv``, ``scene.dat``, and ``run.json``: the hash of what it
-was made from, and its row) is written under a temporary name and renamed
+(frames, ``stats.csv``, ``scene.dat``, and ``run.json``: acme-sim's record of
+what made the run, with the hash of the variant, its values and its row
+added) is written under a temporary name and renamed
 when whole, then ``sweep.csv`` is rewritten atomically, its rows in the order
 of the combinations.  So a run Dask retries after losing its worker is
 written once, a client that dies leaves whole folders only, and a rerun into
@@ -40,6 +41,10 @@ import time
 import uuid
 import zlib
 
+from .. import runinfo
+from ..errors import SceneError
+from ..scene import parse_scene_text
+from ..version import __version__
 from . import measures
 from .report import Progress
 from .variants import Run, SweepError, plan, run_name  # noqa: F401  (the sweep's API: sweep.Run, sweep.plan, ...)
@@ -86,7 +91,7 @@ def run_variant(name, text, flags, compress=False):
         message = " | ".join(line.replace(out, name).replace(scene, f"{name}/{SCENE_COPY}").removeprefix("acme-sim: ")
                              for line in said.getvalue().splitlines() if line.strip())
         result = {"status": status, "message": message, "wall_s": time.perf_counter() - start, "measures": {},
-                  "files": {}, "compressed": compress}
+                  "files": {}, "compressed": compress, "version": __version__}
         if os.path.exists(os.path.join(out, "stats.csv")):
             try:
                 result["measures"] = measures.measure_run(out)
@@ -102,14 +107,14 @@ def run_variant(name, text, flags, compress=False):
 
 # -- the client: DIR ------------------------------------------------------------------
 
-RESULTS = ("status", "message", "wall_s")
+RESULTS = ("status", "message", "wall_s", "version")
 
 
-def value_columns(keys):
+def value_columns(keys, bodies=()):
     """sweep.csv's column for each varied key: the key itself, or
     ``KEY_varied`` where the key is also the name of a result or measure
     (``--vary frames=...``: the frames asked for beside the ``frames`` stored)."""
-    taken = {"run", *RESULTS, *measures.MEASURES}
+    taken = {"run", *RESULTS, *measures.MEASURES, *measures.body_columns(bodies)}
     out = {}
     for key in keys:
         column = key
@@ -118,6 +123,53 @@ def value_columns(keys):
         taken.add(column)
         out[key] = column
     return out
+
+
+def numbers(text):
+    """The numbers of a value's words (``"2 0"``: [2.0, 0.0]), or None if a word is not one."""
+    try:
+        return [float(w) for w in text.split()]
+    except ValueError:
+        return None
+
+
+def component_names(n):
+    """The names of a vector's components: x, y (and z), or 1 … n beyond three."""
+    return list("xyz"[:n]) if n <= 3 else [str(k) for k in range(1, n + 1)]
+
+
+def vector_columns(runs, columns):
+    """{key: [(component column, index), ...]} for each varied key whose
+    every value is a vector of numbers of one length (``ball.velocity``:
+    ``ball.velocity.x``, ``ball.velocity.y``), beside its text column."""
+    taken = set(columns.values())
+    out = {}
+    for key, column in columns.items():
+        values = [numbers(run.values[key]) for run in runs if key in run.values]
+        sizes = {len(v) for v in values if v is not None}
+        if not values or any(v is None for v in values) or len(sizes) != 1 or sizes == {1}:
+            continue
+        names = []
+        for k, part in enumerate(component_names(sizes.pop())):
+            name = f"{column}.{part}"
+            while name in taken:
+                name += "_varied"
+            taken.add(name)
+            names.append((name, k))
+        out[key] = names
+    return out
+
+
+def scene_bodies(runs):
+    """The bodies (scene objects) of the runs' scenes, in scene order: every
+    variant has the base scene's objects."""
+    names = []
+    for run in runs[:1]:
+        try:
+            names = [o.name for o in parse_scene_text(run.text, run.name).objects]
+        except SceneError:
+            names = []
+    return names
 
 
 def _cell(value):
@@ -134,8 +186,12 @@ class Folder:
             if junk.startswith((".tmp-", ".old-")):
                 shutil.rmtree(os.path.join(path, junk), ignore_errors=True)
         keys = list(dict.fromkeys(k for run in runs for k in run.values))
-        self.value_columns = value_columns(keys)
-        self.columns = ["run", *self.value_columns.values(), *RESULTS, *measures.MEASURES]
+        self.bodies = scene_bodies(runs)
+        self.value_columns = value_columns(keys, self.bodies)
+        self.vector_columns = vector_columns(runs, self.value_columns)
+        self.columns = ["run", *(c for key, column in self.value_columns.items()
+                                 for c in [column, *(name for name, _ in self.vector_columns.get(key, ()))]),
+                        *RESULTS, *measures.MEASURES, *measures.body_columns(self.bodies)]
         self.rows = {}
         for k, run in enumerate(runs):
             try:
@@ -152,7 +208,11 @@ class Folder:
         """Run ``run``'s sweep.csv row (strings) from a worker's ``result``."""
         out = {"run": run.name, **{self.value_columns[k]: v for k, v in run.values.items()},
                "status": result["status"], "message": result["message"], "wall_s": result.get("wall_s"),
-               **result.get("measures", {})}
+               "version": result.get("version"), **result.get("measures", {})}
+        for key, parts in self.vector_columns.items():
+            components = numbers(run.values.get(key, "")) or []
+            for name, k in parts:
+                out[name] = components[k] if k < len(components) else None
         return {key: _cell(out.get(key)) for key in self.columns}
 
     def write_run(self, k, result):
@@ -162,12 +222,16 @@ class Folder:
         final = os.path.join(self.path, run.name)
         tmp = os.path.join(self.path, f".tmp-{run.name}-{uuid.uuid4().hex[:8]}")
         os.makedirs(tmp)
-        files = dict(result["files"], **{SCENE_COPY: run.text.encode()})
-        files[RUN_JSON] = json.dumps({"ident": run.ident, "scene_sha256": hashlib.sha256(run.text.encode()).hexdigest(),
-                                      "flags": run.flags, "values": run.values, "row": row}, indent=1).encode()
+        files = {name: zlib.decompress(data) if result.get("compressed") else data
+                 for name, data in result["files"].items()}
+        files[SCENE_COPY] = run.text.encode()
+        made = runinfo.loads(files.get(RUN_JSON, b"").decode("utf-8", "replace")) or {"acme_classic": __version__}
+        files[RUN_JSON] = runinfo.dumps(dict(made, ident=run.ident,
+                                             scene_sha256=hashlib.sha256(run.text.encode()).hexdigest(),
+                                             flags=run.flags, values=run.values, row=row)).encode()
         for fname, data in files.items():
             with open(os.path.join(tmp, fname), "wb") as handle:
-                handle.write(zlib.decompress(data) if result.get("compressed") and fname in result["files"] else data)
+                handle.write(data)
         old = os.path.join(self.path, f".old-{run.name}-{uuid.uuid4().hex[:8]}")
         if os.path.lexists(final):                  # from another scene or flags: replaced, never mixed
             os.replace(final, old)

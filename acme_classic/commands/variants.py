@@ -7,7 +7,8 @@ A ``--vary`` key is a global directive by name, an object's attribute as
 on spaces (``"left.velocity=2 0,4 0"``).  Each variant is made with
 ``document.SceneText`` (the user's comments stay) and checked with the
 scene parser before anything runs: ``plan`` raises ``SweepError`` naming
-the value at fault.
+the value at fault.  ``vary`` is one variant (the Python API's
+``Scene.with_values`` is it: the keys of ``--vary``, one implementation).
 """
 
 import contextlib
@@ -50,6 +51,12 @@ def parse_axis(text, scene):
     values = [v.strip() for v in rest.split(",")]
     if not eq or not key or not all(values) or len(set(values)) != len(values):
         raise SweepError(f"--vary {text!r}: expected KEY=V1,V2,...: no value may be empty or given twice")
+    return axis(key, values, scene)
+
+
+def axis(key, values, scene):
+    """The ``Axis`` of ``key`` taking ``values`` (texts) against the parsed
+    ``scene``; SweepError names what is wrong."""
     if "." in key:
         obj, _, attr = key.rpartition(".")
         attr = {"colour": "color"}.get(attr.lower(), attr.lower())
@@ -79,14 +86,14 @@ def apply(text, flags, pairs):
     """The scene text and flags of one variant: ``pairs`` of (Axis, value)."""
     from .document import SceneText
     doc, flags = SceneText(text), list(flags)
-    for axis, value in pairs:
-        if axis.kind == "flag":
-            flags += [f"--{axis.name}", value]
-        elif axis.kind == "directive":
-            doc.set_directive(axis.name, value.split())
+    for edit, value in pairs:
+        if edit.kind == "flag":
+            flags += [f"--{edit.name}", value]
+        elif edit.kind == "directive":
+            doc.set_directive(edit.name, value.split())
         else:
-            for obj in axis.objects:
-                doc.set_attribute(obj, axis.name, value.split())
+            for obj in edit.objects:
+                doc.set_attribute(obj, edit.name, value.split())
     return doc.text(), flags
 
 
@@ -121,9 +128,12 @@ def check_flags(flags, axes):
     ap = sim_parser()
     ap.set_defaults(output=None)                # -o given at all, even as its default, is refused
     try:
-        with contextlib.redirect_stderr(said):
+        with contextlib.redirect_stderr(said), contextlib.redirect_stdout(io.StringIO()):
             args = ap.parse_args(["scene.dat", *flags])
-    except SystemExit:
+    except SystemExit as exc:
+        if not exc.code:                            # --help, --version: they print, and run nothing
+            raise SweepError("--flags: --help and --version print acme-sim's help or version and run nothing: "
+                             "not flags for a sweep's runs") from None
         raise SweepError(f"--flags: {said.getvalue().strip().splitlines()[-1]}") from None
     for name, why in REFUSED.items():
         given = getattr(args, name, None)
@@ -132,6 +142,18 @@ def check_flags(flags, axes):
     for axis in axes:
         if axis.kind == "directive" and getattr(args, axis.name, None) not in (None, False):
             raise SweepError(f"--vary {axis.key}: --{axis.name.replace('_', '-')} in --flags would override it")
+
+
+def vary(text, values, where="<scene>", flags=(), scene=None):
+    """(scene text, acme-sim flags) of the variant of ``text`` with
+    ``values`` ({KEY: value text}, each key as ``--vary`` takes it) on top
+    of ``flags``, checked with the scene parser: SweepError names the key,
+    or the value and line at fault.  ``scene``: ``text`` already parsed."""
+    scene = scene or _check(text, where)
+    pairs = [(axis(key, [value], scene), value) for key, value in values.items()]
+    variant, variant_flags = apply(text, flags, pairs)
+    _check(variant, f"{where} with " + " ".join(f"{k}={v}" for k, v in values.items()))
+    return variant, variant_flags
 
 
 def plan(scene_path, varies, flags=()):
@@ -144,19 +166,19 @@ def plan(scene_path, varies, flags=()):
             text = handle.read()
     except (OSError, UnicodeDecodeError) as exc:
         raise SweepError(f"cannot read scene file {scene_path}: {getattr(exc, 'strerror', None) or exc}") from None
-    axes = [parse_axis(v, _check(text, scene_path)) for v in varies]
+    base = _check(text, scene_path)
+    axes = [parse_axis(v, base) for v in varies]
     keys = [a.key for a in axes]
     if len(set(keys)) != len(keys):
         raise SweepError(f"--vary {next(k for k in keys if keys.count(k) > 1)} is given twice")
     check_flags(list(flags), axes)
-    for axis in axes:                                   # each value alone, to name the one at fault
-        for value in axis.values:
-            _check(apply(text, [], [(axis, value)])[0], f"{scene_path} with {axis.key}={value}")
+    for one in axes:                                    # each value alone, to name the one at fault
+        for value in one.values:
+            vary(text, {one.key: value}, scene_path, scene=base)
     runs, taken = [], set()
     for combo in itertools.product(*(a.values for a in axes)):
         values = dict(zip(keys, combo))
-        variant, run_flags = apply(text, flags, list(zip(axes, combo)))
-        _check(variant, f"{scene_path} with " + " ".join(f"{k}={v}" for k, v in values.items()))
+        variant, run_flags = vary(text, values, scene_path, flags, scene=base)
         runs.append(Run(run_name(values, taken), values, variant, run_flags))
     return runs
 
