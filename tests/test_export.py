@@ -139,3 +139,52 @@ def test_empty_and_missing_folders_and_bad_ranges_are_exit_2(run3d, tmp_path, ca
     assert export_main([str(run3d), "--frames", "3:1", "-o", str(tmp_path / "x.xyz")]) == 2
     assert "before the first" in capsys.readouterr().err
     assert not os.path.exists(tmp_path / "x.xyz")
+
+
+def test_the_export_carries_each_particles_id_and_a_radius_of_half_its_spacing(tmp_path, capsys):
+    """OVITO's and ASE's trackers follow a particle by ``id``: in plain frames
+    an unbroken object's ids are frame 0's order; ``radius`` is half the
+    object's lattice spacing (cells 8 on a circle of radius 4: l = 1)."""
+    (tmp_path / "c.dat").write_text(CIRCLES)
+    assert sim_main([str(tmp_path / "c.dat"), "-o", str(tmp_path / "f"), "--quiet"]) == 0
+    assert export_main([str(tmp_path / "f"), "-o", str(tmp_path / "c.xyz"), "--quiet"]) == 0
+    assert "id -1" not in capsys.readouterr().out
+    atoms = ase.io.read(str(tmp_path / "c.xyz"), ":")
+    n = len(atoms[0])
+    for a in atoms:
+        assert list(a.arrays["id"]) == list(range(n))
+        assert np.allclose(a.arrays["radius"], 0.5)
+    assert export_main([str(tmp_path / "f"), "--format", "vtk", "--quiet"]) == 0
+    reader = vtk.vtkXMLPolyDataReader()
+    reader.SetFileName(str(tmp_path / "f" / "export" / "frame0002.vtp"))
+    reader.Update()
+    point = reader.GetOutput().GetPointData()
+    assert list(vtk_to_numpy(point.GetArray("id"))) == list(range(n))
+    assert np.allclose(vtk_to_numpy(point.GetArray("radius")), 0.5)
+
+
+def test_a_piece_keeps_its_particles_ids_and_its_objects_radius_in_the_export(tmp_path, capsys):
+    """Full frames carry each particle's id: a piece's particles keep theirs
+    (and their scene object's spacing); in plain frames a piece's are -1,
+    and the summary says in how many frames."""
+    from acme_classic.frames import write_frame
+    lattice = np.array([[x, y] for x in (0.0, 0.5, 1.0) for y in (0.0, 0.5)])
+    zeros, cls = np.zeros((6, 2)), np.full(6, 1)
+    frames = [[("a", (9, 9, 9), lattice, zeros, cls, np.arange(6)), ("b", (1, 1, 1), lattice[:1] + 5, zeros[:1],
+                                                                       cls[:1], [6])],
+              [("b", (1, 1, 1), lattice[:1] + 5, zeros[:1], cls[:1], [6]),
+               ("a.1", (9, 9, 9), lattice[[1, 3, 5]] + 1, zeros[:3], cls[:3], [1, 3, 5]),
+               ("a.2", (9, 9, 9), lattice[[0, 2, 4]] - 1, zeros[:3], cls[:3], [0, 2, 4])]]
+    for full, name in ((True, "full"), (False, "plain")):
+        folder = tmp_path / name
+        folder.mkdir()
+        for k, objects in enumerate(frames):
+            write_frame(str(folder / f"frame000{k}.txt"), k, k, float(k), (-9, -9), (9, 9),
+                        objects if full else [o[:3] for o in objects], full=full)
+        assert export_main([str(folder), "--quiet"]) == 0
+        said = capsys.readouterr().out
+        atoms = ase.io.read(str(folder / "export.xyz"), ":")
+        assert list(atoms[0].arrays["id"]) == list(range(7))
+        assert list(atoms[1].arrays["id"]) == ([6, 1, 3, 5, 0, 2, 4] if full else [6, -1, -1, -1, -1, -1, -1])
+        assert np.allclose(atoms[1].arrays["radius"], 0.25)         # a's l = 0.5; b, one particle: d_t = 0.5
+        assert ("id -1 for the pieces' particles in 1 frame " in said) == (not full)

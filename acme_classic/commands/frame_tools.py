@@ -70,8 +70,10 @@ def export_main(argv=None):
         return export(args.folder, args.output, args.format, frames, progress)
 
     def summary(done):
-        out, n, full = done
+        out, n, full, unknown = done
         what = "positions, velocities, classes" if full else "positions (no --frame-data full: no velocities or classes)"
-        return f"{n} frames -> {out}  [{what}]"
+        ids = (f"; id -1 for the pieces' particles in {unknown} frame{'s' if unknown != 1 else ''} (plain frames "
+               f"do not say which particle went where: --frame-data full does)" if unknown else "")
+        return f"{n} frames -> {out}  [{what}, ids{ids}]"
     target = args.output or os.path.join(args.folder, "export.xyz" if args.format == "xyz" else "export.pvd")
     return run_frame_tool("acme-export", action, target, summary, errors=(ExportError,))

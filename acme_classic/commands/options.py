@@ -44,6 +44,10 @@ class Parser(argparse.ArgumentParser):
     def options(self):
         return [o for action in self._actions for o in action.option_strings if o.startswith("--")]
 
+    def flags(self):
+        """{dest: action} of every option (``--frame-time``: ``frame_time``), --help and --version aside."""
+        return {a.dest: a for a in self._actions if a.option_strings and a.dest not in ("help", "version")}
+
     def reword(self, message):
         m = re.match(r"argument (\S+): (.*)$", message, re.S)
         if m:
@@ -153,7 +157,7 @@ def sim_parser():
     add("--particle", metavar="ID", type=whole(0), help="the particle whose forces --trace forces prints "
         "(default: the first colliding one)")
     add("--frame-data", choices=["positions", "full"], default="positions", help="positions (the thesis's "
-        "frame, the default) or full: each particle's velocity and class too, after a '#' on its line")
+        "frame, the default) or full: each particle's velocity, class and id too, after a '#' on its line")
     add("--force", action="store_true", help="replace frames already in the output folder (their stats.csv, "
         "pieces.csv and checkpoint, and the animation.gif and frameNNNN.png acme-animate made, go too)")
     add("--resume", action="store_true", help="continue the run in the output folder from its checkpoint: "
@@ -195,8 +199,8 @@ def export_parser():
     ap = Parser(
         prog="acme-export", description="Convert the frame files of an acme-sim run for OVITO, ParaView, ASE or "
         "VMD: one extended-XYZ file with every frame (xyz), or one VTK PolyData file per frame and a .pvd "
-        "collection (vtk).  Velocities and classes are exported when the frames were made with "
-        "acme-sim --frame-data full; otherwise positions, object names and colours.",
+        "collection (vtk): positions, object names, colours, each particle's id and a radius of half its "
+        "object's spacing, and velocities and classes when the frames were made with acme-sim --frame-data full.",
         epilog="examples:\n  acme-export frames/                      # frames/export.xyz\n"
                "  acme-export frames/ --format vtk          # frames/export.pvd + frames/export/*.vtp\n"
                "  acme-export out/spheres -o spheres.xyz --frames 10:20\n",
