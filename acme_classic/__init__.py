@@ -31,6 +31,35 @@ it; the commands and the editor sit on top (docs/architecture.md is the map):
     errors.py       the errors a user sees, one line each
     commands/       acme-sim, acme-animate, acme-export, acme-sweep: their options, progress, --plan
     edit/           acme-edit, the scene editor in the browser (ch. 7)
+    api.py          the Python API below: Scene, run, load, Run, Simulation (docs/api.md)
+
+From Python (docs/api.md is the how-to; each name's docstring its reference):
+
+    import acme_classic as acme
+    scene = acme.Scene.from_file("input/figure7_circles.dat")
+    run = acme.run(scene.with_values({"*.cells": 12}), frames=11)   # the frames in memory
+    run.times, run.positions(10), run.stats["kinetic"], run.measures()
+    acme.run(scene, "out/f7")           # the folder acme-sim -o out/f7 writes, byte for byte
+    acme.load("out/f7").positions(10)   # a run folder, finished or running
+    sim = acme.Simulation(scene)        # by hand: sim.advance(0.5); sim.state.pos
 """
 
-__version__ = "0.1.0"
+from .version import __version__
+
+__all__ = ["Scene", "run", "load", "Run", "Simulation", "SceneError", "UnstableError", "OutputError",
+           "__version__"]
+
+_API = {"Scene", "run", "load", "Run", "Simulation", "SceneError", "UnstableError", "OutputError"}
+
+
+def __getattr__(name):
+    """The API's names, imported when first asked for: ``import acme_classic``
+    stays light (the commands import its modules without the engines)."""
+    if name in _API:
+        from . import api
+        return getattr(api, name)
+    raise AttributeError(f"module 'acme_classic' has no attribute '{name}'")
+
+
+def __dir__():
+    return sorted(set(globals()) | _API)

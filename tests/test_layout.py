@@ -113,11 +113,13 @@ def test_no_import_circle():
 
 def test_the_root_does_not_reach_up_into_the_commands():
     """The thesis's modules and the engines are the commands' library; only
-    the commands and the editor import the commands."""
+    the commands, the editor and the Python API (``api``, what ``import
+    acme_classic`` gives) import the commands."""
     edges = graph()
     up = sorted(f"{a} -> {b}" for a, targets in edges.items() for b in targets
                 if b.startswith("acme_classic.commands") and not a.startswith(("acme_classic.commands",
-                                                                                "acme_classic.edit")))
+                                                                                "acme_classic.edit",
+                                                                                "acme_classic.api")))
     assert not up, up
 
 
