@@ -1,13 +1,17 @@
 """No silent wrong answers: what a run checks as it goes, and the advice it
-gives when something goes wrong (SPEC §1 "unstable", and the warnings).
+gives when something goes wrong (docs/FORMATS.md, 'acme-sim': the exit
+status 3 and the warnings).  ``RunMonitor`` is the run loop's watch
+(``simulation.Simulation`` calls it after every interval and at every
+frame).
 
-Stops (``UnstableError``, exit 3; ``simulation.Simulation._check``):
+Stops (``UnstableError``, exit 3):
 
 * a position or velocity is no longer finite;
 * the total energy (kinetic + elastic + gravitational) is more than
   ``RUNAWAY`` × its largest value in the first interval;
 * the interval has shrunk to ``SHRUNK`` of the first one: two particles are
-  meeting and the halving rule would halve for ever.
+  meeting and the halving rule would halve for ever;
+* the halving rule found no t at all: two particles have met.
 
 Warnings, each said once, and the run goes on:
 
@@ -21,7 +25,10 @@ Warnings, each said once, and the run goes on:
   model adds energy);
 * **fast**: at the start, two objects approaching faster than ``FAST`` × the
   wave speed c of the slower lattice (the range the model is tested in:
-  1% to 20% of c), and objects leaving the extents for good (``outside``).
+  1% to 20% of c);
+* **friction**: friction given where the contact in force has none;
+* **left NAME**: an object entirely outside the extents (``outside``,
+  looked for every ``DEPART_EVERY`` intervals) stops being simulated.
 
 ``advice`` turns what went wrong into what would help *in this run*: the
 methods in force and the scene's attributes decide it (``--contact all``
@@ -32,6 +39,8 @@ alone, the dent rule only where something dents, cells or speed otherwise).
 import math
 
 import numpy as np
+
+from .errors import UnstableError
 
 RUNAWAY = 100.0    # energy above this many times its first-interval value: unstable
 SHRUNK = 1e-10     # an interval this much shorter than the first: particles are meeting
@@ -168,3 +177,114 @@ def closest_between_objects(objects, spacings, limit=OVERRUN):
         if ratio[k] < limit and (best is None or ratio[k] < best[0]):
             best = (float(ratio[k]), objects[owner[i[k]]][0], objects[owner[j[k]]][0])
     return best
+
+
+class RunMonitor:
+    """The stops and the warnings of one run, over its engine: what it keeps
+    between intervals is the engine's ``state.RunState`` (``dt_first``,
+    ``energy_start``, ``energy_ref``, ``warnings``), so a resumed run goes on
+    watching where it stopped.  ``warn(text)`` hears each warning once (None:
+    kept in ``warnings`` only; acme-sim points it at stderr).
+
+        monitor.begin()                # a new run: its energy at the start
+        monitor.start()                # the warnings about the scene as it starts
+        monitor.after_step(dt, t_left) # after each interval: the stops, the warnings
+        monitor.at_frame(objects)      # at each stored frame: overrun among all particles
+    """
+
+    def __init__(self, engine, methods, frame_time=None, warn=None):
+        self.engine, self.methods, self.frame_time, self.warn = engine, methods, frame_time, warn
+
+    @property
+    def state(self):
+        return self.engine.state
+
+    def advice(self, cause):
+        w = self.engine.world
+        return advice(self.methods, list(w.objects), w.fraction, cause)
+
+    def begin(self):
+        """A new run's references: its energy at the start."""
+        w = self.state
+        w.energy_start = self.engine.energy()
+        w.energy_ref = abs(w.energy_start)
+
+    def start(self):
+        """Warnings about the scene as it starts: impacts faster than the
+        tested range, friction the contact in force ignores."""
+        world = self.engine.world
+        fast = fast_pairs(world.objects)
+        if fast:
+            a, b, speed, c = fast[0]
+            more = f" (and {len(fast) - 1} more pair{'s' if len(fast) > 2 else ''})" if len(fast) > 1 else ""
+            self.say("fast", f"'{a.name}' and '{b.name}' start approaching at up to {speed:.4g}, "
+                     f"{speed / c:.2g} of the wave speed c = {c:.4g} of the slower lattice{more}",
+                     f"the model is tested from 1% to {FAST:.0%} of c; faster impacts can tunnel through or "
+                     f"crush the lattice: lower the speed or raise 'youngs'")
+        if world.friction_given and not world.contact_all:
+            self.say("friction", "friction ignored",
+                     "the thesis's contact (contact peripheral, as --classic restores it) is frictionless; "
+                     "friction acts under --contact all")
+
+    def no_timestep(self, exc):
+        """The ``UnstableError`` for the halving rule finding no t (``exc``,
+        its ArithmeticError) in the interval being stepped."""
+        w = self.state
+        return UnstableError(w.step + 1, w.time, f"{exc}; two particles have met; " + self.advice("meeting"))
+
+    def after_step(self, dt, t_left=math.inf):
+        """After an interval of ``dt`` (``t_left``: what was left to the next
+        frame time): ``UnstableError`` for a shrunk interval, a non-finite
+        value or a runaway energy; the warnings; every ``DEPART_EVERY``
+        intervals, the objects that left the extents depart."""
+        w = self.state
+        if w.step == 1:
+            w.dt_first = dt
+        elif dt < SHRUNK * w.dt_first and (not self.frame_time or dt < t_left):
+            raise UnstableError(w.step, w.time,
+                                f"the time interval has shrunk to {dt:.3g}, {dt / w.dt_first:.1e} of the first "
+                                f"one: two particles are about to meet (d_min = "
+                                f"{self.engine.timestep_inputs().d_min:.3g}); " + self.advice("meeting"))
+        energy = self.engine.energy()
+        if w.step <= 1:
+            w.energy_ref = max(w.energy_ref, abs(energy))
+        if not math.isfinite(energy):
+            raise UnstableError(w.step, w.time, "a position or velocity is no longer finite; " + self.advice("runaway"))
+        if w.step > 1 and energy > RUNAWAY * w.energy_ref and energy > 1e-300:
+            raise UnstableError(w.step, w.time,
+                                f"total energy {energy:.4g} is more than {RUNAWAY:g}x its first-interval value "
+                                f"{w.energy_ref:.4g}; " + self.advice("runaway"))
+        self.overrun(self.engine.summary.closest)
+        if w.energy_start > 0 and energy > GAIN * w.energy_start:
+            self.say("energy", f"total energy {energy / w.energy_start:.3g}x its start at step {w.step}",
+                     "nothing in the model adds energy; " + self.advice("energy"))
+        if w.step % DEPART_EVERY == 0:
+            self.departures()
+
+    def at_frame(self, objects):
+        """At a stored frame: the overrun among all particles of different
+        objects, ``objects`` (name, positions (n, dim))."""
+        spacings = {obj.name: obj.spacing for obj in self.engine.world.objects}
+        self.overrun(closest_between_objects(objects, spacings), "by")
+
+    def overrun(self, closest, seen="at"):
+        if closest is not None and closest[0] < OVERRUN:
+            self.say("overrun", f"particles of '{closest[1]}' and '{closest[2]}' {closest[0]:.2f} l apart "
+                     f"{seen} step {self.state.step}", "under a quarter of a lattice spacing: the contact is "
+                     "overrun; " + self.advice("overrun"))
+
+    def departures(self):
+        """Objects entirely outside the extents stop being simulated."""
+        engine, w = self.engine, self.engine.world
+        for obj in engine.outside_objects():
+            engine.depart(obj)
+            self.say(f"left {obj.name}", f"'{obj.name}' left the extents at step {self.state.step} "
+                     f"(t = {self.state.time:.6g})", "it is no longer simulated, and the frames from here on leave "
+                     "it out" if len(w.objects) else "no object is left in the extents")
+
+    def say(self, kind, short, detail):
+        """Say ``short: detail`` once (``warn``); ``warnings[kind]`` keeps ``short`` for the summary."""
+        if kind not in self.state.warnings:
+            self.state.warnings[kind] = short
+            if self.warn:
+                self.warn(f"{short}: {detail}")

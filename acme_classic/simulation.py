@@ -13,36 +13,43 @@ with the user-supplied frame interval to see if the frame should be saved."
 interval) included, so a run is (N − 1)·K intervals in ``interval K`` mode,
 or lasts (N − 1)·T of simulated time in ``frame_time T`` mode.
 
-What the run checks as it goes, and the advice it gives, is ``checks``:
-after every interval a non-finite value, a runaway energy or an interval
-shrunk to nothing stops the run with ``UnstableError`` (the frames written
-so far stay); a contact overrun, an energy gain, a start faster than the
-tested range and an object leaving the extents are warned of once each
-(``warnings``, and the ``warn`` callback, which acme-sim points at stderr).
-An object that leaves the extents entirely stops being simulated: it leaves
-the object list, so it no longer sets the interval, and the frames from then
-on leave it out.
+The run is put together from the modules that own each concern:
+
+* what it is asked to do: ``settings.RunSettings`` (the flags over the
+  scene's directives over the defaults);
+* the run before its engine (the cells ``cells auto`` chose, the world, the
+  path): ``prepare``, which ``acme-sim --plan`` reads too;
+* where each interval's t starts: ``timestep.starting_t``;
+* the stops and the warnings: ``checks.RunMonitor``.  After every interval a
+  non-finite value, a runaway energy or an interval shrunk to nothing stops
+  the run with ``UnstableError`` (the frames written so far stay); a contact
+  overrun, an energy gain, a start faster than the tested range and an
+  object leaving the extents are warned of once each (``warnings``, and the
+  ``warn`` callback, which acme-sim points at stderr).  An object that
+  leaves the extents entirely stops being simulated: it leaves the object
+  list, so it no longer sets the interval, and the frames from then on leave
+  it out.
+
+``Simulation`` is the loop: ``step``, ``advance_frame``, ``write`` (frames,
+tables and checkpoints by a ``frames.Writer`` thread) and ``run``.
 """
 
 import copy
 import math
 import os
 import time
+from dataclasses import dataclass
 
 import numpy as np
 
-from . import checkpoint, checks, outputs
+from . import checkpoint, outputs, timestep
+from .checks import RunMonitor
 from .engines import engine_class, make_engine
-from .engines.vector import compiled
-from .errors import UnstableError
 from .frames import Writer, csv_line, frame_name, pieces_writer, stats_writer, write_frame
 from .model import build_world, check_memory
-from .resolution import resolve
 from .observer import NULL
-
-# Kept for callers that read them here.
-RUNAWAY, SHRUNK, OVERRUN, GAIN = checks.RUNAWAY, checks.SHRUNK, checks.OVERRUN, checks.GAIN
-CHECKPOINT_EVERY = 60.0       # seconds of wall time between checkpoints (acme-sim --checkpoint-every)
+from .resolution import resolve
+from .settings import RunSettings
 
 
 class Stopped(Exception):
@@ -55,155 +62,114 @@ class Stopped(Exception):
         self.why, self.step = why, step
 
 
-class Simulation:
-    """A run of one scene: ``run(folder)`` stores its frames; ``resume``
-    (a folder with a checkpoint) takes a run up where it stopped."""
+@dataclass
+class Prepared:
+    """A run before its engine: the scene, its ``settings``, the cells ``cells
+    auto`` chose (``resolution``: ``resolution.resolve``'s), the ``world``
+    (``model.build_world``) and the path the engine will take (``kernels``:
+    compiled, numpy or python).  What ``commands/plan.estimate`` reads; a
+    ``Simulation`` has the same attributes."""
 
-    def __init__(self, scene, engine="numpy", classic=False, methods=None,
-                 frames=None, interval=None, frame_time=None, observer=NULL, warn=None, frame_data="positions",
-                 precision="double", resume=None, kernels=None, threads=None, plan_only=False,
-                 checkpoint_every=CHECKPOINT_EVERY):
-        self.scene = scene
-        self.checkpoint_every = checkpoint_every
-        self.stop_request = None
-        self.methods = scene.methods(classic, methods)
-        self.frames = frames if frames is not None else scene.frames
-        if interval is not None:
-            self.interval, self.frame_time = interval, None
-        elif frame_time is not None:
-            self.interval, self.frame_time = scene.interval, frame_time
-        else:
-            self.interval, self.frame_time = scene.interval, scene.frame_time
-        self.engine_name, self.precision, self.frame_data = engine, precision, frame_data
-        self.full_frames = frame_data == "full"
-        self.warn = warn
-        self.engine_class = cls = engine_class(engine)
-        self.resolution = resolve(scene, self.methods["cutter"]) if any(o.auto for o in scene.objects) else []
-        check_memory(scene, cls.BYTES_PER_PARTICLE, engine)
-        self.world = build_world(scene, self.methods)
-        self.kernels = (compiled.choose(kernels, precision, self.world.particle_count()) if engine == "numpy"
-                        else "python")
-        if plan_only:                            # acme-sim --plan: the world, no engine (plan.estimate)
-            return
+    scene: object
+    settings: RunSettings
+    resolution: list
+    world: object
+    kernels: str
+
+    @property
+    def engine_class(self):
+        return engine_class(self.settings.engine)
+
+
+def prepare(scene, settings=None):
+    """``scene`` resolved, checked and built as a run with ``settings``
+    (None: the scene's own, ``RunSettings.from_scene(scene)``) builds it: no
+    engine, nothing stepped.  SceneError for a scene that cannot run."""
+    settings = settings or RunSettings.from_scene(scene)
+    cls = engine_class(settings.engine)
+    resolution = resolve(scene, settings.methods["cutter"]) if any(o.auto for o in scene.objects) else []
+    check_memory(scene, cls.BYTES_PER_PARTICLE, settings.engine)
+    world = build_world(scene, dict(settings.methods))
+    return Prepared(scene, settings, resolution, world, settings.path(world.particle_count()))
+
+
+class Simulation:
+    """A run of one scene with ``settings`` (a ``RunSettings``), or with
+    acme-sim's flags as keywords (``engine=``, ``frames=``, ``contact=``...;
+    ``methods={...}`` the method flags as one dict): ``run(folder)`` stores its
+    frames; ``resume`` (a folder with a checkpoint) takes a run up where it
+    stopped (``resumed_from``: the frame it started from; None for a new run)."""
+
+    def __init__(self, scene, settings=None, observer=NULL, warn=None, resume=None, **flags):
+        if settings is None:
+            flags.update(flags.pop("methods", None) or {})
+            settings = RunSettings.from_scene(scene, flags)
+        elif flags:
+            raise TypeError(f"Simulation: give the settings or the flags ({', '.join(flags)}), not both")
+        ready = prepare(scene, settings)
+        self.scene, self.settings, self.resolution, self.world, self.kernels = (
+            scene, settings, ready.resolution, ready.world, ready.kernels)
+        self.methods = dict(settings.methods)
+        self.stop_request, self.resumed_from, self._checkpointed = None, None, -math.inf
         record = self._checkpoint(resume) if resume else None
         observer.built(self.world)
-        self.engine = make_engine(engine, self.world, observer, precision, record and record[1:], self.kernels
-                                  if engine == "numpy" else None, threads)
+        self.engine = make_engine(settings.engine, self.world, observer, settings.precision, record and record[1:3],
+                                  self.kernels if settings.engine == "numpy" else None, settings.threads)
         self.state = self.engine.state          # the run's counters (state.RunState)
+        self.monitor = RunMonitor(self.engine, self.methods, settings.frame_time, warn)
         if record:
             self.state.__dict__.update(record[0].__dict__)
-            self.stats_rows = self._resumed_rows
+            self.stats_rows = record[3]
         else:
-            self.state.energy_start = self.engine.energy()
-            self.state.energy_ref = abs(self.state.energy_start)
-            self.state.t_next = self.frame_time if self.frame_time else 1.0
+            self.monitor.begin()
+            self.state.t_next = timestep.starting_t(settings.frame_time)
             self.stats_rows = []
 
-    # What the run's counters are, read where the run loop reads them.
+    # What the run loop reads of its settings and its counters.
+    frames = property(lambda self: self.settings.frames)
+    interval = property(lambda self: self.settings.interval)
+    frame_time = property(lambda self: self.settings.frame_time)
+    engine_class = Prepared.engine_class
     energy_start = property(lambda self: self.state.energy_start)
     warnings = property(lambda self: self.state.warnings)
+
+    @property
+    def warn(self):
+        """Told each warning once (``checks.RunMonitor.warn``)."""
+        return self.monitor.warn
+
+    @warn.setter
+    def warn(self, callback):
+        self.monitor.warn = callback
 
     def manifest(self):
         """What a checkpoint of this run is checked against: the scene file's
         text and every flag that changes the frames."""
+        s = self.settings
         return {"scene": checkpoint.scene_hash(self.scene.text), "scene_path": self.scene.path,
-                "flags": {"engine": self.engine_name, "kernels": self.kernels, "methods": self.methods,
-                          "frames": self.frames, "interval": self.interval, "frame_time": self.frame_time,
-                          "frame_data": self.frame_data, "precision": self.precision}}
+                "flags": {"engine": s.engine, "kernels": self.kernels, "methods": self.methods,
+                          "frames": s.frames, "interval": s.interval, "frame_time": s.frame_time,
+                          "frame_data": s.frame_data, "precision": s.precision}}
 
     def _checkpoint(self, folder):
-        """(RunState, State, ContactState) of ``folder``'s checkpoint, checked
-        to be this run's (``checkpoint.CheckpointError`` otherwise)."""
+        """(RunState, State, ContactState, stats rows) of ``folder``'s checkpoint,
+        checked to be this run's (``checkpoint.CheckpointError`` otherwise)."""
         meta, run, state, contact = checkpoint.read(folder)
         why = checkpoint.mismatch(meta, self.manifest())
         if why:
             raise checkpoint.CheckpointError(f"cannot resume the run in {folder}: {why}")
-        self._resumed_rows = meta["stats"]
-        return run, state, contact
-
-    @property
-    def resumed_from(self):
-        """The frame a resumed run started from (None for a fresh run)."""
-        return getattr(self, "_resumed_frame", None)
+        return run, state, contact, meta["stats"]
 
     # -- stepping ------------------------------------------------------------
     def step(self, t_left=math.inf):
-        """One time interval, with the instability check; returns its t."""
+        """One time interval, checked (``checks.RunMonitor.after_step``); returns its t."""
         try:
             dt = self.engine.advance(self.state.t_next, t_left)
         except ArithmeticError as exc:      # the halving rule found no t: particles met
-            w = self.state
-            raise UnstableError(w.step + 1, w.time, f"{exc}; two particles have met; " + self._advice("meeting")) \
-                from None
-        w = self.state
-        w.t_next = 2.0 * dt
-        if w.step == 1:
-            w.dt_first = dt
-        elif dt < checks.SHRUNK * w.dt_first and (not self.frame_time or dt < t_left):
-            raise UnstableError(w.step, w.time,
-                                f"the time interval has shrunk to {dt:.3g}, {dt / w.dt_first:.1e} of the first "
-                                f"one: two particles are about to meet (d_min = "
-                                f"{self.engine.timestep_inputs().d_min:.3g}); " + self._advice("meeting"))
-        self._check()
-        if self.state.step % checks.DEPART_EVERY == 0:
-            self._departures()
+            raise self.monitor.no_timestep(exc) from None
+        self.state.t_next = timestep.starting_t(self.frame_time, dt)
+        self.monitor.after_step(dt, t_left)
         return dt
-
-    def _advice(self, cause):
-        return checks.advice(self.methods, list(self.world.objects), self.world.fraction, cause)
-
-    def _check(self):
-        w = self.state
-        energy = self.engine.energy()
-        if w.step <= 1:
-            w.energy_ref = max(w.energy_ref, abs(energy))
-        if not math.isfinite(energy):
-            raise UnstableError(w.step, w.time, "a position or velocity is no longer finite; " + self._advice("runaway"))
-        if w.step > 1 and energy > checks.RUNAWAY * w.energy_ref and energy > 1e-300:
-            raise UnstableError(w.step, w.time,
-                                f"total energy {energy:.4g} is more than {checks.RUNAWAY:g}x its first-interval value "
-                                f"{w.energy_ref:.4g}; " + self._advice("runaway"))
-        self._overrun(self.engine.summary.closest)
-        if w.energy_start > 0 and energy > checks.GAIN * w.energy_start:
-            self._warn("energy", f"total energy {energy / w.energy_start:.3g}x its start at step {w.step}",
-                       "nothing in the model adds energy; " + self._advice("energy"))
-
-    def _overrun(self, closest, seen="at"):
-        if closest is not None and closest[0] < checks.OVERRUN:
-            self._warn("overrun", f"particles of '{closest[1]}' and '{closest[2]}' {closest[0]:.2f} l apart "
-                       f"{seen} step {self.state.step}", "under a quarter of a lattice spacing: the contact is "
-                       "overrun; " + self._advice("overrun"))
-
-    def _departures(self):
-        """Objects entirely outside the extents stop being simulated."""
-        w = self.world
-        for obj in self.engine.outside_objects():
-            self.engine.depart(obj)
-            self._warn(f"left {obj.name}", f"'{obj.name}' left the extents at step {self.state.step} "
-                       f"(t = {self.state.time:.6g})", "it is no longer simulated, and the frames from here on leave "
-                       "it out" if len(w.objects) else "no object is left in the extents")
-
-    def _start_checks(self):
-        """Warnings about the scene as it starts: impacts faster than the tested range."""
-        fast = checks.fast_pairs(self.world.objects)
-        if fast:
-            a, b, speed, c = fast[0]
-            more = f" (and {len(fast) - 1} more pair{'s' if len(fast) > 2 else ''})" if len(fast) > 1 else ""
-            self._warn("fast", f"'{a.name}' and '{b.name}' start approaching at up to {speed:.4g}, "
-                       f"{speed / c:.2g} of the wave speed c = {c:.4g} of the slower lattice{more}",
-                       f"the model is tested from 1% to {checks.FAST:.0%} of c; faster impacts can tunnel through or "
-                       f"crush the lattice: lower the speed or raise 'youngs'")
-        if self.world.friction_given and not self.world.contact_all:
-            self._warn("friction", "friction ignored",
-                       "the thesis's contact (contact peripheral, as --classic restores it) is frictionless; "
-                       "friction acts under --contact all")
-
-    def _warn(self, kind, short, detail):
-        """Say ``short: detail`` once (``warn``); ``warnings[kind]`` keeps ``short`` for the summary."""
-        if kind not in self.state.warnings:
-            self.state.warnings[kind] = short
-            if self.warn:
-                self.warn(f"{short}: {detail}")
 
     def request_stop(self, why="interrupted"):
         """Ask the run to stop after the interval it is stepping (from a signal
@@ -233,7 +199,7 @@ class Simulation:
 
     # -- frames and stats ------------------------------------------------------
     def frame_objects(self):
-        return self.engine.frame_objects(self.full_frames)
+        return self.engine.frame_objects(self.settings.full_frames)
 
     def balance(self):
         """The energy balance now, the summary line's: kinetic + elastic +
@@ -264,29 +230,27 @@ class Simulation:
                    for name, color, *data in self.frame_objects()]
         path = os.path.join(folder, frame_name(number, self.frames))
         frame = (path, number, state.step, state.time, w.lo, w.hi, objects)
+        full, formatter = self.settings.full_frames, self._formatter()
         if writer is None:
-            write_frame(*frame, full=self.full_frames, formatter=self._formatter())
+            write_frame(*frame, full=full, formatter=formatter)
         else:
-            writer.put(lambda: write_frame(*frame, full=self.full_frames, formatter=self._formatter()))
+            writer.put(lambda: write_frame(*frame, full=full, formatter=formatter))
         stats.add(self.stats_row(number), writer)
         if pieces is not None:
             new = state.pieces[len(pieces.rows) - 1:]
             pieces.rows.extend(csv_line(row) for row in new)
             if new or number == 0:
                 pieces.write(writer)
-        spacings = {obj.name: obj.spacing for obj in w.objects}
-        self._overrun(checks.closest_between_objects([(o[0], o[2]) for o in objects], spacings), "by")
+        self.monitor.at_frame([(o[0], o[2]) for o in objects])
         state.frame = number
-        now = time.monotonic()
-        if number == 0 or last or now - getattr(self, "_checkpointed", -math.inf) >= self.checkpoint_every:
+        if number == 0 or last or time.monotonic() - self._checkpointed >= self.settings.checkpoint_every:
             self.save_checkpoint(folder, stats, writer)
 
     def save_checkpoint(self, folder, stats, writer=None):
         """The checkpoint of the run as it is now (after the frames handed to ``writer``)."""
         record = self.engine.record()
         meta = dict(self.manifest(), stats=stats.rows[1:], gravity=list(self.world.gravity))
-        state = self.state
-        run = copy.deepcopy(state)                              # a copy: the run goes on meanwhile
+        run = copy.deepcopy(self.state)                         # a copy: the run goes on meanwhile
         if writer is None:
             checkpoint.write(folder, meta, run, *record)
         else:
@@ -322,11 +286,11 @@ class Simulation:
         writer = Writer()
         try:
             if first == 0:
-                self._start_checks()
+                self.monitor.start()
                 self.write(folder, 0, stats, pieces, writer, last=self.frames == 1)
                 first = 1
             else:
-                self._resumed_frame = first - 1
+                self.resumed_from = first - 1              # the frame a resumed run started from
             if progress:
                 progress(first, self)
             for number in range(first, self.frames):

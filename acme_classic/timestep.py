@@ -32,9 +32,10 @@ Which reading of the open points is implemented, and why:
 * **a_max** also includes |g| under ``gravity`` (a falling object approaches
   a fixed floor with that relative acceleration; Deviation: gravity is an
   extension).
-* **Starting t** (SPEC §1): twice the previous interval's t; the first time,
-  the frame period (``frame_time``) or 1 (``interval`` mode).  Never past the
-  next frame time in ``frame_time`` mode.
+* **Starting t** (docs/FORMATS.md, 'Choices where the thesis is silent';
+  ``starting_t``): twice the previous interval's t; the first time, the frame
+  period (``frame_time``) or 1 (``interval`` mode).  Never past the next
+  frame time in ``frame_time`` mode (``choose_timestep``'s ``t_left``).
 
 ``timestep stable`` (the default) keeps the rule and caps t at
 SAFETY·2/ω_max wherever a spring can act (see ``choose_timestep``), the explicit integrators' stability bound, with the
@@ -48,6 +49,16 @@ import math
 
 SAFETY = 0.5         # fraction of the stability bound 2/ω_max that ``stable`` allows
 MAX_HALVINGS = 2000  # t can be halved to ~1e-600 of its start: a bound, never reached
+
+
+def starting_t(frame_time=None, last=None):
+    """The t the halving rule starts an interval from: twice ``last``, the
+    previous interval's t; for the first interval (``last`` None) the frame
+    period ``frame_time``, or 1 in ``interval`` mode (``frame_time`` None).
+    So t can grow again after a contact ends."""
+    if last is not None:
+        return 2.0 * last
+    return frame_time if frame_time else 1.0
 
 
 def halving_rule(t_start, s_max, a_max, d_min, fraction):

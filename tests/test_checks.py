@@ -140,3 +140,35 @@ def test_the_overrun_under_the_thesis_contact_is_seen_between_any_particles(tmp_
     assert rc == 0
     assert "particles of 'left' and 'right'" in err and "l apart" in err
     assert "contact is overrun" in err and "--contact all" in err
+
+
+def test_the_monitor_watches_an_engine_stepped_by_hand(monkeypatch):
+    """checks.RunMonitor without the run loop: each warning once through
+    ``warn``, kept in the engine's RunState (a checkpoint carries it); the
+    first interval's t and energy as the references; a runaway energy as
+    UnstableError with the advice of the methods in force."""
+    from acme_classic import timestep
+    from acme_classic.engines import make_engine
+    from acme_classic.errors import UnstableError
+    from acme_classic.model import build_world
+    from helpers import parse
+    scene = parse(ball_and_disc(300, frames=3, frame_time=0.01, contact="peripheral"))
+    engine = make_engine("numpy", build_world(scene, scene.methods()))
+    said = []
+    monitor = checks.RunMonitor(engine, scene.methods(), frame_time=0.01, warn=said.append)
+    monitor.begin()
+    assert engine.state.energy_start == engine.energy() > 0
+    monitor.start()
+    monitor.start()
+    assert len(said) == 1 and said[0].startswith("'disc' and 'ball' start approaching at up to 300")
+    assert list(engine.state.warnings) == ["fast"]
+    t, steps = timestep.starting_t(0.01), []
+    for _ in range(3):
+        steps.append(engine.advance(t))
+        t = timestep.starting_t(0.01, steps[-1])
+        monitor.after_step(steps[-1])
+    assert engine.state.dt_first == steps[0] and engine.state.step == 3     # the first interval's t, kept
+    monkeypatch.setattr(engine, "energy", lambda: 1e3 * engine.state.energy_ref)
+    engine.advance(t)
+    with pytest.raises(UnstableError, match="more than 100x its first-interval value.*use --contact all"):
+        monitor.after_step(engine.state.dt)

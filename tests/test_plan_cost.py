@@ -15,7 +15,7 @@ from acme_classic.commands import plan
 from acme_classic.creation import UNDEFINED, flood_fill, make_grid, region_seeds
 from acme_classic.errors import SceneError
 from acme_classic.shapes import nurbs
-from acme_classic.simulation import Simulation
+from acme_classic.simulation import prepare
 
 from deadlines import deadline
 from helpers import parse, scene_text
@@ -34,14 +34,14 @@ def test_the_plan_of_300_objects_takes_a_second_not_half_a_minute():
     overlap checks, the first contact): 300 objects took 22 s."""
     text = _many_circles(300, frame_time=0.1, frames=3)
     with deadline(10, "the plan of 300 objects"):
-        sim = Simulation(parse(text), plan_only=True)
+        sim = prepare(parse(text))
         est = plan.estimate(sim)
     assert est.particles == sum(o.n_particles for o in sim.world.objects) == 300 * est.objects[0].particles
     assert "no contact foreseen" in est.timeline        # 30 apart, closing at 2 for 0.2: none
     # The last two of them overlapping is still found, and named.
     crowded = text.replace("center 340 490", "center 316 490")      # o299 onto o298
     with pytest.raises(SceneError, match="objects 'o298' and 'o299' overlap at the start"):
-        Simulation(parse(crowded), plan_only=True)
+        prepare(parse(crowded))
 
 
 def test_the_first_contact_is_the_pair_loops():
@@ -182,7 +182,7 @@ def test_a_mesh_scene_at_cells_auto_is_planned_in_seconds():
         text = handle.read()
     auto = "\n".join("  cells auto" if line.strip().startswith("cells ") else line for line in text.splitlines())
     with deadline(10, "mesh_die.dat at cells auto"):
-        sim = Simulation(parse(auto + "\n"), plan_only=True)
+        sim = prepare(parse(auto + "\n"))
     assert [c.rule for c in sim.resolution] == ["geometry", "thickness"]
     slab, die = sim.world.objects
     assert math.ceil(3 / slab.spacing - 1e-9) >= 4          # 4 rows across the slab's 3

@@ -16,7 +16,7 @@ import pytest
 from acme_classic import resolution
 from acme_classic.commands import plan
 from acme_classic.scene import SceneError, parse_scene, parse_scene_text
-from acme_classic.simulation import Simulation
+from acme_classic.simulation import Simulation, prepare
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 sys.path.insert(0, os.path.join(ROOT, "tools"))
@@ -120,7 +120,7 @@ def test_the_plan_counts_the_run_and_foresees_its_intervals_and_memory(name, tmp
         path = str(path)
     else:
         path = os.path.join(ROOT, "input", name)
-    sim = Simulation(parse_scene(path), plan_only=True)
+    sim = prepare(parse_scene(path))
     est = plan.estimate(sim)
     real = Simulation(parse_scene(path))
     m = real.engine.measure()
@@ -201,7 +201,7 @@ def test_the_plan_says_when_the_machine_is_busy(monkeypatch):
     """The costs are an idle machine's: under load the run took 2.5-5x the
     estimate (12x on the compiled path), so a busy load average is said beside it."""
     from acme_classic.engines.vector import compiled
-    sim = Simulation(parse_scene(os.path.join(ROOT, "input", "figure7_circles.dat")), plan_only=True)
+    sim = prepare(parse_scene(os.path.join(ROOT, "input", "figure7_circles.dat")))
     monkeypatch.setattr(compiled, "cores", lambda: 2)
     monkeypatch.setattr(os, "getloadavg", lambda: (4.1, 3.0, 2.0))
     busy = plan.estimate(sim)
@@ -216,7 +216,7 @@ def test_the_plan_says_when_the_machine_is_busy(monkeypatch):
 
 def test_the_plan_calls_an_interval_s_length_an_interval():
     """'at t = 0.0125' read as a moment of the run; it is the length of each interval."""
-    sim = Simulation(parse_scene(os.path.join(ROOT, "input", "figure7_circles.dat")), plan_only=True)
+    sim = prepare(parse_scene(os.path.join(ROOT, "input", "figure7_circles.dat")))
     timeline = plan.estimate(sim).timeline
     assert re.fullmatch(r"[\d.e+-]+ s to the first contact in intervals of [\d.e+-]+, then [\d.e+-]+ s in intervals "
                         r"of [\d.e+-]+ \(the stable cap\)", timeline), timeline

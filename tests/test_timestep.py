@@ -67,3 +67,10 @@ def test_first_t_and_doubling():
     sim = Simulation(parse(text), classic=True)
     assert sim.step() == 0.125             # from 1: s_max = 2 and 2·t < p·l = 0.5 first holds at 1/8
     assert sim.state.t_next == 0.25              # the next interval starts from twice that
+
+
+def test_the_starting_t_rule():
+    """Twice the last interval's t; the first: the frame period, or 1 in interval mode."""
+    assert timestep.starting_t(0.04) == 0.04
+    assert timestep.starting_t(None) == 1.0
+    assert timestep.starting_t(0.04, 0.003) == timestep.starting_t(None, 0.003) == 0.006

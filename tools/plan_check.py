@@ -22,7 +22,7 @@ sys.path.insert(0, ROOT)
 
 from acme_classic.commands import plan                            # noqa: E402
 from acme_classic.scene import parse_scene               # noqa: E402
-from acme_classic.simulation import Simulation           # noqa: E402
+from acme_classic.simulation import prepare               # noqa: E402
 
 SCENES = ["figure7_circles", "two_spheres_20", "shatter", "ball_drop", "polygons", "nurbs_blob",
           "brittle_plate", "tin_stretch", "auto_cells"]
@@ -50,7 +50,7 @@ def measure(path, extra=(), out=None):
 
 
 def check(path, extra=()):
-    sim = Simulation(parse_scene(path), plan_only=True)
+    sim = prepare(parse_scene(path))
     est = plan.estimate(sim)
     steps, rss, wall = measure(path, extra)
     return {"scene": os.path.basename(path), "particles": est.particles, "springs": est.springs,

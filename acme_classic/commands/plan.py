@@ -24,7 +24,7 @@ own.  Then:
   the wall time says so (measured under load: 2.5-5x the estimate, 12x on
   the compiled path, whose threads wait for each other).
 
-``estimate(sim_args)`` returns a ``Plan``; ``Plan.lines()`` what ``--plan``
+``estimate(prepared)`` returns a ``Plan``; ``Plan.lines()`` what ``--plan``
 prints; ``Plan.short()`` the first progress line's summary.
 """
 
@@ -180,10 +180,11 @@ def _first_contact(world):
 
 
 def _intervals(sim):
-    world, frames = sim.world, sim.frames
-    if not sim.frame_time:
-        return (frames - 1) * sim.interval, True, f"interval {sim.interval}: (frames - 1) x {sim.interval}"
-    period = sim.frame_time
+    world, run = sim.world, sim.settings
+    frames = run.frames
+    if not run.frame_time:
+        return (frames - 1) * run.interval, True, f"interval {run.interval}: (frames - 1) x {run.interval}"
+    period = run.frame_time
     total = (frames - 1) * period
     movable = [o for o in world.objects if not o.fixed]
     if not movable or total <= 0:
@@ -197,7 +198,7 @@ def _intervals(sim):
     t_free = _pow2_fraction(period, rule)
     t_contact = min(cap, rule, period)
     t_c = min(_first_contact(world), total)
-    if sim.methods.get("timestep") != "stable":
+    if run.methods.get("timestep") != "stable":
         t_contact = t_free
     g = math.sqrt(sum(x * x for x in world.gravity))
     if g and math.isfinite(t_c):
@@ -208,7 +209,7 @@ def _intervals(sim):
     else:
         free = t_c / t_free
     n = free + (total - t_c) / t_contact
-    capped = sim.methods.get("timestep") == "stable" and cap <= min(rule, period)
+    capped = run.methods.get("timestep") == "stable" and cap <= min(rule, period)
     why = (f"{t_c:.3g} s to the first contact in intervals of {t_free:.3g}, then {total - t_c:.3g} s in intervals "
            f"of {t_contact:.3g}{' (the stable cap)' if capped else ''}" if t_c < total
            else f"no contact foreseen; intervals of {t_free:.3g}")
@@ -216,22 +217,23 @@ def _intervals(sim):
 
 
 def estimate(sim):
-    """The plan of a ``Simulation`` built without its engine stepping."""
+    """The plan of a run before it steps: ``sim`` a ``simulation.prepare``'s
+    ``Prepared`` (the world, no engine: ``--plan``) or a ``Simulation``."""
     world = sim.world
-    chosen = {c.name: c for c in getattr(sim, "resolution", [])}
+    chosen = {c.name: c for c in sim.resolution}
     objs = []
     for o in world.objects:
         c = chosen.get(o.name)
         objs.append(ObjectPlan(o.name, o.spec.cells, o.spacing, o.n_particles, count_springs(o.grid, o.directions),
                                f"cells auto: {c.rule}" if c and c.auto else ""))
-    path = sim.kernels if sim.engine_name == "numpy" else "python"
+    path = sim.kernels if sim.settings.engine == "numpy" else "python"
     bpp = sim.engine_class.BYTES_PER_PARTICLE
     particles = sum(o.particles for o in objs)
     brittle = sum(o.n_particles for o in world.objects
                   if o.spec.fracture or o.spec.strength is not None or o.spec.toughness is not None)
     memory = BASE_BYTES[path] + bpp * particles + (FRACTURE_BYTES * brittle if path != "python" else 0)
     intervals, exact, why = _intervals(sim)
-    frames = sim.frames
+    frames = sim.settings.frames
     wall = (FIRST_INTERVAL[path] + particles * (BUILD + frames * PER_FRAME)
             + intervals * (OVERHEAD[path] + particles * COST[path]))
     limit = memory_bytes()
@@ -243,7 +245,7 @@ def estimate(sim):
     for c in chosen.values():
         if c.warning:
             warnings.append(f"'{c.name}': {c.warning}")
-    threads = (getattr(sim, "threads", None) or compiled.free_cores()) if path == "compiled" else 1
+    threads = (sim.settings.threads or compiled.free_cores()) if path == "compiled" else 1
     return Plan(objs, particles, sum(o.springs for o in objs), memory, limit, intervals, exact, wall, path, why,
                 warnings, busy(threads))
 

@@ -15,9 +15,9 @@ import sys
 from .. import methods, outputs, runinfo
 from ..checkpoint import CheckpointError
 from ..errors import OptionError, SceneError, UnstableError
-from ..methods import METHODS
 from ..outputs import OutputError
 from ..scene import parse_scene
+from ..settings import RunSettings
 from ..simulation import Stopped
 from .options import DEFAULT_ENGINE, sim_parser
 from .report import Progress, final_name
@@ -85,14 +85,15 @@ def _check_options(ap, args):
     return tracer
 
 
-def _simulation(args, tracer, plan_only=False):
+def _settings(args):
+    """(the scene, its run's ``RunSettings``: the flags over the scene's directives)."""
+    scene = parse_scene(args.scene)
+    return scene, RunSettings.from_scene(scene, vars(args))
+
+
+def _simulation(args, tracer):
     from ..simulation import Simulation
-    return Simulation(parse_scene(args.scene), engine=args.engine, classic=args.classic,
-                      methods={key: getattr(args, key) for key in METHODS},
-                      frames=args.frames, interval=args.interval, frame_time=args.frame_time,
-                      frame_data=args.frame_data, precision=args.precision, kernels=args.kernels, threads=args.threads,
-                      resume=args.output if args.resume else None, plan_only=plan_only,
-                      checkpoint_every=args.checkpoint_every,
+    return Simulation(*_settings(args), resume=args.output if args.resume else None,
                       **({"observer": tracer} if tracer else {}))
 
 
@@ -109,9 +110,10 @@ def _why_numpy(args, sim):
 def _plan(args):
     """``--plan``: the world built, nothing run (``plan.estimate``)."""
     from .. import resolution
+    from ..simulation import prepare
     from . import plan
     try:
-        sim = _simulation(args, None, plan_only=True)
+        sim = prepare(*_settings(args))
         estimate = plan.estimate(sim)
     except SceneError as exc:
         sys.stderr.write(f"{exc}\n")
