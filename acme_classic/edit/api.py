@@ -27,6 +27,7 @@ import threading
 from .. import creation, resolution
 from ..commands.document import SceneText
 from ..errors import SceneError
+from ..settings import RunSettings
 from . import edits, start_checks, templates
 from .edits import Refused, parse, string
 from .files import write_new
@@ -246,7 +247,7 @@ class Editor:
         scene = parse(text, label)
         if not any(o.auto for o in scene.objects):
             return scene, []
-        cutter = scene.methods()["cutter"]
+        cutter = RunSettings.from_scene(scene).methods["cutter"]        # acme-sim's, with no flags
         value = self.resolutions.get(resolution_key(scene, cutter), lambda: _resolve(scene, cutter))
         if isinstance(value, ResolutionFailed):
             raise ResolutionFailed(value.status, value.message, **value.extra)
@@ -330,7 +331,8 @@ class Editor:
     def run(self, body):
         text = string(body, "text")
         scene = parse(text, self._file_label(body))
-        return self.runner.start(text, run_name(body.get("file")), scene.frames, "xy" if scene.dim == 2 else "iso")
+        frames = RunSettings.from_scene(scene).frames                   # the run's: acme-sim with no flags
+        return self.runner.start(text, run_name(body.get("file")), frames, "xy" if scene.dim == 2 else "iso")
 
     def run_status(self, query):
         return self.runner.status()
