@@ -89,38 +89,10 @@ def inside(q, nodes, c_lo, c_hi, c_body, lo, hi, cracked):
 
 
 @jit
-def _bonded(a, b, lat_off, stencil, stencil_dir, alive):
-    """``field._bonded`` for one pair a < b of one body: of one lattice, a
-    stencil neighbour (one of its positive flat shifts: the padding makes
-    the shift say the offset), and its spring there or never one."""
-    L = len(lat_off) - 1
-    for k in range(L):
-        if lat_off[k] <= a < lat_off[k + 1]:
-            if not (lat_off[k] <= b < lat_off[k + 1]):
-                return False
-            delta = b - a
-            for j in range(stencil.shape[1]):
-                if stencil[k, j] == delta:
-                    d = stencil_dir[k, j]
-                    return d < 0 or alive[d, a]
-            return False
-    return False
-
-
-@jit
-def neighbours(skey, snode, q, offsets, reach2, body_of, obj_of, cracked_body, dense, cap, lat_off, stencil,
-               stencil_dir, alive):
-    """Pairs (a, b, d) of candidates in neighbouring cells, a < b, closer
-    than √reach2, not of one object of one uncracked body: for each
-    candidate in cell order, the cells in ``offsets`` order, the others in
-    cell order.  ``dense`` > 0: the keys run below it, so a table of each
-    key's first candidate finds a cell at once (else a binary search).  A
-    candidate's own object's candidates in a cell (one run: the candidates
-    are in node order within a cell, and an object's nodes are one lattice)
-    are stepped over at once.  Pairs of one cracked body that are bonded
-    (``_bonded``) are left out as they are found.  At most ``cap`` pairs are
-    written; the count returned is of all of them (more than ``cap``: call
-    again with room)."""
+def _prepare(skey, snode, q, obj_of, body_of, lat_off, dense):
+    """What the search reads, in cell order: each key's first candidate
+    (``dense``), the candidates' objects, bodies, lattices and positions,
+    and where each run of one object's candidates in one cell ends."""
     n = len(skey)
     dim = q.shape[0]
     first = np.empty(dense + 1 if dense > 0 else 1, np.int64)
@@ -130,47 +102,140 @@ def neighbours(skey, snode, q, offsets, reach2, body_of, obj_of, cracked_body, d
             while j < n and skey[j] < k:
                 j += 1
             first[k] = j
-    sobj = np.empty(n, np.int64)                 # the candidates' objects, in cell order
+    sobj = np.empty(n, np.int64)
+    sbody = np.empty(n, np.int64)
+    slat = np.empty(n, np.int64)
+    spos = np.empty((n, dim))
+    L = len(lat_off) - 1
     for j in range(n):
-        sobj[j] = obj_of[snode[j]]
-    run_end = np.empty(n, np.int64)              # where the run of one object's candidates in one cell ends
+        g = snode[j]
+        sobj[j] = obj_of[g]
+        sbody[j] = body_of[g]
+        lat = -1
+        for k in range(L):
+            if lat_off[k] <= g < lat_off[k + 1]:
+                lat = k
+        slat[j] = lat
+        for c in range(dim):
+            spos[j, c] = q[c, g]
+    run_end = np.empty(n, np.int64)
     for j in range(n - 1, -1, -1):
         same = j + 1 < n and skey[j + 1] == skey[j] and sobj[j + 1] == sobj[j]
         run_end[j] = run_end[j + 1] if same else j + 1
-    A = np.empty(cap, np.int64)
-    B = np.empty(cap, np.int64)
-    D = np.empty(cap)
-    m = 0
-    for i in range(n):
-        a = snode[i]
-        oa = sobj[i]
-        own = not cracked_body[body_of[a]]             # its own object's candidates are skipped, run by run
-        for o in range(len(offsets)):
-            target = skey[i] + offsets[o]
-            if dense > 0:
-                j, stop = first[target], first[target + 1]
-            else:
-                j = np.searchsorted(skey, target)
-                stop = j
-                while stop < n and skey[stop] == target:
-                    stop += 1
-            while j < stop:
-                b = snode[j]
-                if own and sobj[j] == oa:
-                    j = run_end[j]
-                    continue
-                j += 1
-                if a >= b:
-                    continue
-                d2 = 0.0
-                for c in range(dim):
-                    x = q[c, b] - q[c, a]
-                    d2 += x * x
-                if d2 < reach2:
-                    if not own and body_of[b] == body_of[a] and _bonded(a, b, lat_off, stencil, stencil_dir, alive):
-                        continue
-                    if m < cap:                   # (arrays grown inside the loop would cost it ten times over)
-                        A[m], B[m], D[m] = a, b, math.sqrt(d2)
-                    m += 1
-    k = min(m, cap)
-    return A[:k].copy(), B[:k].copy(), D[:k].copy(), m
+    return first, sobj, sbody, slat, spos, run_end
+
+
+@parallel
+def _search(skey, snode, offsets, reach2, cracked_body, dense, first, sobj, sbody, slat, spos, run_end, chunk,
+            bond_dir, bond_span, alive, cap, A, B, D, counts):
+    """The pairs the candidates of chunk k (``chunk`` apart) find, into
+    A/B/D[k·cap:], their number in counts[k] (more than cap: call again).
+    For each candidate in cell order: the candidates after it in its own
+    cell, then those of the cells at the positive half of the offsets."""
+    n = len(skey)
+    dim = spos.shape[1]
+    chunks = (n + chunk - 1) // chunk
+    fwd = np.array([o for o in offsets if o > 0], np.int64)
+    for k in prange(chunks):
+        m = 0
+        base = k * cap
+        i = k * chunk
+        end = min(n, (k + 1) * chunk)
+        while i < end:                               # a cell's candidates: i .. ie
+            key = skey[i]
+            ie = i
+            while ie < n and skey[ie] == key:
+                ie += 1
+            for i2 in range(i, min(ie, end)):
+                a = snode[i2]
+                oa = sobj[i2]
+                ba = sbody[i2]
+                la = slat[i2]
+                own = not cracked_body[ba]
+                xa, ya, za = spos[i2, 0], spos[i2, 1], spos[i2, 2] if dim == 3 else 0.0
+                for o in range(-1, len(fwd)):
+                    if o < 0:
+                        j, stop = i2 + 1, ie
+                    elif dense > 0:
+                        target = key + fwd[o]
+                        j, stop = first[target], first[target + 1]
+                    else:                            # (keys too spread for a table: a binary search)
+                        target = key + fwd[o]
+                        j = np.searchsorted(skey, target)
+                        stop = j
+                        while stop < n and skey[stop] == target:
+                            stop += 1
+                    while j < stop:
+                        if own and sobj[j] == oa:
+                            j = run_end[j]
+                            continue
+                        dx = spos[j, 0] - xa
+                        dy = spos[j, 1] - ya
+                        d2 = dx * dx + dy * dy
+                        if dim == 3:
+                            dz = spos[j, 2] - za
+                            d2 += dz * dz
+                        jj = j
+                        j += 1
+                        if d2 >= reach2:
+                            continue
+                        b = snode[jj]
+                        lo_, hi_ = (a, b) if a < b else (b, a)
+                        if not own and sbody[jj] == ba and slat[jj] == la and la >= 0:
+                            delta = hi_ - lo_
+                            if delta < bond_span:
+                                dd = bond_dir[la, delta]
+                                if dd == -2 or (dd >= 0 and alive[dd, lo_]):
+                                    continue
+                        if m < cap:
+                            A[base + m], B[base + m], D[base + m] = lo_, hi_, math.sqrt(d2)
+                        m += 1
+            i = ie if ie <= end else end
+        counts[k] = m
+
+
+def bond_table(lat_off, stencil, stencil_dir):
+    """Per lattice, by positive flat shift δ < span: the half direction of the
+    stencil neighbour δ on (≥ 0), −2 for a stencil neighbour no spring ever
+    joins (an axial lattice's diagonals), −1 for no stencil neighbour."""
+    span = int(stencil.max()) + 1 if stencil.size else 1
+    table = np.full((len(stencil), span), -1, np.int64)
+    for k in range(len(stencil)):
+        for j in range(stencil.shape[1]):
+            table[k, stencil[k, j]] = stencil_dir[k, j] if stencil_dir[k, j] >= 0 else -2
+    return table, span
+
+
+def neighbours(skey, snode, q, offsets, reach2, body_of, obj_of, cracked_body, dense, lat_off, bonds, alive,
+               room=4, chunk=1024):
+    """Pairs (a, b, d) of candidates in neighbouring cells, a < b, closer
+    than √reach2, not of one object of one uncracked body, and not bonded
+    (``bond_table``): for each candidate in cell order, the candidates after
+    it in its own cell, then the cells at the positive half of ``offsets``:
+    each pair of candidates once, as (smaller node, larger node).  ``dense`` > 0: the keys
+    run below it, so a table of each key's first candidate finds a cell at
+    once (else a binary search).  A candidate's own object's candidates in a
+    cell (one run: the candidates are in node order within a cell, and an
+    object's nodes are one lattice) are stepped over at once.  Chunks of
+    ``chunk`` candidates are searched in parallel, each into room for
+    ``room`` pairs a candidate, and joined in order: the pairs come out in
+    the serial search's order.  Returns (a, b, d, the pairs a candidate
+    needed room for)."""
+    bond_dir, bond_span = bonds
+    first, sobj, sbody, slat, spos, run_end = _prepare(skey, snode, q, obj_of, body_of, lat_off, dense)
+    n = len(skey)
+    chunks = max(1, (n + chunk - 1) // chunk)
+    while True:
+        cap = room * chunk
+        A = np.empty(chunks * cap, np.int64)
+        B = np.empty(chunks * cap, np.int64)
+        D = np.empty(chunks * cap)
+        counts = np.zeros(chunks, np.int64)
+        _search(skey, snode, offsets, reach2, cracked_body, dense, first, sobj, sbody, slat, spos, run_end, chunk,
+                bond_dir, bond_span, alive, cap, A, B, D, counts)
+        if counts.max(initial=0) <= cap:
+            break
+        room = -(-int(counts.max()) // chunk) * 2
+    keep = np.concatenate([np.arange(k * cap, k * cap + counts[k]) for k in range(chunks)]) if n else \
+        np.zeros(0, np.int64)
+    return A[keep], B[keep], D[keep], room

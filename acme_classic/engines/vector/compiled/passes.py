@@ -135,7 +135,7 @@ class CompiledPass:
         self._movable_of = None                       # (the engine's mov_g it was made from, its node mask)
         self.cracked_body = np.zeros(0, np.bool_)
         self.prepared = False                         # the update has started the accelerations already
-        self._pair_room = 0                           # the most pairs a search found (room for the next)
+        self._pair_room = 0                           # pairs a candidate needed room for (for the next search)
         self._pieces = None                           # (the field's nodes by body, their parallel pieces)
 
     def _movable(self):
@@ -281,7 +281,7 @@ class CompiledPass:
         return keep if in_order else np.sort(keep)
 
     def neighbours(self, skey, snode, offsets, reach, body_of, cracked_bodies, n_bodies, cells):
-        """``field._pairs``' pairs before the bonded ones are left out;
+        """``field._pairs``' pairs, the bonded ones left out as they are found;
         ``cells``: how many cell keys there are (a table of that size, where
         it is not too big for the candidates)."""
         if len(self.cracked_body) != n_bodies:
@@ -290,12 +290,10 @@ class CompiledPass:
         for b in cracked_bodies:
             self.cracked_body[b] = True
         dense = cells if cells <= 8 * len(skey) + (1 << 20) else 0
-        cap = max(self._pair_room, 4 * len(skey))
-        st = self._stencils()
-        while True:
-            a, b, d, m = field.neighbours(skey, snode, self.eng.q, offsets, reach * reach, body_of, self.eng.obj_of,
-                                          self.cracked_body, dense, cap, *st, self.eng.alive)
-            if m <= cap:
-                self._pair_room = max(self._pair_room, m)
-                return a, b, d
-            cap = 2 * m
+        bounds, stencil, direction = self._stencils()
+        if getattr(self, "_bonds", None) is None:
+            self._bonds = field.bond_table(bounds, stencil, direction)
+        a, b, d, self._pair_room = field.neighbours(skey, snode, self.eng.q, offsets, reach * reach, body_of,
+                                                    self.eng.obj_of, self.cracked_body, dense, bounds, self._bonds,
+                                                    self.eng.alive, room=max(self._pair_room, 4))
+        return a, b, d

@@ -130,6 +130,32 @@ def _row_all(al, x0, y0, z0, x1, y1, z1, dm, F, kc, ke, r0, n):
 
 
 @inline
+def _row_breaking(al, ag, ah, x0, y0, z0, x1, y1, z1, dm, F, ev, kc, ke, r0, all_aff, fracture, n):
+    """``_row`` where springs can break but not dent (a brittle lattice under
+    the hysteretic law): fracture first (``laws.breaks``: the spring is
+    marked in ``ev`` and gives no force), branch-free like ``_row``."""
+    for i in range(n):
+        m = al[i] & (all_aff | ag[i] | ah[i])
+        dx = x1[i] - x0[i]
+        dy = y1[i] - y0[i]
+        dz = z1[i] - z0[i]
+        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
+        brk = m & breaks(dist, r0, fracture)
+        ev[i] = 1 if brk else 0
+        m = m & (brk ^ True)
+        old = dm[i]
+        t, new = hysteretic_step(dist - r0, old, kc, ke)
+        t = t if m else 0.0
+        dm[i] = new if m else old
+        s = t / max(dist, TINY_DIST)
+        F[0, i] = s * dx
+        F[1, i] = s * dy
+        F[2, i] = s * dz
+        F[3, i] = t * t
+        F[4, i] = dist if m else r0
+
+
+@inline
 def _length(x0, x1, i, dim):
     """|x1 − x0| of spring i (2 or 3 components)."""
     dx = x1[0, i] - x0[0, i]
@@ -219,7 +245,12 @@ def _slab(q, acc, alive, dm, rest, aff, events, c_lo, c_hi, ptr, slab, lat, shif
                 continue
             n = hi - lo
             al, ag, ah = alive[d, lo:hi], aff[lo:hi], aff[lo + sh:hi + sh]
-            if checked or not hysteretic:
+            if checked and hysteretic and dent == 0.0:
+                _row_breaking(alive[d, lo:hi], aff[lo:hi], aff[lo + sh:hi + sh], q[0, lo:hi], q[1, lo:hi],
+                              q[z, lo:hi], q[0, lo + sh:hi + sh], q[1, lo + sh:hi + sh],
+                              q[z, lo + sh:hi + sh] if three else q[z, lo:hi], dm[d, lo:hi], F, events[d, lo:hi],
+                              kc[lat, d], ke[lat, d], rest0[lat, d], all_aff, fracture, n)
+            elif checked or not hysteretic:
                 made += _row_checked(al, ag, ah, q[:, lo:hi], q[:, lo + sh:hi + sh], dm[d, lo:hi], rest[d, lo:hi], F,
                                      kc[lat, d], ke[lat, d], rest0[lat, d], all_aff, hysteretic, use_rest, fracture,
                                      dent, plastic, events[d, lo:hi], n, dim)
