@@ -50,7 +50,7 @@ from .frames import (FRAME_RE, PIECES_NAME, STATS_NAME, FrameError, check_names,
                      parse_frame)
 from .methods import METHODS
 from .outputs import RUN_NAME, OutputError
-from .scene import parse_scene_text
+from .scene import parse_scene, parse_scene_text
 from .simulation import Simulation as _Loop
 
 __all__ = ["Scene", "run", "load", "Run", "Simulation", "SceneError", "UnstableError", "OutputError", "FrameError",
@@ -119,14 +119,7 @@ class Scene:
     def from_file(cls, path):
         """The scene in the file at ``path`` (docs/FORMATS.md)."""
         path = os.fspath(path)
-        try:
-            with open(path, encoding="utf-8", newline="") as handle:
-                text = handle.read()
-        except OSError as exc:
-            raise SceneError(path, None, f"cannot read scene file: {exc.strerror}") from None
-        except UnicodeDecodeError:
-            raise SceneError(path, None, "scene file is not UTF-8 text") from None
-        return cls(text, path)
+        return cls(parse_scene(path).text, path)
 
     @classmethod
     def from_text(cls, text, name="<text>"):

@@ -255,6 +255,9 @@ def test_a_runs_arrays_are_its_frames_in_file_order(crack):
     assert crack.info["acme_classic"] == acme.__version__ and crack.info["objects"]["plate"]["cells"] == 8
     m = crack.measures()
     assert m["plate.fragments"] == len([o for o in crack.objects(3) if o.name.startswith("plate")]) >= 2
+    _, _, state, _ = checkpoint.read(crack.folder)                 # the checkpoint holds the ids too
+    assert [(r.name, len(r.members)) for r in state.objects] == [(o.name, o.size) for o in crack.objects(3)]
+    assert state.objects[[r.name for r in state.objects].index("ball")].members == crack.ids(3, "ball").tolist()
     loaded = acme.load(crack.folder)
     assert np.array_equal(loaded.positions(2), crack.positions(2)) and len(loaded) == 4
     with pytest.raises(KeyError, match="no object 'nope'"):
