@@ -19,6 +19,8 @@ from acme_classic.commands import variants
 from acme_classic.commands.sim import main as sim_main
 from acme_classic.frames import list_frames
 
+from test_measures import CRACK          # a brittle plate a ball breaks in two
+
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 PAGE = os.path.join(ROOT, "docs", "api.md")
 FIGURE7 = os.path.join(ROOT, "input", "figure7_circles.dat")
@@ -53,36 +55,6 @@ object b
 end
 """
 
-CRACK = """\
-# a brittle plate a ball breaks in two (test_api)
-extents 0 0 30 20
-frames 4
-frame_time 0.25
-object plate
-  type polygon
-  color 200 200 200
-  mass 4
-  youngs 200
-  restitution 0.8
-  fracture 0.05
-  cells 8
-  vertex 14 4
-  vertex 17 4
-  vertex 17 16
-  vertex 14 16
-end
-object ball
-  type circle
-  velocity 8 0
-  color 220 60 40
-  mass 2
-  youngs 300
-  restitution 0.8
-  cells 6
-  center 11 10.2
-  radius 2
-end
-"""
 
 
 def code_blocks(path):
