@@ -34,6 +34,7 @@ there).
 """
 
 import collections
+import contextlib
 import os
 import shutil
 import tempfile
@@ -46,7 +47,7 @@ from .commands import measures as _measures
 from .commands import variants
 from .commands.options import DEFAULT_ENGINE, sim_parser
 from .errors import SceneError, UnstableError
-from .frames import (FRAME_RE, PIECES_NAME, STATS_NAME, FrameError, check_names, frame_ids, frame_number,
+from .frames import (FRAME_RE, PIECES_NAME, STATS_NAME, FrameError, check_names, frame_ids,
                      parse_frame)
 from .methods import METHODS
 from .outputs import RUN_NAME, OutputError
@@ -162,7 +163,7 @@ def _as_scene(scene):
 
 # -- the flags as keywords -------------------------------------------------------------
 
-def _options(scene, options, allowed_force=False):
+def _options(scene, options):
     """The run's flags: the scene's (``with_values``'), then ``options``, each
     checked as acme-sim checks it (its option types and choices); TypeError
     for a keyword that is no acme-sim option, ValueError for a bad value."""
@@ -419,20 +420,14 @@ class Run:
                              f"ids for pieces): make the run with frame_data='full'")
         out = np.full((self._count, len(want), self.dim), np.nan)
         for k in range(self._count):
-            ids, pos = self.ids(k), self.positions(k)
-            known = ids >= 0
-            where = {int(i): j for j, i in enumerate(ids[known].tolist())}
-            if not known.all():
-                gone = [i for i in want.tolist() if i not in where]
-                if gone:
-                    broke = [n for (n, _, p), i in zip(self.frame(k).objects, frame_ids(self.frame(k), self.frame(0)))
-                             if (i < 0).any()]
-                    raise ValueError(f"'{name}' broke by frame {k} ({', '.join(broke)}), and plain frames carry "
-                                     f"no ids for pieces: make the run with frame_data='full' to follow it")
-            rows = np.flatnonzero(known)
-            for slot, pid in enumerate(want.tolist()):
-                if pid in where:
-                    out[k, slot] = pos[rows[where[pid]]]
+            ids = self.ids(k)
+            where = {pid: j for j, pid in enumerate(ids.tolist()) if pid >= 0}
+            rows = np.array([where.get(pid, -1) for pid in want.tolist()], dtype=np.int64)
+            if (ids < 0).any() and (rows < 0).any():
+                raise ValueError(f"'{name}' broke by frame {k}, and plain frames carry no ids for pieces: make "
+                                 f"the run with frame_data='full' to follow it")
+            found = rows >= 0
+            out[k, found] = self.positions(k)[rows[found]]
         return out
 
     # -- tables
@@ -493,7 +488,7 @@ class Run:
     def _on_disk(self):
         """The run's folder: its own, or for a run in memory its files in a temporary one."""
         if self.folder is not None:
-            return _Here(self.folder)
+            return contextlib.nullcontext(self.folder)
         return _Written(self._files)
 
 
@@ -510,17 +505,6 @@ def _frame_or_array(array):
     except ImportError:
         return array
     return pandas.DataFrame(array)
-
-
-class _Here:
-    def __init__(self, folder):
-        self.folder = folder
-
-    def __enter__(self):
-        return self.folder
-
-    def __exit__(self, *exc):
-        return False
 
 
 class _Written:

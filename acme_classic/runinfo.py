@@ -34,7 +34,6 @@ import json
 import os
 import platform
 
-from .checkpoint import scene_hash
 from .outputs import RUN_MAGIC, RUN_NAME, atomic
 from .version import __version__
 
