@@ -158,7 +158,7 @@ def own(node):
 
 def private_reads(source):
     """(line, what) of each place ``source`` reaches another module's or object's
-    ``_private`` name: ``from .model import _fmt_bytes``, ``eng._measure_motion()``,
+    ``_private`` name: ``from .model import _fmt_bytes``, ``eng.measure_motion()``,
     ``shape._cache = ...``, ``getattr(shape, "_cache")``.  An object's own
     (``self._x``, ``cls._x``, ``super()._x``) and a module's own are not."""
     found = []
@@ -196,11 +196,7 @@ class A:
 
 # Found in files others are changing (the numpy engine): each to be made public there.
 # Until then the strict xfail below holds them; when they are gone it fails: drop them.
-PENDING = {
-    ("acme_classic/engines/vector/bridge.py", "eng._measure_motion"),
-    ("acme_classic/engines/vector/contacts.py", "eng._active_changed"),
-    ("acme_classic/engines/vector/field.py", "eng._active_changed"),
-}
+PENDING = set()          # (none left)
 
 
 @functools.lru_cache(maxsize=None)
@@ -221,6 +217,3 @@ def test_no_module_reads_anothers_private_names():
     assert not found, f"private names read from outside (make them public): {sorted(found)}"
 
 
-@pytest.mark.xfail(strict=True, reason="the numpy engine's private names, to be made public there")
-def test_the_pending_private_reads_are_gone():
-    assert not package_private_reads() & PENDING

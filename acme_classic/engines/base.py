@@ -49,7 +49,7 @@ class Engine:
     An engine supplies ``activity()`` (each object's ``state.Activity``),
     ``evaluate()`` (forces at the current positions, into ``self.summary``,
     a ``state.ForceSummary``), ``_update``, ``_kick``,
-    ``_mark_newly_affected``, ``_measure_motion`` (``self.kinetic``,
+    ``_mark_newly_affected``, ``measure_motion`` (``self.kinetic``,
     ``self.s_max``), ``_gravitational``, ``measure``, ``frame_objects``,
     ``sync`` and ``particle_state``."""
 
@@ -124,12 +124,12 @@ class Engine:
         if sleeper and sleeper.asleep:
             sleeper.place(state.time + dt)
         self._mark_newly_affected()
-        self._measure_motion()
+        self.measure_motion()
         state.time += dt
         state.step += 1
         state.dt = dt
         if sleeper and sleeper.check(state.time):
-            self._measure_motion()
+            self.measure_motion()
         return dt
 
     def wake_touched(self):

@@ -149,7 +149,8 @@ def gather(pairs, world, summary):
     closer than two spacings (``voxels.find_pairs``), and the pairs close
     enough for a core bumper.  Bonded pairs of one body are left out."""
     dim = world.dim
-    slot_of = {off: d for d, off in enumerate(world.objects.head.directions)}
+    head = world.objects.head
+    slot_of = {off: d for d, off in enumerate(head.directions)} if head is not None else {}
     field_, close = {}, []
     for a, b, d in pairs:
         if a.obj.body == b.obj.body and bonded(a, b, slot_of):

@@ -87,7 +87,7 @@ class LinkedEngine(Engine):
             if present[obj.body] < count_springs(obj.grid, obj.directions):
                 self.state.cracked.add(obj.body)
                 self.spring_check.newly_cracked.add(obj.body)     # its overlaps store nothing
-        self._measure_motion()
+        self.measure_motion()
         self.evaluate()
 
     # -- the records (state.State, state.ContactState) ------------------------
@@ -139,7 +139,7 @@ class LinkedEngine(Engine):
         self.wall_slips = {k: list(xi) for k, (_, xi, held) in walls.items() if held}
         if self.sleeper:
             self.sleeper.restore(st)
-        self._measure_motion()
+        self.measure_motion()
 
     def _count(self, obj, hit=False):
         """An object's activity from its particles' classes."""
@@ -272,7 +272,7 @@ class LinkedEngine(Engine):
             act.n_affected = count
 
     # -- measurements --------------------------------------------------------
-    def _measure_motion(self):
+    def measure_motion(self):
         """Kinetic energy, and s_max from the velocities (a fixed object's are 0)."""
         kinetic = 0.0
         # The box walls (``boundary wall``) are at rest, like a fixed object.

@@ -160,7 +160,7 @@ def restore(eng, st, contact):
     eng.contacts.peripherals_changed()
     if eng.sleeper:
         eng.sleeper.restore(st)
-    eng._measure_motion()
+    eng.measure_motion()
 
 
 def _contact_restore(eng, contact):

@@ -216,7 +216,7 @@ class Contacts:
             else:
                 summary.contact_gap = min(summary.contact_gap, gap - rest)
         if settled:
-            eng._active_changed()
+            eng.active_changed()
 
     def walls(self, summary, colliding_objs):
         """``bumpers.wall_forces`` on arrays: every particle of a movable

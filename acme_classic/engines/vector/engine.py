@@ -89,12 +89,12 @@ class VectorEngine(ObjectQuestions, Engine):
                     self.state.cracked.add(lat.obj.body)
                     self.bridge.check.newly_cracked.add(lat.obj.body)   # its overlaps store nothing
         self.gravity = np.array(world.gravity, dtype=np.float64)
-        self._scratch_buf = np.empty((dim, max((lat.size for lat in self.lattices), default=0)))
+        self._scratch_buf = None             # the numpy path's update scratch, made when first needed
         self.springs = SpringPass(self)
         self.compiled_pass = None
         if self.kernels == "compiled":
             self.compiled_pass = compiled.load().CompiledPass(self, threads)
-        self._motion = None                 # the compiled path's kick measures the motion too: held for _measure_motion
+        self._motion = None                 # the compiled path's kick measures the motion too: held for measure_motion
         self.coasting = Coasting(self)
         self.fracture = ArrayFracture(self, self.bridge.check)
         self.objects_changed()
@@ -103,10 +103,10 @@ class VectorEngine(ObjectQuestions, Engine):
         if record is not None:
             bridge.restore(self, *record)
             self.coasting.restore(record[0].extra)
-            self._active_changed()
-            self._measure_motion()
+            self.active_changed()
+            self.measure_motion()
             return
-        self._measure_motion()
+        self.measure_motion()
         self.evaluate()
 
     @property
@@ -150,13 +150,13 @@ class VectorEngine(ObjectQuestions, Engine):
                                       dtype=bool)
         self._count_affected()
         self.coasting.objects_changed()
-        self._active_changed()
+        self.active_changed()
         if hasattr(self, "contacts"):
             self.contacts.objects_changed()
         if getattr(self, "field", None) is not None:
             self.field.objects_changed()
 
-    def _active_changed(self):
+    def active_changed(self):
         """The movable nodes of the lattices that do not coast (``active_g``)."""
         on = self.coasting.on
         if not on.any():
@@ -188,7 +188,7 @@ class VectorEngine(ObjectQuestions, Engine):
             slot = self.objs.index(obj)
             for i in np.flatnonzero(c.on & (c.slot == slot)):
                 c.settle(int(i))
-        self._active_changed()
+        self.active_changed()
 
     def _count_affected(self):
         aff = affected(self.cls)
@@ -257,6 +257,8 @@ class VectorEngine(ObjectQuestions, Engine):
     # -- the interval ------------------------------------------------------------
     def _scratch(self, lat):
         """A (dim, size) float scratch array for a lattice's segment (reused)."""
+        if self._scratch_buf is None:
+            self._scratch_buf = np.empty((self.dim, max((x.size for x in self.lattices), default=0)))
         return self._scratch_buf[:, :lat.size]
 
     def _update(self, dt, kick):
@@ -302,7 +304,7 @@ class VectorEngine(ObjectQuestions, Engine):
             before = self.coasting.on.copy()
             self.coasting.begin_where_they_can()
             if (before != self.coasting.on).any():
-                self._active_changed()
+                self.active_changed()
                 self._motion = None              # (the kick measured them as particles)
 
     def _mark(self):
@@ -333,7 +335,7 @@ class VectorEngine(ObjectQuestions, Engine):
                 self.all_affected[lat.index] = int(aff[lat.segment].sum()) == self.present[lat.index]
         self._count_affected()
 
-    def _measure_motion(self):
+    def measure_motion(self):
         """Kinetic energy and s_max (``timestep.velocity_spread``) of the
         movable particles.  Over each movable lattice's segment: its empty
         nodes have mass 0 and velocity 0, so they add nothing to the energy
@@ -374,7 +376,7 @@ class VectorEngine(ObjectQuestions, Engine):
         self.s_max = math.sqrt(span2)
 
     def _compiled_motion(self, at_rest):
-        """``_measure_motion`` from the compiled kick's measure (or a fresh
+        """``measure_motion`` from the compiled kick's measure (or a fresh
         one: before the first kick, or once sleeping objects were placed,
         which sets their velocities).  Its extremes are over the particles
         alone, so they need no second look."""

@@ -96,7 +96,7 @@ class SmoothContacts:
     def objects_changed(self):
         eng = self.eng
         occupied = eng.obj_of >= 0
-        body_of_obj = np.array([o.body for o in eng.objs], dtype=np.int64)
+        body_of_obj = np.array([o.body for o in eng.objs] or [-1], dtype=np.int64)    # (no object left: none)
         self.body_of = np.where(occupied, body_of_obj[np.maximum(eng.obj_of, 0)], -1)
         self.spacing_of_obj = np.array([o.spacing for o in eng.objs])
         g = np.flatnonzero(occupied)
@@ -155,7 +155,7 @@ class SmoothContacts:
                 c.settle(int(i))
                 settled = True
         if settled:
-            eng._active_changed()
+            eng.active_changed()
 
     def _candidates(self, reach, cracked):
         eng = self.eng

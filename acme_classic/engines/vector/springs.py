@@ -81,11 +81,18 @@ class SpringPass:
         self.single = eng.precision == "single"
         self.dtype = np.float32 if self.single else np.float64
         self.tiny = float(np.finfo(np.float32).tiny) if self.single else TINY_DIST
-        size = min(CHUNK, eng.G)                  # a small scene needs no bigger scratch
-        self.buffers = [np.empty((5 + dim, size), dtype=self.dtype) for _ in range(2)]
-        self.bool_buffers = [np.empty((2, size), dtype=bool) for _ in range(2)]
+        self._size = min(CHUNK, eng.G)            # a small scene needs no bigger scratch
+        self._scratch = None                      # made on the first numpy pass (the compiled path has none)
         self.sums = {}                            # (worker, lattice offset) -> float32 force sums (single)
         self._pool = None
+
+    def scratch(self):
+        """(float scratch, bool scratch), two each (a worker's), made when first needed."""
+        if self._scratch is None:
+            dim, size = self.eng.dim, self._size
+            self._scratch = ([np.empty((5 + dim, size), dtype=self.dtype) for _ in range(2)],
+                             [np.empty((2, size), dtype=bool) for _ in range(2)])
+        return self._scratch
 
     def _private(self, worker, lat):
         """A zeroed per-lattice sum of spring forces for one worker: float64
@@ -160,8 +167,8 @@ class SpringPass:
         eng = self.eng
         q, dim = eng.q, eng.dim
         totals = PassTotals()
-        buf = self.buffers[worker]
-        act = self.bool_buffers[worker][0]
+        buf = self.scratch()[0][worker]
+        act = self.scratch()[1][worker][0]
         for lat, rng, dirs, own in job:
             private = own is not None or self.single
             if private:                               # a private sum over this lattice's segment
@@ -258,7 +265,7 @@ class SpringPass:
         (times 1/m, in ``diffs``) and the local indices of broken and dented
         springs."""
         m = len(diffs[0])
-        bb = self.bool_buffers[worker]
+        bb = self.scratch()[1][worker]
         if m > bb.shape[1]:
             bb = np.empty((2, m), dtype=bool)
         b1 = bb[1, :m]

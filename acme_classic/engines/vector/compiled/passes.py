@@ -2,7 +2,7 @@
 need, made once when the engine is built (from the lattices' occupancy at
 creation: nodes never gain a particle or a spring), and the calls the numpy
 engine makes instead of its array passes (``springs.SpringPass.run``,
-``engine._update``, ``_kick``, ``_measure_motion``, ``field._pairs``).
+``engine._update``, ``_kick``, ``measure_motion``, ``field._pairs``).
 """
 
 import time
@@ -67,6 +67,7 @@ class Slabs:
         self.out_e = np.zeros((slabs, nd))
         self.out_ext = np.zeros((slabs, 2))
         self.out_dented = np.zeros(slabs, np.int64)
+        self.out_broken = np.zeros(slabs, np.int64)
         self.flags = np.zeros((L, 4), np.bool_)
         self.rng = np.zeros((L, 2), np.int64)
 
@@ -178,7 +179,7 @@ class CompiledPass:
         with one_at_a_time():
             springs.springs(eng.q, eng.a, eng.alive, dm, rest, aff, self.events, sl.c_lo, sl.c_hi, sl.ptr, sl.lat_of,
                             sl.phase_ptr, sl.shifts, sl.kc, sl.ke, sl.rest0, sl.axial, sl.flags, sl.thresholds, sl.rng,
-                            sl.out_e, sl.out_ext, sl.out_dented, springs.WIDTH)
+                            sl.out_e, sl.out_ext, sl.out_dented, sl.out_broken, springs.WIDTH)
         self.choice.done(threads, work, time.perf_counter() - start)
         broken = []
         for lat, rng in tasks:
@@ -193,7 +194,7 @@ class CompiledPass:
             summary.d_min = min(summary.d_min, float(sl.out_ext[mine, 0].min()))
             summary.d_max = max(summary.d_max, float(sl.out_ext[mine, 1].max()))
             eng.state.dented += int(sl.out_dented[mine].sum())
-            if sl.flags[lat.index, 3]:
+            if sl.flags[lat.index, 3] and sl.out_broken[mine].any():
                 d_idx, g_idx = np.nonzero(self.events[:, lat.off:lat.off + lat.size])
                 if len(g_idx):
                     self.events[d_idx, g_idx + lat.off] = 0

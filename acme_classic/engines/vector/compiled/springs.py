@@ -133,7 +133,9 @@ def _row_all(al, x0, y0, z0, x1, y1, z1, dm, F, kc, ke, r0, n):
 def _row_breaking(al, ag, ah, x0, y0, z0, x1, y1, z1, dm, F, ev, kc, ke, r0, all_aff, fracture, n):
     """``_row`` where springs can break but not dent (a brittle lattice under
     the hysteretic law): fracture first (``laws.breaks``: the spring is
-    marked in ``ev`` and gives no force), branch-free like ``_row``."""
+    marked in ``ev`` and gives no force), branch-free like ``_row``.
+    Returns the springs broken."""
+    count = 0
     for i in range(n):
         m = al[i] & (all_aff | ag[i] | ah[i])
         dx = x1[i] - x0[i]
@@ -142,6 +144,7 @@ def _row_breaking(al, ag, ah, x0, y0, z0, x1, y1, z1, dm, F, ev, kc, ke, r0, all
         dist = math.sqrt(dx * dx + dy * dy + dz * dz)
         brk = m & breaks(dist, r0, fracture)
         ev[i] = 1 if brk else 0
+        count += 1 if brk else 0
         m = m & (brk ^ True)
         old = dm[i]
         t, new = hysteretic_step(dist - r0, old, kc, ke)
@@ -153,6 +156,7 @@ def _row_breaking(al, ag, ah, x0, y0, z0, x1, y1, z1, dm, F, ev, kc, ke, r0, all
         F[2, i] = s * dz
         F[3, i] = t * t
         F[4, i] = dist if m else r0
+    return count
 
 
 @inline
@@ -172,14 +176,16 @@ def _row_checked(al, ag, ah, x0, x1, dm, rest, F, kc, ke, r0, all_aff, hystereti
     """``_row`` where springs can break or dent, or the law is the thesis's:
     fracture first (the spring is marked in ``events`` and gives no force),
     then dents (its rest length and δ_m move).  F[3] is T² (hysteretic) or
-    the energy (thesis).  Returns the dents made."""
+    the energy (thesis).  Returns (the dents made, the springs broken)."""
     made = 0
+    broke = 0
     for i in range(n):
         m = al[i] and (all_aff or ag[i] or ah[i])
         dist = _length(x0, x1, i, dim)
         rest_i = rest[i] if use_rest else r0
         if m and fracture > 0.0 and breaks(dist, r0, fracture):
             events[i] = 1
+            broke += 1
             m = False
         if m and dent > 0.0 and dents(dist, rest_i, r0, dent, plastic):
             rest_i, new_dm = dented(dist, rest_i, r0, dent, plastic)
@@ -200,7 +206,7 @@ def _row_checked(al, ag, ah, x0, x1, dm, rest, F, kc, ke, r0, all_aff, hystereti
             F[c, i] = s * (x1[c, i] - x0[c, i])
         F[3, i] = e if m else 0.0
         F[4, i] = dist if m else r0
-    return made
+    return made, broke
 
 
 @summed
@@ -223,7 +229,7 @@ def _extremes(x, n, lo, hi):
 
 @jit
 def _slab(q, acc, alive, dm, rest, aff, events, c_lo, c_hi, ptr, slab, lat, shifts, kc, ke, rest0, axial, flags,
-          thresholds, rng, out_e, out_ext, out_dented, F):
+          thresholds, rng, out_e, out_ext, out_dented, out_broken, F):
     """Every chunk of one slab of lattice ``lat``, each in every direction;
     only the nodes of ``rng[lat]`` (the lattice's affected stretch) and
     their springs' other ends."""
@@ -234,7 +240,7 @@ def _slab(q, acc, alive, dm, rest, aff, events, c_lo, c_hi, ptr, slab, lat, shif
     fracture, dent, plastic = thresholds[lat, 0], thresholds[lat, 1], thresholds[lat, 2] > 0.0
     r_lo, r_hi = rng[lat, 0], rng[lat, 1]
     z = dim - 1 if three else 0                   # 2D: the third component is x at both ends, dz = 0
-    dmin, dmax, made = math.inf, 0.0, 0
+    dmin, dmax, made, broke = math.inf, 0.0, 0, 0
     for d in range(nd):
         out_e[slab, d] = 0.0
     for k in range(ptr[slab], ptr[slab + 1]):
@@ -246,14 +252,16 @@ def _slab(q, acc, alive, dm, rest, aff, events, c_lo, c_hi, ptr, slab, lat, shif
             n = hi - lo
             al, ag, ah = alive[d, lo:hi], aff[lo:hi], aff[lo + sh:hi + sh]
             if checked and hysteretic and dent == 0.0:
-                _row_breaking(alive[d, lo:hi], aff[lo:hi], aff[lo + sh:hi + sh], q[0, lo:hi], q[1, lo:hi],
+                broke += _row_breaking(alive[d, lo:hi], aff[lo:hi], aff[lo + sh:hi + sh], q[0, lo:hi], q[1, lo:hi],
                               q[z, lo:hi], q[0, lo + sh:hi + sh], q[1, lo + sh:hi + sh],
                               q[z, lo + sh:hi + sh] if three else q[z, lo:hi], dm[d, lo:hi], F, events[d, lo:hi],
                               kc[lat, d], ke[lat, d], rest0[lat, d], all_aff, fracture, n)
             elif checked or not hysteretic:
-                made += _row_checked(al, ag, ah, q[:, lo:hi], q[:, lo + sh:hi + sh], dm[d, lo:hi], rest[d, lo:hi], F,
+                m_, b_ = _row_checked(al, ag, ah, q[:, lo:hi], q[:, lo + sh:hi + sh], dm[d, lo:hi], rest[d, lo:hi], F,
                                      kc[lat, d], ke[lat, d], rest0[lat, d], all_aff, hysteretic, use_rest, fracture,
                                      dent, plastic, events[d, lo:hi], n, dim)
+                made += m_
+                broke += b_
             elif all_aff:
                 _row_all(al, q[0, lo:hi], q[1, lo:hi], q[z, lo:hi], q[0, lo + sh:hi + sh], q[1, lo + sh:hi + sh],
                          q[z, lo + sh:hi + sh] if three else q[z, lo:hi], dm[d, lo:hi], F, kc[lat, d], ke[lat, d],
@@ -273,19 +281,20 @@ def _slab(q, acc, alive, dm, rest, aff, events, c_lo, c_hi, ptr, slab, lat, shif
                 dmin, dmax = _extremes(F[4], n, dmin, dmax)
     out_ext[slab, 0], out_ext[slab, 1] = dmin, dmax
     out_dented[slab] = made
+    out_broken[slab] = broke
 
 
 @parallel
 def springs(q, acc, alive, dm, rest, aff, events, c_lo, c_hi, ptr, slab_lat, phase_ptr, shifts, kc, ke, rest0,
-            axial, flags, thresholds, rng, out_e, out_ext, out_dented, width):
+            axial, flags, thresholds, rng, out_e, out_ext, out_dented, out_broken, width):
     """The spring pass over the slabs of ``slab_lat`` (each slab's lattice):
     the slabs phase_ptr[0]:phase_ptr[1] (one colour) at once, then
     phase_ptr[1]:phase_ptr[2] (the other).  Per slab: each direction's Σ T²
     (or energy) in ``out_e``, the axial lengths' extremes in ``out_ext``,
-    the dents in ``out_dented``.  Constants are per lattice (rows) and
+    the dents in ``out_dented``, the springs broken in ``out_broken``.  Constants are per lattice (rows) and
     direction (columns)."""
     for colour in range(2):
         for k in prange(phase_ptr[colour], phase_ptr[colour + 1]):
             F = np.empty((5, width))
             _slab(q, acc, alive, dm, rest, aff, events, c_lo, c_hi, ptr, k, slab_lat[k], shifts, kc, ke, rest0,
-                  axial, flags, thresholds, rng, out_e, out_ext, out_dented, F)
+                  axial, flags, thresholds, rng, out_e, out_ext, out_dented, out_broken, F)
