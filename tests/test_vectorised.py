@@ -98,7 +98,7 @@ def test_single_precision_follows_double_through_an_impact(e, v, monkeypatch):
     text, l = sphere_pair(8, e=e, v=v)
     fd, ed, rd, _ = collide(text, "double", monkeypatch, THREADED=0)
     fs, es, rs, eng = collide(text, "single", monkeypatch, THREADED=0)
-    assert eng.springs.buffers[0].dtype == np.float32 and eng.dm[0].dtype == np.float32
+    assert eng.springs.scratch()[0][0].dtype == np.float32 and eng.dm[0].dtype == np.float32
     assert eng.q.dtype == np.float64
     assert len(fs) == len(fd)
     diff = max(float(np.abs(a - b).max()) for a, b in zip(fd, fs)) / l
