@@ -285,8 +285,6 @@ def test_a_particles_id_follows_it_across_the_break_by_id_and_by_position():
         assert np.array_equal(sim.positions(piece.name), after.pos[piece.members])
 
 
-@pytest.mark.xfail(strict=True, reason="pending: the engines' frame_objects(full=True) give no ids yet, so "
-                   "acme-sim's full frames have no id column (frames.write_frame writes one from a 6th element)")
 def test_the_frames_follow_a_particle_across_the_break_by_id(crack):
     """Full frames carry each particle's id: the plate's particles are found
     in its pieces after the break, each near where it was (by position)."""

@@ -155,7 +155,7 @@ def test_full_frames_carry_velocities_and_classes_that_agree_with_the_run(tmp_pa
             assert set(codes) == {PERIPHERAL, 2}               # nothing affected before the first interval
         with open(os.path.join(full, f"frame{i:04d}.txt")) as fh:
             first, *rest = fh.read().split("\n")
-        assert first == "ACME-FRAME 1 # columns x y # vx vy class"
+        assert first == "ACME-FRAME 1 # columns x y # vx vy class id"
         stripped = os.path.join(str(tmp_path), "stripped.txt")
         with open(stripped, "w") as fh:
             fh.write("\n".join([first.split("#")[0].strip()] + [r.split("#")[0].rstrip() for r in rest]))

@@ -232,7 +232,7 @@ class Engine:
 
     def frame_objects(self, full=False):
         """(name, colour, positions) of every object in the list, for a frame;
-        ``full``: (name, colour, positions, velocities, classes)."""
+        ``full``: (name, colour, positions, velocities, classes, particle ids)."""
         raise NotImplementedError
 
     def mark_all_affected(self):

@@ -360,7 +360,7 @@ class LinkedEngine(Engine):
         if not full:
             return [(obj.name, obj.color, [p.pos for p in obj.particles()]) for obj in self.world.objects]
         return [(obj.name, obj.color, [p.pos for p in obj.particles()], [p.vel for p in obj.particles()],
-                 [p.cls for p in obj.particles()]) for obj in self.world.objects]
+                 [p.cls for p in obj.particles()], [p.id for p in obj.particles()]) for obj in self.world.objects]
 
     def measure(self):
         w = self.world

@@ -420,12 +420,12 @@ class VectorEngine(ObjectQuestions, Engine):
                        colliding_pairs=len(self.pairs[0]), affected=int(affected(self.cls).sum()))
 
     def frame_objects(self, full=False):
-        """(name, colour, positions[, velocities, classes]) per object in the list, from the arrays."""
+        """(name, colour, positions[, velocities, classes, ids]) per object in the list, from the arrays."""
         out = []
         for obj, pids in zip(self.objs, self.obj_pids):
             g = self.g_of_pid[pids]
             out.append((obj.name, obj.color, self.coasting.positions(g, self.q[:, g]).T)
-                       + ((self.coasting.velocities(g, self.qd[:, g]).T, self.cls[g]) if full else ()))
+                       + ((self.coasting.velocities(g, self.qd[:, g]).T, self.cls[g], pids) if full else ()))
         return out
 
     def collision_list(self):
