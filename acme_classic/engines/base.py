@@ -62,7 +62,6 @@ class Engine:
         self.state = RunState()
         self.verlet, self.hysteretic, self.stable = world.use.verlet, world.use.hysteretic, world.use.stable
         self.sleeper = Sleeper(self) if world.use.sleep else None
-        self.dt_now = 0.0           # the interval's t while its forces are found (friction's displacement)
 
     def activity(self):
         """[(object, state.Activity)] for every object in the list."""
@@ -117,8 +116,7 @@ class Engine:
         self._update(dt, kick)
         if sleeper and sleeper.asleep:
             sleeper.place(state.time + dt)         # sleeping objects move as rigid bodies (sleep.py)
-        self.dt_now = dt
-        self.evaluate()
+        self.evaluate(dt)
         if self.verlet:
             self._kick(kick)
         if sleeper and sleeper.asleep:

@@ -151,7 +151,7 @@ class LinkedEngine(Engine):
         return [(obj, self._activity[obj.id]) for obj in self.world.objects]
 
     # -- step 3: forces ----------------------------------------------------
-    def evaluate(self):
+    def evaluate(self, dt=0.0):
         """Accelerations of every particle at the current positions."""
         w = self.world
         g = w.gravity
@@ -165,7 +165,7 @@ class LinkedEngine(Engine):
         broken, freed, newly_cracked = self.spring_check.take_events()
         summary = ForceSummary()
         if w.contact_all:
-            self.collisions = self._smooth_contacts(summary, broken, newly_cracked)
+            self.collisions = self._smooth_contacts(summary, broken, newly_cracked, dt)
             self.observer.voxels(w)
             self.observer.collisions(w, self.collisions)
         else:
@@ -178,7 +178,7 @@ class LinkedEngine(Engine):
         colliding = self.collisions.object_ids()
         if w.boundary == "wall":
             colliding |= bumpers.wall_forces(w.objects, w.lo, w.hi, w.d_t, self.hysteretic, self.wall_state, summary,
-                                             self.wall_slips if w.friction else None, self.dt_now)
+                                             self.wall_slips if w.friction else None, dt)
         for obj in w.objects:
             act = self._activity[obj.id]
             act.colliding = obj.id in colliding
@@ -191,10 +191,10 @@ class LinkedEngine(Engine):
         self.observer.forces(w, self, self.solution)
         if self.spring_check.pending:
             for piece in separate_broken_objects(w, self.spring_check, self.observer,
-                                                  self.state.when(self.dt_now)):
+                                                  self.state.when(dt)):
                 self._count(piece)
 
-    def _smooth_contacts(self, summary, broken, newly_cracked):
+    def _smooth_contacts(self, summary, broken, newly_cracked, dt):
         """``contact all``: the smoothed bumpers, solved stage by stage
         (``bumpers.solve``) and applied, and the collision list of the pairs
         they push through."""
@@ -204,7 +204,7 @@ class LinkedEngine(Engine):
                 p.cls = RELEASED_OF[p.cls]
         pairs = find_pairs(w.voxels, w.voxels.clip, self.state.cracked)
         self.solution = bumpers.solve(pairs, w, (self.keys, self.cores, self.slips), (broken, newly_cracked),
-                                      self.hysteretic, summary, self.dt_now)
+                                      self.hysteretic, summary, dt)
         self.keys, self.cores, self.slips = self.solution.keys, self.solution.cores_kept, self.solution.slips
         elements = bumpers.apply(self.solution, summary)
         collisions = CollisionList()

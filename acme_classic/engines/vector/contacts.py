@@ -218,7 +218,7 @@ class Contacts:
         if settled:
             eng.active_changed()
 
-    def walls(self, summary, colliding_objs):
+    def walls(self, summary, colliding_objs, dt=0.0):
         """``bumpers.wall_forces`` on arrays: every particle of a movable
         object against every wall (a crushed lattice or a piece can bring an
         interior particle to a wall first)."""
@@ -262,7 +262,7 @@ class Contacts:
                 eng.a[axis, ids] += push if side == 0 else -push
                 touching[near] = True
                 if friction:
-                    tangential.walls(self, ids, axis, side, gap[near], t, kc[near], ke[near], slips, rows, summary)
+                    tangential.walls(self, ids, axis, side, gap[near], t, kc[near], ke[near], slips, rows, summary, dt)
         self.wall_state = kept
         self.wall_slips = slips
         if touching.any():

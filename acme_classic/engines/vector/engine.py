@@ -200,7 +200,7 @@ class VectorEngine(ObjectQuestions, Engine):
                 for obj, n, c in zip(self.objs, self.obj_affected, self.obj_colliding)]
 
     # -- forces --------------------------------------------------------------------
-    def evaluate(self):
+    def evaluate(self, dt=0.0):
         w = self.world
         if self.compiled_pass is not None:
             self.compiled_pass.prepare(self.gravity)
@@ -212,7 +212,7 @@ class VectorEngine(ObjectQuestions, Engine):
         broken, freed, newly_cracked = self.bridge.check.take_events()
         summary = ForceSummary()
         if self.field is not None:                # contact all: the smoothed bumpers
-            colliding_objs = self.field.evaluate(summary, broken, newly_cracked, self.state.cracked)
+            colliding_objs = self.field.evaluate(summary, broken, newly_cracked, self.state.cracked, dt)
         else:                                     # contact peripheral: (5.3) as written
             (pa, pb, pd), gap = self.contacts.detect()
             summary.contact_gap = gap - w.d_t
@@ -228,7 +228,7 @@ class VectorEngine(ObjectQuestions, Engine):
             self.contacts.young_pairs(pa, pb, pd, freed)
             self.contacts.bumpers(pa, pb, pd, summary)
         if w.boundary == "wall":
-            self.contacts.walls(summary, colliding_objs)
+            self.contacts.walls(summary, colliding_objs, dt)
         self.obj_colliding = colliding_objs
         self.wake_touched()
         broken = self.springs.run(summary)
@@ -236,7 +236,7 @@ class VectorEngine(ObjectQuestions, Engine):
             self.fracture.break_springs(broken)
         self.summary = summary
         if self.bridge.check.pending:
-            self.fracture.separate(self.state.when(self.dt_now))
+            self.fracture.separate(self.state.when(dt))
 
     @property
     def pairs(self):

@@ -251,7 +251,7 @@ class SmoothContacts:
         return out
 
     # -- the bumpers, stage by stage (``bumpers.py`` names the same stages) ----------
-    def evaluate(self, summary, broken, newly_cracked, cracked):
+    def evaluate(self, summary, broken, newly_cracked, cracked, dt=0.0):
         """Forces of the smoothed bumpers into ``eng.a``; the classes of the
         particles they push; returns which objects collide."""
         eng = self.eng
@@ -275,7 +275,7 @@ class SmoothContacts:
             gap = min(gap, float((-pr.c[~pr.touch]).min()))
         summary.contact_gap = min(summary.contact_gap, gap)
         tn = self._tension(fld, pr, summary)
-        xi = tangential.bumpers(self, fld, pr, tn, summary) if eng.world.friction else pr.xi
+        xi = tangential.bumpers(self, fld, pr, tn, summary, dt) if eng.world.friction else pr.xi
         keep = pr.touch | (pr.offset > 0.0)
         self.keys, self.key_dm = fld.keys[keep], np.where(pr.touch, tn.dm, 0.0)[keep]
         self.key_offset = pr.offset[keep]

@@ -9,7 +9,7 @@ from ... import friction
 from . import layout
 
 
-def bumpers(field, fld, pr, tn, summary):
+def bumpers(field, fld, pr, tn, summary, dt):
     """Stage 6 of ``field.SmoothContacts``: the tangential springs of the
     pressing bumpers (``friction.slip``; the array twin of
     ``friction.bumper_hold``): at each bumper's contact point, A's and B's
@@ -54,13 +54,13 @@ def bumpers(field, fld, pr, tn, summary):
     b_group, b_nodes, b_w = b_group[order], b_nodes[order], b_w[order]
     beta = friction.fit_weights_array(eng.q[:, b_nodes], b_group, b_w, x_c)
     new_xi = hold(eng, [(a_group, a_nodes, gam, 1.0), (b_group, b_nodes, beta, -1.0)], n, xi[:, idx],
-                  kc[idx], ke[idx], mu[idx] * np.abs(t[idx]) * size[idx], summary, field.friction_rows)
+                  kc[idx], ke[idx], mu[idx] * np.abs(t[idx]) * size[idx], summary, field.friction_rows, dt)
     out = np.zeros_like(xi)
     out[:, idx] = new_xi
     return out
 
 
-def hold(eng, fits, n, xi, kc, ke, cap, summary, rows):
+def hold(eng, fits, n, xi, kc, ke, cap, summary, rows, dt):
     """The tangential springs at contact points (``friction.slip_array``; the
     array twin of ``friction.hold``): ``fits`` are [(fit index, node, fit
     weight γ, sign)], sign +1 for the bumper particle's body and −1 for the
@@ -79,10 +79,10 @@ def hold(eng, fits, n, xi, kc, ke, cap, summary, rows):
             du[c] += np.bincount(group, weights=sign * weight * eng.qd[c, nodes], minlength=m)
         inv_m += np.bincount(group, weights=np.where(mov, weight * weight / eng.mass_g[nodes], 0.0), minlength=m)
         spread += np.bincount(group, weights=np.abs(weight), minlength=m)
-    du *= eng.dt_now
+    du *= dt
     k_t = friction.FRICTION_STIFFNESS * kc
     c_t = np.where(inv_m > 0.0, friction.dashpot_array(k_t, kc, ke, 1.0 / np.where(inv_m > 0.0, inv_m, 1.0),
-                                                      eng.dt_now), 0.0)
+                                                      dt), 0.0)
     new_xi, f, energy = friction.slip_array(xi, du, n, k_t, cap, c_t)
     summary.energy += float(energy.sum())
     for (group, nodes, weight, sign), mov in zip(fits, movable):
@@ -94,7 +94,7 @@ def hold(eng, fits, n, xi, kc, ke, cap, summary, rows):
     return new_xi
 
 
-def walls(contacts, ids, axis, side, gap, t, kc, ke, slips, rows, summary):
+def walls(contacts, ids, axis, side, gap, t, kc, ke, slips, rows, summary, dt):
     """The wall bumpers' tangential springs (``friction.slip``, μ the
     object's; the array twin of ``friction.wall_hold``): at the point of the
     wall each presses, the particle's body's velocity there from its linear
@@ -115,5 +115,5 @@ def walls(contacts, ids, axis, side, gap, t, kc, ke, slips, rows, summary):
     x_c[axis] += gap * n[axis]
     group, nodes = layout.lattice_neighbours(eng, ids)
     gam = friction.fit_weights_array(eng.q[:, nodes], group, np.ones(len(nodes)), x_c)
-    new_xi = hold(eng, [(group, nodes, gam, 1.0)], n, xi, kc, ke, mu * np.abs(t), summary, rows)
+    new_xi = hold(eng, [(group, nodes, gam, 1.0)], n, xi, kc, ke, mu * np.abs(t), summary, rows, dt)
     slips.update((k, tuple(float(x) for x in new_xi[:, j])) for j, k in enumerate(keys))
