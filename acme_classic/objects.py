@@ -10,7 +10,7 @@ particle nodes, the peripheral particles are threaded on a list of their own,
 and every node gets pointers to its neighbours and the lengths of the springs
 to them.  A node holds what the thesis's node holds (position, velocity,
 acceleration, class, spring lengths): the nodes are the linked engine's
-working form of ``state.State`` (``checkpoint.nodes_record`` and
+working form of ``state.State`` (``nodes.nodes_record`` and
 ``restore_nodes`` write them to it and back).  The numpy engine keeps the
 particles as arrays over the grid instead and makes nodes only when the
 literal fracture code needs them.  After this, "the control data,

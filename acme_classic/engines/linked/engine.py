@@ -35,7 +35,8 @@ import math
 
 import numpy as np
 
-from ... import checkpoint, laws, timestep
+from ... import laws, timestep
+from ...nodes import empty_state, half_slots, nodes_record, restore_nodes, voxel_order
 from ...classes import (AFFECTED_OF, INTERIOR, PERIPHERAL, RELEASED_OF, SETTLED_OF, TEMPORARY_OF, UNAFFECTED_OF,
                         affected, colliding, colliding_of, peripheral)
 from ...fracture import SpringCheck, separate_broken_objects
@@ -93,14 +94,14 @@ class LinkedEngine(Engine):
     # -- the records (state.State, state.ContactState) ------------------------
     def record(self):
         w = self.world
-        st = checkpoint.empty_state(self.n_ids, w.dim, len(checkpoint.half_slots(w)), self.hysteretic,
+        st = empty_state(self.n_ids, w.dim, len(half_slots(w)), self.hysteretic,
                                     any(obj.material.dent > 0 for obj in w.objects))
-        checkpoint.nodes_record(w, st)
+        nodes_record(w, st)
         for rec in st.objects:
             rec.colliding = self._activity[rec.oid].colliding
         st.summary = self.summary.to_json()
         st.events = self.spring_check.record()
-        st.extra["voxels"] = checkpoint.voxel_order(w)
+        st.extra["voxels"] = voxel_order(w)
         if self.sleeper:
             self.sleeper.record(st)
         return st, self.contact_state()
@@ -121,7 +122,7 @@ class LinkedEngine(Engine):
     def restore(self, st, contact):
         """Take up the run ``st`` and ``contact`` record (a checkpoint)."""
         w = self.world
-        checkpoint.restore_nodes(w, st)
+        restore_nodes(w, st)
         colliding = {rec.oid: rec.colliding for rec in st.objects}
         for obj in w.objects:
             self._count(obj)

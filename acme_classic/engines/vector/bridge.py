@@ -5,14 +5,14 @@ and fractures are worked on them (``fracture``, the array twin of the
 literal code).  ``sync()`` makes the nodes when something asks for them (a
 reader of the world's object list, the collision list, a user's Python
 code): the scene's objects' nodes are defined, then given the arrays'
-state and the object list as it is now (``checkpoint.restore_nodes``, the
+state and the object list as it is now (``nodes.restore_nodes``, the
 same conversion a checkpoint takes), so pieces have their nodes too.
 """
 
 
 import numpy as np
 
-from ... import checkpoint
+from ...nodes import empty_state, object_record, restore_nodes
 from ...classes import affected
 from ...objects import SimObject, define_particles
 from ...state import ForceSummary
@@ -46,7 +46,7 @@ class Bridge:
             w.objects.append(obj)
         if w.voxels is None:
             w.make_nodes()                        # (the voxel grid; the nodes are there)
-        checkpoint.restore_nodes(w, st)
+        restore_nodes(w, st)
         self.nodes = {p.id: p for p in w.particles()}
         eng.objects_changed()
 
@@ -76,7 +76,7 @@ def record(eng):
     w = eng.world
     g = eng.g_of_pid
     nd = len(eng.half)
-    st = checkpoint.empty_state(len(g), eng.dim, nd, eng.hysteretic, eng.rest is not None)
+    st = empty_state(len(g), eng.dim, nd, eng.hysteretic, eng.rest is not None)
     st.pos[:], st.vel[:], st.acc[:] = eng.q[:, g].T, eng.qd[:, g].T, eng.a[:, g].T
     st.cls[:], st.ksum[:] = eng.cls[g], eng.ksum[g]
     for d in range(nd):
@@ -85,7 +85,7 @@ def record(eng):
             st.dm[:, d] = eng.dm[d][g]
         if eng.rest is not None:
             st.rest[:, d] = eng.rest[d][g]
-    st.objects = [checkpoint.object_record(obj, pids, obj.peripheral_pids) for obj, pids in zip(eng.objs, eng.obj_pids)]
+    st.objects = [object_record(obj, pids, obj.peripheral_pids) for obj, pids in zip(eng.objs, eng.obj_pids)]
     for rec, hit in zip(st.objects, eng.obj_colliding):
         rec.colliding = bool(hit)
     st.next_oid = w.next_oid
@@ -120,7 +120,7 @@ def restore(eng, st, contact):
     object list first, then the arrays, then the contacts' history."""
     w = eng.world
     if eng.bridge.nodes is not None:
-        checkpoint.restore_nodes(w, st)
+        restore_nodes(w, st)
     else:                                     # the object list as the records have it: pieces made anew
         originals = eng.bridge.originals
         for obj in list(w.objects):
