@@ -110,5 +110,5 @@ def test_single_precision_follows_double_through_an_impact(e, v, monkeypatch):
 def test_single_precision_is_the_numpy_engines():
     with pytest.raises(ValueError, match="numpy engine"):
         Simulation(parse(SPHERES), engine="linked", precision="single")
-    with pytest.raises(ValueError, match="unknown precision"):
+    with pytest.raises(ValueError, match="precision must be one of"):
         Simulation(parse(SPHERES), engine="numpy", precision="half")

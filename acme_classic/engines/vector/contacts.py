@@ -25,6 +25,7 @@ import numpy as np
 
 from ... import contact, laws
 from . import friction as tangential
+from .cells import binned
 from ...classes import peripheral
 
 EMPTY = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
@@ -61,24 +62,10 @@ class Contacts:
         per = self._near_other_objects(clip)
         if len(per) < 2:
             return EMPTY, clip
-        dim = eng.dim
-        qp = eng.q[:, per]
-        cells = np.floor((qp.T - np.asarray(w.lo)) / clip).astype(np.int64)
-        cells -= cells.min(axis=0)
-        span = cells.max(axis=0) + 3
-        strides = np.cumprod(np.concatenate(([1], span[:-1])))
-        key = (cells + 1) @ strides
-        order = np.argsort(key, kind="stable")
-        skey, sper = key[order], per[order]
+        cells = binned(eng.q, per, w.lo, clip)
+        sper = cells.node
         sobj = eng.obj_of[sper]
-        # every particle against its own and the 3^dim - 1 neighbouring cells, at once
-        offsets = np.array(np.meshgrid(*[(-1, 0, 1)] * dim, indexing="ij")).reshape(dim, -1).T @ strides
-        target = (skey[:, None] + offsets[None, :]).ravel()
-        lo = np.searchsorted(skey, target, side="left")
-        count = np.searchsorted(skey, target, side="right") - lo
-        rep = np.repeat(np.repeat(np.arange(len(skey)), len(offsets)), count)
-        within = np.arange(len(rep)) - np.repeat(np.cumsum(count) - count, count)
-        other = np.repeat(lo, count) + within
+        rep, other = cells.pairs()          # every particle against its own and the 3^dim - 1 neighbouring cells
         keep = eng.obj_uid[sobj[rep]] < eng.obj_uid[sobj[other]]
         a, b = sper[rep[keep]], sper[other[keep]]
         diff = eng.q[:, b] - eng.q[:, a]

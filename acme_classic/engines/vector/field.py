@@ -22,6 +22,7 @@ import numpy as np
 
 from ... import contact, laws
 from . import friction as tangential
+from .cells import binned
 from ...classes import RELEASED_OF, colliding, peripheral, COLLIDING, COLLIDING_INTERIOR
 
 EMPTY = (np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0))
@@ -194,24 +195,12 @@ class SmoothContacts:
         cand = self._candidates(reach, cracked)
         if len(cand) < 2:
             return EMPTY
-        dim = eng.dim
-        cells = np.floor((eng.q[:, cand].T - np.asarray(eng.world.lo)) / reach).astype(np.int64)
-        cells -= cells.min(axis=0)
-        span = cells.max(axis=0) + 3
-        strides = np.cumprod(np.concatenate(([1], span[:-1])))
-        key = (cells + 1) @ strides
-        order = np.argsort(key, kind="stable")
-        skey, snode = key[order], cand[order]
-        offsets = np.array(np.meshgrid(*[(-1, 0, 1)] * dim, indexing="ij")).reshape(dim, -1).T @ strides
-        if eng.compiled_pass is not None:             # the same pairs, in the same order, compiled
-            return eng.compiled_pass.neighbours(skey, snode, offsets, reach, self.body_of, cracked, self.n_bodies,
-                                                int(np.prod(span)))   # (the bonded pairs left out as found)
-        target = (skey[:, None] + offsets[None, :]).ravel()
-        lo = np.searchsorted(skey, target, side="left")
-        count = np.searchsorted(skey, target, side="right") - lo
-        rep = np.repeat(np.repeat(np.arange(len(skey)), len(offsets)), count)
-        within = np.arange(len(rep)) - np.repeat(np.cumsum(count) - count, count)
-        other = np.repeat(lo, count) + within
+        cells = binned(eng.q, cand, eng.world.lo, reach)
+        skey, snode = cells.key, cells.node
+        if eng.compiled_pass is not None:             # the same pairs, compiled
+            return eng.compiled_pass.neighbours(skey, snode, cells.offsets, reach, self.body_of, cracked,
+                                                self.n_bodies, cells.count)   # (the bonded pairs left out as found)
+        rep, other = cells.pairs()
         a, b = snode[rep], snode[other]
         keep = a < b
         a, b = a[keep], b[keep]

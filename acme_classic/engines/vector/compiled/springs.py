@@ -88,31 +88,11 @@ def _row(al, ag, ah, x0, y0, z0, x1, y1, z1, dm, F, kc, ke, r0, all_aff, n):
     the first ends (times 1/m), F[3] T², F[4] the length (r0 where the
     spring is not worked).  In 2D z0 and z1 are the same array, so dz = 0
     and the length is the 2-component one to the bit.  No branches inside
-    the loop (the mask and the law are selects)."""
+    the loop (the mask and the law are selects).  (``_row_breaking`` repeats
+    its lines rather than sharing them through a function: a loop whose
+    body calls one, even inlined, is no longer vectorised by numba.)"""
     for i in range(n):
         m = al[i] & (all_aff | ag[i] | ah[i])
-        dx = x1[i] - x0[i]
-        dy = y1[i] - y0[i]
-        dz = z1[i] - z0[i]
-        dist = math.sqrt(dx * dx + dy * dy + dz * dz)
-        old = dm[i]
-        t, new = hysteretic_step(dist - r0, old, kc, ke)
-        t = t if m else 0.0
-        dm[i] = new if m else old
-        s = t / max(dist, TINY_DIST)
-        F[0, i] = s * dx
-        F[1, i] = s * dy
-        F[2, i] = s * dz
-        F[3, i] = t * t
-        F[4, i] = dist if m else r0
-
-
-@inline
-def _row_all(al, x0, y0, z0, x1, y1, z1, dm, F, kc, ke, r0, n):
-    """``_row`` where every particle of the lattice is affected: the spring's
-    life is its mask."""
-    for i in range(n):
-        m = al[i]
         dx = x1[i] - x0[i]
         dy = y1[i] - y0[i]
         dz = z1[i] - z0[i]
@@ -262,10 +242,6 @@ def _slab(q, acc, alive, dm, rest, aff, events, c_lo, c_hi, ptr, slab, lat, shif
                                      dent, plastic, events[d, lo:hi], n, dim)
                 made += m_
                 broke += b_
-            elif all_aff:
-                _row_all(al, q[0, lo:hi], q[1, lo:hi], q[z, lo:hi], q[0, lo + sh:hi + sh], q[1, lo + sh:hi + sh],
-                         q[z, lo + sh:hi + sh] if three else q[z, lo:hi], dm[d, lo:hi], F, kc[lat, d], ke[lat, d],
-                         rest0[lat, d], n)
             else:
                 _row(al, ag, ah, q[0, lo:hi], q[1, lo:hi], q[z, lo:hi], q[0, lo + sh:hi + sh],
                      q[1, lo + sh:hi + sh], q[z, lo + sh:hi + sh] if three else q[z, lo:hi], dm[d, lo:hi], F,
