@@ -459,7 +459,7 @@ def _check_continues(prev, frame):
     if not frame.time > prev.time:
         raise FrameError(frame.path, 4, f"time {frame.time:.12g} is not after {prev.time:.12g} in {before}: the "
                          f"folder holds frames of two runs")
-    if not frame.step > prev.step:
+    if not (frame.step > prev.step or frame.step == prev.step and not prev.objects):   # (nothing left to step)
         raise FrameError(frame.path, 3, f"step {frame.step} is not after step {prev.step} in {before}: the folder "
                          f"holds frames of two runs")
     if (frame.lo, frame.hi) != (prev.lo, prev.hi):

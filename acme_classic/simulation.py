@@ -182,16 +182,21 @@ class Simulation:
         w = self.state
         if self.frame_time:
             target = number * self.frame_time
-            while target - w.time > 1e-12 * self.frame_time:
+            while target - w.time > 1e-12 * self.frame_time and self.world.objects:
                 t_left = target - w.time
                 dt = self.step(t_left)
                 if dt == t_left:
                     w.time = target
                 self._stop_if_asked()
+            if not self.world.objects:     # every object left the extents: nothing to step, the frames empty
+                w.time = max(w.time, target)
         else:
-            while w.step < number * self.interval:
+            while w.step < number * self.interval and self.world.objects:
                 self.step()
                 self._stop_if_asked()
+            if not self.world.objects:
+                w.time += max(0, number * self.interval - w.step) * w.dt
+                w.step = max(w.step, number * self.interval)
 
     def _stop_if_asked(self):
         if self.stop_request:

@@ -6,7 +6,7 @@ import pytest
 from acme_classic import simulation
 from acme_classic.commands.sim import main as sim_main
 from acme_classic.errors import UnstableError
-from acme_classic.frames import list_frames, read_frame, read_stats
+from acme_classic.frames import list_frames, read_frame, read_run, read_stats, run_frames
 from acme_classic.simulation import Simulation
 
 from helpers import circle, parse, scene_text
@@ -30,6 +30,20 @@ def test_interval_mode_stores_every_k_intervals(tmp_path):
     sim = Simulation(parse(scene_text(PAIR, frames=5, interval=7)), engine="numpy")
     sim.run(str(tmp_path))
     assert [read_frame(f).step for f in list_frames(str(tmp_path))] == [0, 7, 14, 21, 28]
+
+
+def test_a_run_whose_objects_all_leave_goes_on_with_empty_frames(tmp_path, engine):
+    """Every object leaves the extents: the frames still due are written,
+    empty, at their times (nothing to step), and they read back as one run."""
+    gone = [circle("a", (10, 20), 3, (30, 0), cells=6), circle("b", (30, 20), 3, (-30, 0), cells=6)]
+    sim = Simulation(parse(scene_text(gone, frames=4, frame_time=2)), engine=engine)
+    sim.run(str(tmp_path))
+    frames = list(read_run(run_frames(str(tmp_path))))          # one run, as acme-animate reads it
+    assert [f.time for f in frames] == [0, 2, 4, 6]
+    assert frames[0].objects and not frames[-1].objects
+    rows = read_stats(str(tmp_path))
+    assert rows[-1]["particles"] == 0 and rows[-1]["kinetic"] == 0 and rows[-1]["potential"] == 0
+    assert sim.balance() == 0
 
 
 def test_runaway_energy_and_shrinking_intervals_stop_the_run(monkeypatch):

@@ -180,6 +180,9 @@ class Engine:
         w.objects.remove(obj)
         if self.sleeper:
             self.sleeper.forget(obj)
+        if not w.objects:                  # nothing left: no interval will measure it again
+            self.kinetic = 0.0
+            self.summary.energy = 0.0
 
     # -- what the Sleeper (sleep.py) asks of an engine ------------------------------
     def object_state(self, obj):

@@ -104,7 +104,7 @@ class SmoothContacts:
         order = np.argsort(self.body_of[g], kind="stable")
         self.by_body = g[order]
         b = self.body_of[self.by_body]
-        self.starts = np.flatnonzero(np.r_[True, np.diff(b) != 0])
+        self.starts = np.flatnonzero(np.r_[len(b) > 0, np.diff(b) != 0])     # (no particle left: no body)
         self.bodies = b[self.starts]
         self.in_node_order = bool(np.all(np.diff(self.by_body) > 0))     # (then a subset needs no sort)
 
