@@ -119,13 +119,23 @@ class ThreadChoice:
         return max(self.used, key=self.used.get) if self.used else self.best
 
 
+SMALL_SPRINGS = 300_000   # below this many springs the default is one thread (see CompiledPass)
+
+
 class CompiledPass:
     """The numpy engine's passes on the compiled kernels; ``threads`` given
-    (``--threads``) fixes the count, None lets ``ThreadChoice`` choose."""
+    (``--threads``) fixes the count, None lets ``ThreadChoice`` choose.  A
+    scene of fewer than ``SMALL_SPRINGS`` springs runs on one thread unless
+    told otherwise: waking a second thread for each of an interval's
+    parallel loops costs more than it shares out there (measured: Figure 7
+    under the thesis's methods 41 s on two threads, 36 s on one and 37 s on
+    the numpy path; the 20-cell pair's all-affected interval 3.8 ms on two,
+    3.1 on one), and a probe by the spring pass alone would not see it."""
 
     def __init__(self, eng, threads=None):
         self.eng = eng
-        self.choice = ThreadChoice(threads)
+        small = threads is None and sum(int(alive.sum()) for alive in eng.alive) < SMALL_SPRINGS
+        self.choice = ThreadChoice(threads, most=1 if small else None)
         self.threads = set_threads(self.choice.best)
         self.plans = [Plan(eng, lat) if lat.movable else None for lat in eng.lattices]
         self.slabs = Slabs(eng, *zip(*self._movable_plans())) if self._movable_plans() else None
