@@ -172,16 +172,29 @@ def sim_parser():
     return ap
 
 
+def frames_parser(prog, description, examples, output):
+    """A frame tool's parser (acme-animate, acme-export): its run folder and
+    ``-o``; the tool adds its own options, then ``--quiet`` (``quiet``)."""
+    ap = Parser(prog=prog, description=description, epilog="examples:\n" + "".join(f"  {e}\n" for e in examples),
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("folder", metavar="DIR", help="folder of frameNNNN.txt files (one run's)")
+    ap.add_argument("-o", "--output", metavar="FILE", help=output)
+    return ap
+
+
+def quiet(ap):
+    ap.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    return ap
+
+
 def animate_parser():
     from ..animate import COLOUR_BY
-    ap = Parser(
-        prog="acme-animate", description="Animate the frame files of an acme-sim run with Pillow: an animated "
-        "GIF (and with --png one PNG per frame) showing the scene box and every particle in its object's colour.",
-        epilog="examples:\n  acme-animate frames/\n  acme-animate out/spheres --view iso --size 800x600 --png\n",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = frames_parser(
+        "acme-animate", "Animate the frame files of an acme-sim run with Pillow: an animated GIF (and with --png "
+        "one PNG per frame) showing the scene box and every particle in its object's colour.",
+        ["acme-animate frames/", "acme-animate out/spheres --view iso --size 800x600 --png"],
+        "GIF to write (default DIR/animation.gif)")
     add = ap.add_argument
-    add("folder", metavar="DIR", help="folder of frameNNNN.txt files (one run's)")
-    add("-o", "--output", metavar="FILE", help="GIF to write (default DIR/animation.gif)")
     add("--size", type=image_size, default=(512, 512), metavar="WxH", help="image size (default 512x512)")
     add("--fps", type=positive, metavar="N", help="frames per second (default: real time from the frames' "
         "simulated times, 2-50 fps)")
@@ -190,27 +203,22 @@ def animate_parser():
     add("--colour-by", "--color-by", choices=COLOUR_BY, default="thesis", help="thesis: each object's colour, "
         "pieces their parent's (default); piece: every object its own hue; class: each particle by its "
         "classification, with a key (frames from --frame-data full)")
-    add("--quiet", action="store_true", help="no progress on stderr")
-    return ap
+    return quiet(ap)
 
 
 def export_parser():
     from ..export import FORMATS
-    ap = Parser(
-        prog="acme-export", description="Convert the frame files of an acme-sim run for OVITO, ParaView, ASE or "
-        "VMD: one extended-XYZ file with every frame (xyz), or one VTK PolyData file per frame and a .pvd "
-        "collection (vtk): positions, object names, colours, each particle's id and a radius of half its "
-        "object's spacing, and velocities and classes when the frames were made with acme-sim --frame-data full.",
-        epilog="examples:\n  acme-export frames/                      # frames/export.xyz\n"
-               "  acme-export frames/ --format vtk          # frames/export.pvd + frames/export/*.vtp\n"
-               "  acme-export out/spheres -o spheres.xyz --frames 10:20\n",
-        formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap = frames_parser(
+        "acme-export", "Convert the frame files of an acme-sim run for OVITO, ParaView, ASE or VMD: one "
+        "extended-XYZ file with every frame (xyz), or one VTK PolyData file per frame and a .pvd collection "
+        "(vtk): positions, object names, colours, each particle's id and a radius of half its object's spacing, "
+        "and velocities and classes when the frames were made with acme-sim --frame-data full.",
+        ["acme-export frames/                      # frames/export.xyz",
+         "acme-export frames/ --format vtk          # frames/export.pvd + frames/export/*.vtp",
+         "acme-export out/spheres -o spheres.xyz --frames 10:20"],
+        "file to write (default DIR/export.xyz, or DIR/export.pvd with its .vtp files in DIR/export/)")
     add = ap.add_argument
-    add("folder", metavar="DIR", help="folder of frameNNNN.txt files (one run's)")
-    add("-o", "--output", metavar="FILE", help="file to write (default DIR/export.xyz, or DIR/export.pvd with "
-        "its .vtp files in DIR/export/)")
     add("--format", choices=FORMATS, default="xyz", help="xyz (extended XYZ, default) or vtk (.vtp + .pvd)")
     add("--frames", metavar="A:B", help="only frames A to B (frame numbers, both included; A: or :B leave an "
         "end open; N one frame)")
-    add("--quiet", action="store_true", help="no progress on stderr")
-    return ap
+    return quiet(ap)
