@@ -93,7 +93,7 @@ def bounce(engine_name, speed, restitution, dt, **kw):
     v_in = relative_velocity(eng)
     for _ in range(10_000_000):
         eng.advance(dt)
-        if distance(eng) > 1.05 and relative_velocity(eng) > 0:
+        if distance(eng) > 1.001 and relative_velocity(eng) > 0:     # (no bumper past d_t = 1)
             break
     return v_in, relative_velocity(eng), eng
 

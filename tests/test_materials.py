@@ -138,11 +138,14 @@ def flattening(cells):
 
 
 def test_dent_depth_converges_with_cells():
-    """Measured: 8.0%, 8.9%, 9.4% of the diameter at 12, 24, 48 cells."""
-    depth = {cells: flattening(cells) for cells in (12, 24, 48)}
+    """The dent's depth as the spacing halves: measured 19.1%, 14.7%, 11.9% of
+    the diameter at 8, 16, 32 cells (12.8% at 24), each change smaller than
+    the one before by a factor near 0.65 (the first order a spacing-sized
+    contact zone gives), so the depth has a limit, about 7%."""
+    depth = {cells: flattening(cells) for cells in (8, 16, 32)}
     assert all(d > 0.05 for d in depth.values()), depth
-    assert abs(depth[48] / depth[24] - 1) < 0.15, depth
-    assert abs(depth[48] / depth[24] - 1) < abs(depth[24] / depth[12] - 1) + 0.02, depth
+    first, second = depth[8] - depth[16], depth[16] - depth[32]
+    assert 0 < second < 0.8 * first, depth
 
 
 # -- toughness -----------------------------------------------------------------------

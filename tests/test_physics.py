@@ -95,11 +95,12 @@ class TestBumperSpring:
 
     @pytest.mark.parametrize("e", [0.3, 0.5, 0.8, 0.95])
     def test_hysteretic_restitution_is_e(self, engine, e):
-        # The numpy engine at the two ends of the range (its per-interval overhead makes this
-        # 2-particle bounce 6x the linked engine's time); the linked engine at every e.
+        # The numpy engine at the two ends of the range and at 5x the interval (its per-interval
+        # overhead makes this 2-particle bounce 10x the linked engine's time; at dt = 2e-4 the
+        # restitution is within 1e-7 of e as well); the linked engine at every e.
         if engine == "numpy" and e in (0.5, 0.8):
             pytest.skip("the numpy engine is checked at e = 0.3 and 0.95 (the same law; test_laws holds the twins)")
-        v_in, v_out, _ = bounce(engine, 1.0, e, dt=4e-5)
+        v_in, v_out, _ = bounce(engine, 1.0, e, dt=2e-4 if engine == "numpy" else 4e-5)
         assert v_out / -v_in == pytest.approx(e, abs=1e-6)
 
     def test_elastic_verlet_keeps_energy(self, engine):
