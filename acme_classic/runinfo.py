@@ -5,7 +5,7 @@ made them, so a study can trust a folder it finds months later:
 
     {
      "acme_run": 1,
-     "acme_classic": "0.3.0",                  the package's version (``version``)
+     "acme_classic": "0.4.0",                  the package's version (``version``)
      "started": "2026-12-18T17:30:02+00:00",   UTC, when frame 0 was stored
      "scene": "input/figure7_circles.dat", "scene_sha256": "…",
      "settings": {"engine": "numpy", "kernels": "numpy", "methods": {…}, "frames": 31, …},

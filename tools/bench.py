@@ -34,12 +34,20 @@ every spring every step on one core), in the all-affected columns, so a
 peer stands in the same table measured in the same run; with ``--long`` it
 adds the time Warp's brute force needs for the long run's intervals.
 
+``--under-load`` runs every row with one busy process per core beside it
+(a Python loop that never sleeps), as a user's machine is when other work
+runs: the compiled default must hold against the numpy path there too.
+Every table then ends with the ratio of each row's all-affected interval to
+the plain Warp kernel's measured beside it (``Warp/this``: above 1 is faster
+than Warp).
+
 The linked engine is slow on big scenes; ``--linked-contact`` limits its
 contact intervals (default 3 on scenes over 100,000 particles).  Ratios
 measured in one run are what to compare: these machines are shared and noisy.
 """
 
 import argparse
+import contextlib
 import importlib.util
 import json
 import os
@@ -181,6 +189,8 @@ def main(argv=None):
     ap.add_argument("--threads", type=int, help="the compiled rows' thread count besides 1 (default: every core)")
     ap.add_argument("--warp", action="store_true",
                     help="add NVIDIA Warp's brute force on the same lattice (needs: pip install warp-lang)")
+    ap.add_argument("--under-load", action="store_true",
+                    help="one busy process per core beside every row (a machine running other work)")
     ap.add_argument("--long", type=int, metavar="CELLS", help="the long run (sleep on and off) on CELLS-cell spheres")
     ap.add_argument("--precision", choices=["double", "single", "both"], default="double",
                     help="the numpy engine's spring pass: double (default), single (float32), or both")
@@ -208,16 +218,36 @@ def main(argv=None):
           f"Python {platform.python_version()}; numpy {__import__('numpy').__version__}"
           + (f"; numba {__import__('numba').__version__}" if importlib.util.find_spec("numba") else ""))
     print()
-    if args.long:
-        return long_table(args)
+    with busy(os.cpu_count() if args.under_load else 0):
+        if args.under_load:
+            print(f"under load: {os.cpu_count()} busy processes beside every row")
+            print()
+        if args.long:
+            return long_table(args)
+        return scene_tables(args)
+
+
+@contextlib.contextmanager
+def busy(n):
+    """``n`` processes spinning on the cores while the rows are measured."""
+    spinners = [subprocess.Popen([sys.executable, "-c", "while True: pass"]) for _ in range(n)]
+    try:
+        yield
+    finally:
+        for proc in spinners:
+            proc.kill()
+            proc.wait()
+
+
+def scene_tables(args):
     scenes = args.scene or (DEFAULT[:2] if args.quick else DEFAULT)
     contact = 5 if args.quick else args.contact
     late = 3 if args.quick else args.late
     print("| scene | particles | springs | engine | build s (first interval) | approach ms/interval "
           "| contact ms/interval (n) "
           "| contact spring-updates/s | all affected ms/interval | all affected spring-updates/s "
-          "| linked/this: approach, contact, all affected | peak memory per particle |")
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+          "| linked/this: approach, contact, all affected | peak memory per particle | Warp/this, all affected |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for path in scenes:
         scene_rows(args, path, contact, late)
     return 0
@@ -239,6 +269,7 @@ def scene_rows(args, path, contact, late):
             r["contact_n"] = n_linked
     rows = ([("linked", lin)] if lin is not None else []) + rows
     name = os.path.basename(path)
+    w = warp_child(path) if args.warp else None
     for label, r in rows:
         ratio = ""
         if label != "linked" and lin is not None:
@@ -249,12 +280,12 @@ def scene_rows(args, path, contact, late):
         print(f"| {name} | {r['particles']} | {r['springs']} | {label} | {r['build']:.1f} ({r['first']:.2f}) | "
               f"{1000 * r['approach']:.2f} | {1000 * r['contact']:.1f} ({r['contact_n']}) | "
               f"{r['springs'] / r['contact']:.3g} | {late_ms} | {late_rate} | {ratio} | "
-              f"{r['peak_rss'] / r['particles'] / 1024:.2f} KB |", flush=True)
-    if args.warp:
-        w = warp_child(path)
+              f"{r['peak_rss'] / r['particles'] / 1024:.2f} KB | "
+              + (f"{w['step'] / r['late']:.2f}" if w is not None and "late" in r else "") + " |", flush=True)
+    if w is not None:
         ratio = f"-, -, {lin['late'] / w['step']:.0f}x" if lin is not None and "late" in lin else ""
-        print(f"| {name} | {w['particles']} | {w['springs']} | Warp {w['warp']} brute force, 1 core | | | | | "
-              f"{1000 * w['step']:.1f} (every spring) | {w['rate']:.3g} | {ratio} | |", flush=True)
+        print(f"| {name} | {w['particles']} | {w['springs']} | Warp {w['warp']} plain kernel | | | | | "
+              f"{1000 * w['step']:.1f} (every spring) | {w['rate']:.3g} | {ratio} | | 1 |", flush=True)
 
 
 def long_table(args):
