@@ -25,8 +25,11 @@ alone: an interval costs it a few scalar operations.
 
 A lattice begins to coast at the end of an interval in which it qualifies:
 movable, one object holding all its particles, none of them affected or
-colliding or asleep, and every velocity equal (checked once, when it
-begins).  Only under ``contact all``: the thesis's contact between
+colliding or asleep, every velocity equal (checked once, when it begins),
+and not held: a lattice settled because its box came within reach of
+another body's is held for ``HOLD`` intervals, or it would begin again at
+once and be settled again in the next interval, both costing a pass over
+its particles (on the 60-cell pair, 85 ms an interval of the approach).  Only under ``contact all``: the thesis's contact between
 peripheral particles reads every peripheral particle every interval.
 
 Deviation: the thesis adds every interval's step to every particle; a
@@ -37,6 +40,8 @@ positions differ by rounding (the engines agree within 1e-9).
 import numpy as np
 
 from ...classes import affected, colliding
+
+HOLD = 50      # intervals a lattice settled by a near body waits before it may coast again
 
 
 class Coasting:
@@ -51,6 +56,7 @@ class Coasting:
         self.box0 = np.zeros((L, 2, dim))      # its particles' box when it began
         self.mass = np.zeros(L)                # Σ m of its particles
         self.mx0 = np.zeros((L, dim))          # Σ m x of its particles when it began
+        self.held = np.zeros(L, np.int64)      # the step before which it may not begin again (``HOLD``)
         self.allowed = eng.world.contact_all
 
     # -- beginning and ending --------------------------------------------------------------
@@ -79,7 +85,7 @@ class Coasting:
         eng = self.eng
         if not self.allowed:
             return
-        ok = ~self.on & self.movable & (self.slot >= 0)
+        ok = ~self.on & self.movable & (self.slot >= 0) & (self.held <= eng.state.step)
         if not ok.any():
             return
         slot = np.maximum(self.slot, 0)
@@ -105,10 +111,14 @@ class Coasting:
             self.mass[i] = float(m.sum())
             self.mx0[i] = np.einsum("ij,j->i", pos, m)     # (not BLAS: its threads spin on after, on the kernels' cores)
 
-    def settle(self, i):
-        """Lattice ``i`` stops coasting: its particles take the shift and the velocity."""
+    def settle(self, i, near=False):
+        """Lattice ``i`` stops coasting: its particles take the shift and the
+        velocity; ``near``: because another body came within reach (then it
+        is held, ``HOLD``)."""
         if not self.on[i]:
             return
+        if near:
+            self.held[i] = self.eng.state.step + HOLD
         eng = self.eng
         g = self._nodes(i)
         for c in range(eng.dim):
@@ -200,7 +210,8 @@ class Coasting:
     def record(self):
         """The coasting lattices as plain data (``state.State.extra``: JSON, floats to the bit)."""
         return {"coast_on": self.on.tolist(), "coast_v": self.v.tolist(), "coast_shift": self.shift.tolist(),
-                "coast_box0": self.box0.tolist(), "coast_mass": self.mass.tolist(), "coast_mx0": self.mx0.tolist()}
+                "coast_box0": self.box0.tolist(), "coast_mass": self.mass.tolist(), "coast_mx0": self.mx0.tolist(),
+                "coast_held": self.held.tolist()}
 
     def restore(self, extra):
         if "coast_on" not in extra:
@@ -211,3 +222,4 @@ class Coasting:
         self.box0 = np.asarray(extra["coast_box0"], dtype=np.float64).reshape(len(self.on), 2, -1).copy()
         self.mass = np.asarray(extra["coast_mass"], dtype=np.float64).copy()
         self.mx0 = np.asarray(extra["coast_mx0"], dtype=np.float64).reshape(self.v.shape).copy()
+        self.held = np.asarray(extra.get("coast_held", [0] * len(self.on)), dtype=np.int64).copy()

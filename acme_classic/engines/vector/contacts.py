@@ -198,7 +198,7 @@ class Contacts:
             b_lo, b_hi = c.box(int(i))
             gap = float(min((b_lo - lo).min(), (hi - b_hi).min()))
             if gap < rest:
-                c.settle(int(i))
+                c.settle(int(i), near=True)
                 settled = True
             else:
                 summary.contact_gap = min(summary.contact_gap, gap - rest)

@@ -153,7 +153,7 @@ class SmoothContacts:
         settled = False
         for i in lats:
             if int(eng.objs[int(c.slot[i])].body) in near:
-                c.settle(int(i))
+                c.settle(int(i), near=True)
                 settled = True
         if settled:
             eng.active_changed()
