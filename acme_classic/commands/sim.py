@@ -200,6 +200,9 @@ def _threads_said(sim):
     if choice.fixed:
         return f"compiled kernels on {choice.best} thread{'s' if choice.best > 1 else ''} (--threads)"
     cores = compiled.cores()
+    if choice.most == 1 and cores > 1:
+        return (f"compiled kernels on 1 thread: fewer than {compiled.load().SMALL_SPRINGS:,} springs run on one "
+                f"(--threads N for more)")
     busy = compiled.busy_elsewhere()
     return (f"compiled kernels on {choice.best} thread{'s' if choice.best > 1 else ''}: {cores} core"
             f"{'s' if cores > 1 else ''}, {min(busy, cores)} busy with other work; the run tries the other counts "

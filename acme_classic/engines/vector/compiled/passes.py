@@ -75,13 +75,15 @@ class Slabs:
 class ThreadChoice:
     """How many threads the kernels use.  Given (``--threads N``): that many.
     Else it starts at the cores other work leaves free (``compiled.free_cores``)
-    and, every ``PROBE`` seconds of the run, times ``TRIES`` spring passes on
-    each count from 1 to the cores this process may use, then keeps the count
+    and, ``FIRST_PROBE`` seconds into the run and every ``PROBE`` seconds
+    after, times ``TRIES`` spring passes on each count from 1 to the cores
+    this process may use, then keeps the count
     that worked the most springs a second: on a machine that gets busy (or
     quiet) as the run goes, the run follows.  The frames are the same to the
     bit whatever it picks.  ``clock`` is the wall clock (a test's own)."""
 
     PROBE = 5.0
+    FIRST_PROBE = 0.5     # the first probe soon: the cores free at the start may not stay so
     TRIES = 3
 
     def __init__(self, fixed=None, start=None, most=None, clock=time.perf_counter):
@@ -89,7 +91,7 @@ class ThreadChoice:
         self.most = max(1, most or cores())
         self.best = min(self.most, fixed or start or free_cores())
         self.clock = clock
-        self.next_probe = clock() + self.PROBE
+        self.next_probe = clock() + self.FIRST_PROBE
         self.trial = []                   # the counts still to time in this probe, TRIES passes each
         self.rates = {}                   # count -> springs a second measured in this probe
         self.used = {}                    # count -> spring passes run on it (the summary says the most used)
