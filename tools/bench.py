@@ -76,7 +76,7 @@ def measure(path, engine, contact, late, precision="double", kernels=None, threa
     sim.step()                                  # (the compiled path loads its kernels here)
     out["first"] = time.perf_counter() - t0
     t0, n = time.perf_counter(), 0
-    while not sim.engine.measure().colliding_pairs:
+    while not sim.engine.summary.bumpers:      # (not measure(): it counts every spring)
         sim.step()
         n += 1
     out["approach"] = (time.perf_counter() - t0) / max(n, 1)
@@ -157,6 +157,8 @@ def paths(args):
         many = args.threads or compiled.cores()
         for n in sorted({1, many}):
             rows.append((f"compiled, {n} thread{'s' if n > 1 else ''}", "compiled", n, "double"))
+        if not args.threads and many > 1:
+            rows.append(("compiled, default threads", "compiled", None, "double"))
     return rows
 
 
@@ -271,6 +273,8 @@ def scene_rows(args, path, contact, late):
     name = os.path.basename(path)
     w = warp_child(path) if args.warp else None
     for label, r in rows:
+        if label.endswith("default threads"):
+            label = f"compiled, default ({r['threads']} chosen)"
         ratio = ""
         if label != "linked" and lin is not None:
             ratio = (f"{lin['approach'] / r['approach']:.0f}x, {lin['contact'] / r['contact']:.0f}x, "
@@ -295,10 +299,10 @@ def long_table(args):
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     steps = None
     rows = paths(args)
-    many = any(kernels == "compiled" and (threads or 1) > 1 for _, kernels, threads, _ in rows)
+    default = any(kernels == "compiled" and threads is None for _, kernels, threads, _ in rows)
     for label, kernels, threads, precision in rows:
-        if kernels == "compiled" and threads == 1 and many:
-            continue                                      # (one compiled row: every core)
+        if kernels == "compiled" and threads is not None and default:
+            continue                                      # (one compiled row: the default threads)
         for mode in ("on", "off"):
             cmd = [sys.executable, os.path.abspath(__file__), "--long-child", str(args.long), mode, precision,
                    kernels or "-", str(threads or 0)]
