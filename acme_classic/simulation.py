@@ -81,13 +81,15 @@ class Prepared:
         return engine_class(self.settings.engine)
 
 
-def prepare(scene, settings=None):
+def prepare(scene, settings=None, progress=None):
     """``scene`` resolved, checked and built as a run with ``settings``
     (None: the scene's own, ``RunSettings.from_scene(scene)``) builds it: no
-    engine, nothing stepped.  SceneError for a scene that cannot run."""
+    engine, nothing stepped; ``progress(done, total, name)`` after each
+    ``cells auto`` object is resolved.  SceneError for a scene that cannot run."""
     settings = settings or RunSettings.from_scene(scene)
     cls = engine_class(settings.engine)
-    resolution = resolve(scene, settings.methods["cutter"]) if any(o.auto for o in scene.objects) else []
+    resolution = (resolve(scene, settings.methods["cutter"], progress=progress)
+                  if any(o.auto for o in scene.objects) else [])
     check_memory(scene, cls.BYTES_PER_PARTICLE, settings.engine)
     world = build_world(scene, dict(settings.methods))
     return Prepared(scene, settings, resolution, world, settings.path(world.particle_count()))

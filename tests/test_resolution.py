@@ -250,6 +250,21 @@ end
     assert not re.search(r"\bthe the\b", said), said
 
 
+def test_the_plan_shows_how_far_cells_auto_is_once_it_takes_a_while(tmp_path, capsys, monkeypatch):
+    """acme-sim --plan passes resolve's progress on: a line naming the objects
+    resolved once it has taken PLAN_QUIET seconds (here none), and nothing
+    when it is quicker or --quiet."""
+    from acme_classic.commands import sim
+    path = tmp_path / "beam.dat"
+    path.write_text(BEAM_AND_BALL.replace("radius 1\n", "radius 5\n"))
+    assert sim.main([str(path), "--plan", "--quiet"]) == 0
+    assert "resolved" not in capsys.readouterr().err
+    monkeypatch.setattr(sim, "PLAN_QUIET", 0.0)
+    assert sim.main([str(path), "--plan"]) == 0
+    err = capsys.readouterr().err
+    assert "acme-sim --plan: object 2/2" in err and "'ball' resolved" in err
+
+
 def test_resolve_says_how_far_it_is():
     """A thousand auto objects take seconds: ``progress`` hears of each one done."""
     heard = []

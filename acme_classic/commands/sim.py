@@ -11,6 +11,7 @@ runs it too (acme-edit's runs do).
 
 import signal
 import sys
+import time
 
 from .. import methods, outputs, runinfo
 from ..checkpoint import CheckpointError
@@ -107,13 +108,24 @@ def _why_numpy(args, sim):
     return " (numba does not import)"
 
 
+PLAN_QUIET = 3.0   # seconds --plan resolves cells auto before it shows how far it is
+
+
 def _plan(args):
     """``--plan``: the world built, nothing run (``plan.estimate``)."""
     from .. import resolution
     from ..simulation import prepare
     from . import plan
+    bar, began = [], time.monotonic()
+
+    def resolving(done, total, name):      # cells auto object by object, once it has taken a few seconds
+        if not bar and time.monotonic() - began < PLAN_QUIET:
+            return
+        if not bar:
+            bar.append(Progress("acme-sim --plan", total, "objects"))
+        bar[0].update(done, f"'{name}' resolved")
     try:
-        sim = prepare(*_settings(args))
+        sim = prepare(*_settings(args), progress=None if args.quiet else resolving)
         estimate = plan.estimate(sim)
     except SceneError as exc:
         sys.stderr.write(f"{exc}\n")
