@@ -135,6 +135,21 @@ def test_the_plan_counts_the_run_and_foresees_its_intervals_and_memory(name, tmp
         assert int(rows[-1]["broken"]) > 0 and int(rows[-1]["objects"]) > 2
 
 
+def test_the_plan_counts_what_fracture_costs(tmp_path):
+    """input/brittle_spheres.dat shatters into 858 objects: measured 87 s for
+    468 intervals against 8 s for 309 with its fracture thresholds 0
+    (``tools/plan_check.py --unbreakable``), peak 236 MB against 188.  The
+    plan foresees the same intervals for both but a brittle particle's cost
+    in every interval of contact, and its memory."""
+    path = os.path.join(ROOT, "input", "brittle_spheres.dat")
+    brittle = plan.estimate(prepare(parse_scene(path)))
+    whole = plan.estimate(prepare(parse_scene(plan_check.unbreakable(path, str(tmp_path)))))
+    assert brittle.intervals == whole.intervals
+    assert 5 < brittle.wall / whole.wall < 20, (brittle.wall, whole.wall)          # measured 10.9
+    assert brittle.memory - whole.memory == pytest.approx(plan.FRACTURE_BYTES * brittle.particles)
+    assert 0.5 < brittle.memory / 236e6 < 2 and 0.5 < brittle.wall / 87 < 2, (brittle.memory, brittle.wall)
+
+
 def test_plan_prints_and_runs_nothing(tmp_path):
     out = tmp_path / "nothing"
     done = subprocess.run([sys.executable, "-m", "acme_classic.commands.sim",

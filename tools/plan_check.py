@@ -6,6 +6,10 @@
 Each scene is planned (``plan.estimate``) and then run in a child process
 (``acme-sim -o TMP --quiet``), whose peak resident memory (VmHWM: ``ru_maxrss`` would count the parent it was forked from),
 interval count (the summary line's steps) and wall time are measured.
+
+``--unbreakable`` runs each scene a second time with its fracture
+thresholds 0 (``fracture 0``, no ``strength`` or ``toughness``): the wall
+time of the brittle run over the unbreakable one's is what fracture costs.
 """
 
 import argparse
@@ -58,19 +62,46 @@ def check(path, extra=()):
             "path": est.path}
 
 
+def unbreakable(path, folder):
+    """A copy of the scene at ``path`` in ``folder`` with nothing that breaks."""
+    with open(path) as handle:
+        lines = handle.read().splitlines()
+    out = []
+    for line in lines:
+        word = line.split("#", 1)[0].split()
+        if word and word[0] == "fracture":
+            line = line[:len(line) - len(line.lstrip())] + "fracture 0"
+        elif word and word[0] in ("strength", "toughness"):
+            continue
+        out.append(line)
+    copy = os.path.join(folder, os.path.basename(path))
+    with open(copy, "w") as handle:
+        handle.write("\n".join(out) + "\n")
+    return copy
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("scenes", nargs="*", help="scene files (default: a set of the shipped ones)")
     ap.add_argument("--markdown", action="store_true", help="a Markdown table")
+    ap.add_argument("--unbreakable", action="store_true", help="each scene again with its fracture thresholds 0: "
+                    "its intervals and wall time, and the brittle run's wall over it")
     args = ap.parse_args(argv)
     paths = args.scenes or [os.path.join(ROOT, "input", n + ".dat") for n in SCENES]
     head = ("scene", "particles", "path", "intervals plan / run", "memory plan / peak MB", "wall plan / run s")
+    if args.unbreakable:
+        head += ("unbreakable: intervals, wall s", "wall / unbreakable")
     rows = []
     for p in paths:
         r = check(p)
         (ie, ir), (me, mr), (we, wr) = r["intervals"], r["memory"], r["wall"]
-        rows.append((r["scene"], f"{r['particles']:,}", r["path"], f"{ie:,} / {ir:,} ({ie / ir - 1:+.0%})",
-                     f"{me / 1e6:.0f} / {mr / 1e6:.0f} ({me / mr - 1:+.0%})", f"{we:.2g} / {wr:.2g}"))
+        row = (r["scene"], f"{r['particles']:,}", r["path"], f"{ie:,} / {ir:,} ({ie / ir - 1:+.0%})",
+               f"{me / 1e6:.0f} / {mr / 1e6:.0f} ({me / mr - 1:+.0%})", f"{we:.2g} / {wr:.2g}")
+        if args.unbreakable:
+            with tempfile.TemporaryDirectory() as tmp:
+                steps, _, wall = measure(unbreakable(p, tmp))
+            row += (f"{steps:,}, {wall:.2g}", f"{wr / wall:.2f}")
+        rows.append(row)
         if not args.markdown:
             print("  ".join(rows[-1]), flush=True)
     if args.markdown:

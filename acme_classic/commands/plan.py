@@ -17,9 +17,10 @@ own.  Then:
 * **wall time**: intervals × the cost of one, ``OVERHEAD`` + ``COST`` per
   particle, for each engine and path, measured by ``tools/bench.py`` on this
   project's machine (2 cores), besides the start, the build (``BUILD`` a
-  particle) and the frames with their checkpoints (``PER_FRAME`` a particle).  Dents,
-  fracture and friction cost more than the model knows (``tools/plan_check.py``
-  shows by how much on the shipped scenes).  The costs are an idle machine's:
+  particle) and the frames with their checkpoints (``PER_FRAME`` a particle), and
+  for each brittle particle ``FRACTURE_COST`` an interval in contact.  Dents and
+  friction cost more than the model knows (``tools/plan_check.py`` shows by how
+  much on the shipped scenes).  The costs are an idle machine's:
   when the load average says the cores the run needs are taken (``busy``),
   the wall time says so (measured under load: 2.5-5x the estimate, 12x on
   the compiled path, whose threads wait for each other).
@@ -41,9 +42,15 @@ from ..model import fmt_bytes, memory_bytes
 from ..objects import count_springs
 
 BASE_BYTES = {"python": 36e6, "numpy": 36e6, "compiled": 160e6}   # VmHWM of small runs
-# A brittle object's particles, on the numpy engine: the fracture redefinition works on the
-# linked nodes, and the pieces it makes (measured: two 10-cell spheres shattering, 18 KB a particle).
-FRACTURE_BYTES = 18e3
+# A brittle object's particles, on the numpy engine: the fracture's working arrays and the pieces
+# it makes (measured: input/brittle_spheres.dat, 34,512 particles into 858 objects, peak 236 MB on
+# the compiled path against the 188 MB of the same scene unbreakable).
+FRACTURE_BYTES = 1.4e3
+# Seconds per brittle particle per interval in contact: once the objects crack, the smoothed
+# bumpers look at every particle of a cracked body and the pieces press on each other
+# (measured: input/brittle_spheres.dat, 87 s for 468 intervals against 8 s for 309 unbreakable;
+# ``tools/plan_check.py --unbreakable``).
+FRACTURE_COST = {"python": 0.0, "numpy": 4.6e-6, "compiled": 4.6e-6}
 # Seconds per particle per interval and per interval, on this project's 2-core machine (tools/bench.py:
 # Figure 7 and the 20- and 60-cell sphere pairs in contact; tools/plan_check.py compares).
 COST = {"python": 2.8e-5, "numpy": 2.0e-7, "compiled": 1.5e-7}
@@ -183,12 +190,13 @@ def _intervals(sim):
     world, run = sim.world, sim.settings
     frames = run.frames
     if not run.frame_time:
-        return (frames - 1) * run.interval, True, f"interval {run.interval}: (frames - 1) x {run.interval}"
+        n = (frames - 1) * run.interval
+        return n, True, f"interval {run.interval}: (frames - 1) x {run.interval}", n
     period = run.frame_time
     total = (frames - 1) * period
     movable = [o for o in world.objects if not o.fixed]
     if not movable or total <= 0:
-        return 0, False, "nothing moves"
+        return 0, False, "nothing moves", 0
     omega2 = max(timestep.omega2_bound(o.k_sum_max, o.n_particles, o.mass) for o in movable)
     cap = timestep.stability_cap(omega2)          # a contact's bumpers stay under this bound (measured)
     velocities = [o.spec.velocity for o in world.objects]
@@ -213,7 +221,7 @@ def _intervals(sim):
     why = (f"{t_c:.3g} s to the first contact in intervals of {t_free:.3g}, then {total - t_c:.3g} s in intervals "
            f"of {t_contact:.3g}{' (the stable cap)' if capped else ''}" if t_c < total
            else f"no contact foreseen; intervals of {t_free:.3g}")
-    return int(round(n)), False, why
+    return int(round(n)), False, why, int(round((total - t_c) / t_contact))
 
 
 def estimate(sim):
@@ -232,10 +240,10 @@ def estimate(sim):
     brittle = sum(o.n_particles for o in world.objects
                   if o.spec.fracture or o.spec.strength is not None or o.spec.toughness is not None)
     memory = BASE_BYTES[path] + bpp * particles + (FRACTURE_BYTES * brittle if path != "python" else 0)
-    intervals, exact, why = _intervals(sim)
+    intervals, exact, why, in_contact = _intervals(sim)
     frames = sim.settings.frames
     wall = (FIRST_INTERVAL[path] + particles * (BUILD + frames * PER_FRAME)
-            + intervals * (OVERHEAD[path] + particles * COST[path]))
+            + intervals * (OVERHEAD[path] + particles * COST[path]) + in_contact * brittle * FRACTURE_COST[path])
     limit = memory_bytes()
     warnings = []
     if memory > 0.8 * limit:
