@@ -29,8 +29,10 @@ its N.  The rules, in the order they are tried:
    until it is, as far as its ladder goes (past that, a warning names both);
    a ``cells N`` object that breaks it is warned of.
 
-``resolve(scene, cutter)`` sets each auto object's ``spec.cells`` and returns
-one ``Choice`` per object: what was chosen and the rule that set it.
+``resolve(scene, cutter)`` returns one ``Choice`` per object: what was
+chosen and the rule that set it; the scene is left as it was read.
+``resolved(scene, choices)`` is the scene with the chosen cells, a copy, what
+a run builds its world from.
 """
 
 import dataclasses
@@ -202,10 +204,22 @@ def _rules(scene, spec, cells, cutter, accuracy, reference, speed, data):
     return out, fraction
 
 
+def resolved(scene, choices):
+    """A copy of ``scene`` whose ``cells auto`` objects have the cells
+    ``choices`` (``resolve``'s) give them; ``scene`` itself is not changed."""
+    out = dataclasses.replace(scene, objects=[dataclasses.replace(spec) for spec in scene.objects])
+    for spec, choice in zip(out.objects, choices):
+        if spec.auto:
+            spec.cells = choice.cells
+    return out
+
+
 def resolve(scene, cutter="exact", data=None, progress=None):
-    """Set every ``cells auto`` object's cells; a ``Choice`` per object.
+    """The cells of every ``cells auto`` object: a ``Choice`` per object
+    (``resolved`` makes the scene with them; ``scene`` is not changed).
     ``progress(done, total, name)``, if given, after each object (a scene of
     a thousand auto objects tries some eight thousand grids: seconds)."""
+    scene = dataclasses.replace(scene, objects=[dataclasses.replace(spec) for spec in scene.objects])   # (worked on)
     accuracy = scene.accuracy if scene.accuracy is not None else DEFAULT_ACCURACY
     top = max(data_fractions(data))
     choices = []

@@ -48,7 +48,7 @@ from .engines import engine_class, make_engine
 from .frames import Writer, csv_line, frame_name, pieces_writer, stats_writer, write_frame
 from .model import build_world, check_memory
 from .observer import NULL
-from .resolution import resolve
+from .resolution import resolve, resolved
 from .settings import RunSettings
 
 
@@ -88,8 +88,10 @@ def prepare(scene, settings=None, progress=None):
     ``cells auto`` object is resolved.  SceneError for a scene that cannot run."""
     settings = settings or RunSettings.from_scene(scene)
     cls = engine_class(settings.engine)
-    resolution = (resolve(scene, settings.methods["cutter"], progress=progress)
-                  if any(o.auto for o in scene.objects) else [])
+    resolution = []
+    if any(o.auto for o in scene.objects):
+        resolution = resolve(scene, settings.methods["cutter"], progress=progress)
+        scene = resolved(scene, resolution)          # (a copy: the scene given stays as it was read)
     check_memory(scene, cls.BYTES_PER_PARTICLE, settings.engine)
     world = build_world(scene, dict(settings.methods))
     return Prepared(scene, settings, resolution, world, settings.path(world.particle_count()))
@@ -110,7 +112,7 @@ class Simulation:
             raise TypeError(f"Simulation: give the settings or the flags ({', '.join(flags)}), not both")
         ready = prepare(scene, settings)
         self.scene, self.settings, self.resolution, self.world, self.kernels = (
-            scene, settings, ready.resolution, ready.world, ready.kernels)
+            ready.scene, settings, ready.resolution, ready.world, ready.kernels)
         self.methods = dict(settings.methods)
         self.stop_request, self.resumed_from, self._checkpointed = None, None, -math.inf
         record = self._checkpoint(resume) if resume else None

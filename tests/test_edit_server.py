@@ -743,9 +743,7 @@ def test_the_resolution_is_made_once_for_a_text_and_kept_across_edits_that_leave
     for t in threads:
         t.join(timeout=20)
     assert [a[0] for a in answers] == [200] * 4 and len(calls) == 1
-    scene = parse_scene_text(AUTO, file)
-    real(scene, "exact")
-    cells = {o.name: o.cells for o in scene.objects}
+    cells = {c.name: c.cells for c in real(parse_scene_text(AUTO, file), "exact")}
     assert {a[1]["name"]: a[1]["cells"] for a in answers if "particles" in a[1]} == cells
     # a colour, a comment, the frame count: the same resolution
     _, recoloured = edit(client, AUTO, op="set", name="ball", key="color", value="10 20 30")

@@ -280,6 +280,18 @@ def test_the_plan_shows_how_far_cells_auto_is_once_it_takes_a_while(tmp_path, ca
     assert "acme-sim --plan: object 2/2" in err and "'ball' resolved" in err
 
 
+def test_resolve_returns_the_cells_and_leaves_the_scene_as_read():
+    """The scene a user parsed keeps ``cells auto`` (None) after resolve and
+    after a run is made of it; the run's scene is a copy with the cells."""
+    scene = parse_scene(os.path.join(ROOT, "input", "auto_cells.dat"))
+    choices = resolution.resolve(scene)
+    assert [o.cells for o in scene.objects] == [None, None] and all(c.cells > 0 for c in choices)
+    sim = Simulation(scene)
+    assert [o.cells for o in scene.objects] == [None, None]
+    assert [o.cells for o in sim.scene.objects] == [c.cells for c in choices]
+    assert [o.spec.cells for o in sim.world.objects] == [c.cells for c in choices]
+
+
 def test_resolve_says_how_far_it_is():
     """A thousand auto objects take seconds: ``progress`` hears of each one done."""
     heard = []

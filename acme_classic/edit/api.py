@@ -77,7 +77,7 @@ def _resolve(scene, cutter):
     except SceneError as exc:
         return ResolutionFailed(422, str(exc), line=exc.line)
     warnings = [f"cells auto: '{c.name}': {c.warning}" for c in choices or () if getattr(c, "warning", "")]
-    return [spec.cells for spec in scene.objects], warnings
+    return [c.cells for c in choices], warnings
 
 
 def version_of(data):
