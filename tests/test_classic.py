@@ -61,7 +61,7 @@ def test_classic_uses_the_thesis_reading_on_every_shipped_scene(path):
     assert default.engine.timestep_inputs().k_max == max(o.material.k_max for o in default.world.objects)
     if os.path.basename(path) in BIG:
         return
-    world = build_world(scene, methods.classic())
+    world = build_world(sim.scene, methods.classic())      # (cells auto resolved: the run's copy of the scene)
     world.make_nodes()
     for obj in world.objects:
         for p in obj.particles():
