@@ -204,10 +204,15 @@ def _rules(scene, spec, cells, cutter, accuracy, reference, speed, data):
     return out, fraction
 
 
+def _copy(scene):
+    """``scene`` with copies of its object blocks (their cells may be set)."""
+    return dataclasses.replace(scene, objects=[dataclasses.replace(spec) for spec in scene.objects])
+
+
 def resolved(scene, choices):
     """A copy of ``scene`` whose ``cells auto`` objects have the cells
     ``choices`` (``resolve``'s) give them; ``scene`` itself is not changed."""
-    out = dataclasses.replace(scene, objects=[dataclasses.replace(spec) for spec in scene.objects])
+    out = _copy(scene)
     for spec, choice in zip(out.objects, choices):
         if spec.auto:
             spec.cells = choice.cells
@@ -219,7 +224,7 @@ def resolve(scene, cutter="exact", data=None, progress=None):
     (``resolved`` makes the scene with them; ``scene`` is not changed).
     ``progress(done, total, name)``, if given, after each object (a scene of
     a thousand auto objects tries some eight thousand grids: seconds)."""
-    scene = dataclasses.replace(scene, objects=[dataclasses.replace(spec) for spec in scene.objects])   # (worked on)
+    scene = _copy(scene)                          # (worked on: the refinement sets cells as it goes)
     accuracy = scene.accuracy if scene.accuracy is not None else DEFAULT_ACCURACY
     top = max(data_fractions(data))
     choices = []

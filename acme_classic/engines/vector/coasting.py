@@ -29,8 +29,9 @@ colliding or asleep, every velocity equal (checked once, when it begins),
 and not held: a lattice settled because its box came within reach of
 another body's is held for ``HOLD`` intervals, or it would begin again at
 once and be settled again in the next interval, both costing a pass over
-its particles (on the 60-cell pair, 85 ms an interval of the approach).  Only under ``contact all``: the thesis's contact between
-peripheral particles reads every peripheral particle every interval.
+its particles (on the 60-cell pair, 85 ms an interval of the approach).
+Only under ``contact all``: the thesis's contact between peripheral
+particles reads every peripheral particle every interval.
 
 Deviation: the thesis adds every interval's step to every particle; a
 coasting lattice's particles take the sum of the steps once, so their
